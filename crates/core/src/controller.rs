@@ -1,0 +1,90 @@
+/// What the sensors give the controller at one sample: angles in rad, rate in rad/s.
+///
+/// For a `second-order` plant `theta` is the position `x` and `phi` is unused.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Measured {
+    /// Motor-side angle `theta` (rad).
+    pub theta: f64,
+    /// Its rate `theta_dot` (rad/s), measured or estimated.
+    pub theta_dot: f64,
+    /// Link angle `phi` (rad).
+    pub phi: f64,
+}
+
+/// One sample's input to a controller: the reference with its derivatives and the measurement.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sample {
+    /// Reference `r` (rad).
+    pub r: f64,
+    /// `r_dot` (rad/s).
+    pub r_dot: f64,
+    /// `r_ddot` (rad/s²).
+    pub r_ddot: f64,
+    /// What the sensors read.
+    pub y: Measured,
+}
+
+impl Sample {
+    /// A constant reference `r` (zero derivatives).
+    pub fn regulate(r: f64, y: Measured) -> Self {
+        Sample {
+            r,
+            r_dot: 0.0,
+            r_ddot: 0.0,
+            y,
+        }
+    }
+
+    /// Tracking error `e = r - theta` and its rate `e_dot = r_dot - theta_dot` (paper 2.2).
+    #[inline(always)]
+    pub fn errors(&self) -> (f64, f64) {
+        (self.r - self.y.theta, self.r_dot - self.y.theta_dot)
+    }
+}
+
+/// What a controller computed at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Output {
+    /// Commanded torque `u` (N·m), before any actuator limit.
+    pub u: f64,
+    /// Tracking error `e` (rad) from the measured signals.
+    pub e: f64,
+    /// `e_dot` (rad/s) from the measured signals.
+    pub e_dot: f64,
+    /// Sliding variable `zeta = e_dot + k e` (rad/s, paper 2.3).
+    pub zeta: f64,
+    /// The controller's estimate of `f` (rad/s²): the RBF output `f_hat`, the nominal model
+    /// `f_n` for model-based laws, 0 for model-free ones.
+    pub f_hat: f64,
+    /// How many widths the projection `b_j >= width_min` clamped in this sample's update.
+    pub width_projections: u32,
+    /// Every RBF activation was below [`crate::SILENT_ACTIVATION`] (false for non-RBF laws).
+    pub silent: bool,
+}
+
+/// A sampled controller: configuration is `&self`, the evolving state is `&mut Self::State`.
+///
+/// `update` is the whole of one sample (SPEC §4 steps 2–4): it computes `u_k` from the
+/// current state, then advances the state (integral term, adaptive laws) by one sample period.
+/// It never fails and never allocates.
+///
+/// ```
+/// use supertwist_core::{Controller, Measured, NominalModel, Sample, Smc, Switching};
+///
+/// let smc = Smc::try_new(10.0, Switching::first_order(15.0).unwrap(),
+///                        NominalModel::double_integrator(1.0).unwrap(), 1e-3).unwrap();
+/// let mut s = smc.initial_state();
+/// let out = smc.update(&mut s, &Sample::regulate(-1.0, Measured::default()));
+/// assert_eq!(out.u, -15.0); // (1/g)(k e_dot + K sign(zeta)), e_dot = 0, zeta = -10
+/// # assert_eq!(out.zeta, -10.0);
+/// ```
+pub trait Controller {
+    /// What evolves from sample to sample.
+    type State;
+    /// The state at `t = 0`.
+    fn initial_state(&self) -> Self::State;
+    /// One sample: `u_k` from the current state, then the state advanced to `k + 1`.
+    fn update(&self, state: &mut Self::State, sample: &Sample) -> Output;
+    /// The sliding-surface slope `k` (1/s).
+    fn slope(&self) -> f64;
+}

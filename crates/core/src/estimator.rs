@@ -1,0 +1,167 @@
+use crate::error::{ConfigError, positive};
+use crate::math::{exp, sign, signed_sqrt, sqrt};
+
+/// A velocity estimator fed one (quantized) angle per sample.
+///
+/// ```
+/// use supertwist_core::{FilteredDifference, VelocityEstimator};
+///
+/// let est = FilteredDifference::try_new(50.0, 1e-3).unwrap();
+/// let mut s = est.initial_state();
+/// let v: Vec<f64> = (0..2000).map(|k| est.update(&mut s, 2.0 * k as f64 * 1e-3)).collect();
+/// assert!((v[1999] - 2.0).abs() < 1e-9); // a ramp of 2 rad/s, once the filter has settled
+/// ```
+pub trait VelocityEstimator {
+    /// What the estimator remembers between samples.
+    type State;
+    /// The state before the first sample.
+    fn initial_state(&self) -> Self::State;
+    /// Takes the angle `y_k` (rad) and returns the velocity estimate at `t_k` (rad/s).
+    fn update(&self, state: &mut Self::State, y: f64) -> f64;
+}
+
+/// First-order low-pass of the backward difference (SPEC §2):
+/// `v_k = a v_{k-1} + (1 - a)(y_k - y_{k-1})/Ts`, `a = exp(-2π f_c Ts)`, `v_0 = 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilteredDifference {
+    a: f64,
+    inv_ts: f64,
+}
+
+/// State of a [`FilteredDifference`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilteredDifferenceState {
+    previous: Option<f64>,
+    v: f64,
+}
+
+impl FilteredDifference {
+    /// Corner `cutoff_hz` in Hz, strictly between 0 and the Nyquist frequency `1/(2 ts)`.
+    pub fn try_new(cutoff_hz: f64, ts: f64) -> Result<Self, ConfigError> {
+        let ts = positive("Ts", ts)?;
+        let fc = positive("cutoff_hz", cutoff_hz)?;
+        if fc >= 0.5 / ts {
+            return Err(ConfigError::AboveNyquist("cutoff_hz"));
+        }
+        Ok(FilteredDifference {
+            a: exp(-2.0 * core::f64::consts::PI * fc * ts),
+            inv_ts: 1.0 / ts,
+        })
+    }
+}
+
+impl VelocityEstimator for FilteredDifference {
+    type State = FilteredDifferenceState;
+
+    fn initial_state(&self) -> Self::State {
+        FilteredDifferenceState::default()
+    }
+
+    #[inline]
+    fn update(&self, s: &mut Self::State, y: f64) -> f64 {
+        if let Some(previous) = s.previous {
+            s.v = self.a * s.v + (1.0 - self.a) * (y - previous) * self.inv_ts;
+        }
+        s.previous = Some(y);
+        s.v
+    }
+}
+
+/// First-order robust exact differentiator (Levant 1998), forward Euler at `Ts`:
+///
+/// `z0' = -1.5 L^½ |z0 - y|^½ sign(z0 - y) + z1`, `z1' = -1.1 L sign(z0 - y)`,
+///
+/// `z0 = y_0`, `z1 = 0` at start; the estimate at `t_k` is `z1_k`, and the step to `k + 1` uses
+/// `y_k`. `L` (rad/s²) bounds the signal's second derivative.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Levant {
+    lipschitz: f64,
+    sqrt_l: f64,
+    ts: f64,
+}
+
+/// State `(z0, z1)` of a [`Levant`] differentiator.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LevantState {
+    started: bool,
+    /// Estimate of the signal.
+    pub z0: f64,
+    /// Estimate of its derivative.
+    pub z1: f64,
+}
+
+impl Levant {
+    /// Lipschitz constant `lipschitz > 0` of the derivative, sample time `ts > 0`.
+    pub fn try_new(lipschitz: f64, ts: f64) -> Result<Self, ConfigError> {
+        let lipschitz = positive("lipschitz", lipschitz)?;
+        Ok(Levant {
+            lipschitz,
+            sqrt_l: sqrt(lipschitz),
+            ts: positive("Ts", ts)?,
+        })
+    }
+}
+
+impl VelocityEstimator for Levant {
+    type State = LevantState;
+
+    fn initial_state(&self) -> Self::State {
+        LevantState::default()
+    }
+
+    #[inline]
+    fn update(&self, s: &mut Self::State, y: f64) -> f64 {
+        if !s.started {
+            *s = LevantState {
+                started: true,
+                z0: y,
+                z1: 0.0,
+            };
+        }
+        let estimate = s.z1;
+        let d = s.z0 - y;
+        s.z0 += self.ts * (-1.5 * self.sqrt_l * signed_sqrt(d) + s.z1);
+        s.z1 += self.ts * (-1.1 * self.lipschitz * sign(d));
+        estimate
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filtered_difference_refuses_a_corner_above_nyquist() {
+        assert_eq!(
+            FilteredDifference::try_new(500.0, 1e-3),
+            Err(ConfigError::AboveNyquist("cutoff_hz"))
+        );
+        assert!(FilteredDifference::try_new(499.0, 1e-3).is_ok());
+    }
+
+    #[test]
+    fn filtered_difference_starts_at_zero_then_filters_the_difference() {
+        let est = FilteredDifference::try_new(50.0, 1e-3).unwrap();
+        let a = (-2.0 * core::f64::consts::PI * 50.0 * 1e-3).exp();
+        let mut s = est.initial_state();
+        assert_eq!(est.update(&mut s, 0.3), 0.0);
+        let v1 = est.update(&mut s, 0.301);
+        assert!((v1 - (1.0 - a) * 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn levant_tracks_a_sine_derivative() {
+        let ts = 1e-4;
+        let est = Levant::try_new(2.0, ts).unwrap();
+        let mut s = est.initial_state();
+        let mut worst: f64 = 0.0;
+        for k in 0..100_000 {
+            let t = k as f64 * ts;
+            let v = est.update(&mut s, t.sin());
+            if t > 5.0 {
+                worst = worst.max((v - t.cos()).abs());
+            }
+        }
+        assert!(worst < 0.02, "worst derivative error {worst}");
+    }
+}

@@ -1,0 +1,27 @@
+#![doc = include_str!("../README.md")]
+#![cfg_attr(not(feature = "std"), no_std)]
+
+#[cfg(all(feature = "alloc", not(feature = "std")))]
+extern crate alloc;
+
+mod controller;
+mod error;
+mod estimator;
+mod math;
+mod model;
+mod model_based;
+mod rbf;
+mod rbf_controller;
+mod switching;
+
+pub use controller::{Controller, Measured, Output, Sample};
+pub use error::ConfigError;
+pub use estimator::{
+    FilteredDifference, FilteredDifferenceState, Levant, LevantState, VelocityEstimator,
+};
+pub use math::sign;
+pub use model::NominalModel;
+pub use model_based::{ModelController, ModelState, Smc, Sta};
+pub use rbf::{Network, Neurons, SILENT_ACTIVATION};
+pub use rbf_controller::{AdaptiveLaws, RbfController, RbfSmc, RbfSta, RbfState};
+pub use switching::Switching;

@@ -1,0 +1,205 @@
+use crate::error::{ConfigError, positive};
+use crate::{Controller, NominalModel, Output, Sample, Switching};
+
+/// Model-based sliding-mode control (paper 2.7):
+///
+/// `u = (1/g_n) (-f_n + r_ddot + k e_dot + u_swi)`, `zeta = e_dot + k e`,
+///
+/// with `f_n`, `g_n` from the nominal model at the measured state and `u_swi` from
+/// [`Switching`]: super-twisting gives `sta`, first-order gives `smc`. The model-free variant
+/// ([`ModelController::model_free`], `model = "none"`) drops `f_n` and keeps `g_n`.
+///
+/// `k` is in 1/s; `u` in N·m (N for a translational `second-order` plant).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelController {
+    k: f64,
+    switching: Switching,
+    model: NominalModel,
+    compensate: bool,
+    ts: f64,
+}
+
+/// `sta`: a [`ModelController`] with super-twisting switching.
+pub type Sta = ModelController;
+/// `smc`: a [`ModelController`] with first-order switching.
+pub type Smc = ModelController;
+
+/// State of a [`ModelController`]: the super-twisting integral `v` (rad/s², 0 for `smc`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ModelState {
+    /// Integral of `lambda2 sign(zeta)`.
+    pub v: f64,
+}
+
+impl ModelController {
+    /// Model-based law with slope `k > 0` and sample time `ts > 0`.
+    pub fn try_new(
+        k: f64,
+        switching: Switching,
+        model: NominalModel,
+        ts: f64,
+    ) -> Result<Self, ConfigError> {
+        switching.validate()?;
+        Ok(ModelController {
+            k: positive("k", k)?,
+            switching,
+            model: match model {
+                NominalModel::FlexibleJoint {
+                    motor_inertia,
+                    motor_damping,
+                    stiffness,
+                } => NominalModel::flexible_joint(motor_inertia, motor_damping, stiffness)?,
+                NominalModel::SecondOrder {
+                    mass,
+                    damping,
+                    stiffness,
+                } => NominalModel::second_order(mass, damping, stiffness)?,
+            },
+            compensate: true,
+            ts: positive("Ts", ts)?,
+        })
+    }
+
+    /// The same law without the model term `-f_n` (model-free STA/SMC); `g_n` is kept.
+    pub fn model_free(mut self) -> Self {
+        self.compensate = false;
+        self
+    }
+
+    /// Whether `f_n` is compensated.
+    pub fn compensates_model(&self) -> bool {
+        self.compensate
+    }
+
+    /// The switching law.
+    pub fn switching(&self) -> Switching {
+        self.switching
+    }
+
+    /// The nominal model.
+    pub fn model(&self) -> NominalModel {
+        self.model
+    }
+}
+
+impl Controller for ModelController {
+    type State = ModelState;
+
+    fn initial_state(&self) -> ModelState {
+        ModelState::default()
+    }
+
+    #[inline]
+    fn update(&self, state: &mut ModelState, s: &Sample) -> Output {
+        let (e, e_dot) = s.errors();
+        let zeta = e_dot + self.k * e;
+        let f_n = if self.compensate {
+            self.model.f(&s.y)
+        } else {
+            0.0
+        };
+        let u_swi = self.switching.term(zeta, state.v);
+        let u = self.model.inertia() * (-f_n + s.r_ddot + self.k * e_dot + u_swi);
+        state.v = self.switching.integrate(state.v, zeta, self.ts);
+        Output {
+            u,
+            e,
+            e_dot,
+            zeta,
+            f_hat: f_n,
+            width_projections: 0,
+            silent: false,
+        }
+    }
+
+    fn slope(&self) -> f64 {
+        self.k
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Measured;
+
+    fn plant() -> NominalModel {
+        NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap()
+    }
+
+    #[test]
+    fn sta_integral_follows_sign_of_zeta() {
+        let sta = Sta::try_new(
+            10.0,
+            Switching::super_twisting(50.0, 300.0).unwrap(),
+            plant(),
+            1e-3,
+        )
+        .unwrap();
+        let mut st = sta.initial_state();
+        let s = Sample::regulate(0.01, Measured::default());
+        let first = sta.update(&mut st, &s);
+        assert_eq!(st.v, 0.3);
+        // zeta = k e = 0.1; u = Jm (k e_dot + lambda1 sqrt(0.1) + v_0), v_0 = 0.
+        let want = 0.0637 * (50.0 * 0.1f64.sqrt());
+        assert!(
+            (first.u - want).abs() < 1e-15,
+            "have {} want {want}",
+            first.u
+        );
+        let second = sta.update(&mut st, &s);
+        assert!((second.u - first.u - 0.0637 * 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn model_term_cancels_spring_and_damping() {
+        let smc = Smc::try_new(10.0, Switching::first_order(0.0).unwrap(), plant(), 1e-3).unwrap();
+        let y = Measured {
+            theta: 0.2,
+            theta_dot: 1.0,
+            phi: 0.1,
+        };
+        let mut st = smc.initial_state();
+        let out = smc.update(&mut st, &Sample::regulate(0.2, y));
+        // e = 0, e_dot = -1: u = Jm(-f_n - k) = Ks(theta - phi) + Bm theta_dot - Jm k.
+        let want = 9.0 * 0.1 + 4.5 * 1.0 - 0.0637 * 10.0;
+        assert!((out.u - want).abs() < 1e-12, "have {} want {want}", out.u);
+        let free = smc.model_free();
+        let out = free.update(&mut st, &Sample::regulate(0.2, y));
+        assert!((out.u + 0.0637 * 10.0).abs() < 1e-12);
+        assert_eq!(out.f_hat, 0.0);
+    }
+
+    #[test]
+    fn builders_name_the_bad_parameter() {
+        let st = Switching::super_twisting(1.0, 1.0).unwrap();
+        assert_eq!(
+            Sta::try_new(0.0, st, plant(), 1e-3),
+            Err(ConfigError::NotPositive("k"))
+        );
+        assert_eq!(
+            Sta::try_new(10.0, st, plant(), -1e-3),
+            Err(ConfigError::NotPositive("Ts"))
+        );
+        assert_eq!(
+            Switching::super_twisting(f64::NAN, 1.0),
+            Err(ConfigError::NonFinite("lambda1"))
+        );
+        assert_eq!(
+            Switching::first_order(-1.0),
+            Err(ConfigError::Negative("K"))
+        );
+        assert_eq!(
+            NominalModel::flexible_joint(0.0, 1.0, 1.0),
+            Err(ConfigError::NotPositive("motor_inertia"))
+        );
+        let bad = NominalModel::SecondOrder {
+            mass: -1.0,
+            damping: 0.0,
+            stiffness: 0.0,
+        };
+        assert_eq!(
+            Sta::try_new(10.0, st, bad, 1e-3),
+            Err(ConfigError::NotPositive("mass"))
+        );
+    }
+}

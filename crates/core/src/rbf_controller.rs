@@ -1,0 +1,239 @@
+use crate::error::{ConfigError, non_negative, positive};
+use crate::math::exp;
+use crate::{
+    Controller, Network, Neurons, NominalModel, Output, SILENT_ACTIVATION, Sample, Switching,
+};
+
+/// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
+/// safeguards the paper lacks.
+///
+/// Learning rates `eta_*` divide the gradients (`W_j' = -(1/eta_w) zeta phi_j`), so a smaller
+/// `eta` adapts faster. `None` switches a law off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveLaws {
+    /// Weight law (4.13): `W_j' = -(1/eta_w) zeta phi_j - sigma W_j`.
+    pub eta_w: Option<f64>,
+    /// Width law (4.14): `b_j' = -(1/eta_b) zeta W_j phi_j |x - c_j|² / b_j³`.
+    pub eta_b: Option<f64>,
+    /// Center law (4.15): `c_ij' = -(1/eta_c) zeta W_j phi_j (x_i - c_ij) / b_j²`.
+    pub eta_c: Option<f64>,
+    /// Projection floor: after each update `b_j = max(b_j, width_min)`.
+    pub width_min: f64,
+    /// Leakage `sigma` (1/s) of the weight law; 0 is the paper's law.
+    pub sigma: f64,
+    /// If set, every center is clamped to `[-center_bound, center_bound]` after each update.
+    pub center_bound: Option<f64>,
+}
+
+impl AdaptiveLaws {
+    /// The paper's three laws, all on, with the default width floor 1e-3 and no leakage.
+    pub fn paper(eta_w: f64, eta_b: f64, eta_c: f64) -> Self {
+        AdaptiveLaws {
+            eta_w: Some(eta_w),
+            eta_b: Some(eta_b),
+            eta_c: Some(eta_c),
+            ..Self::frozen()
+        }
+    }
+
+    /// No adaptation: a fixed network.
+    pub fn frozen() -> Self {
+        AdaptiveLaws {
+            eta_w: None,
+            eta_b: None,
+            eta_c: None,
+            width_min: 1e-3,
+            sigma: 0.0,
+            center_bound: None,
+        }
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        for (name, eta) in [
+            ("eta_w", self.eta_w),
+            ("eta_b", self.eta_b),
+            ("eta_c", self.eta_c),
+        ] {
+            if let Some(eta) = eta {
+                positive(name, eta)?;
+            }
+        }
+        positive("width_min", self.width_min)?;
+        non_negative("sigma", self.sigma)?;
+        if let Some(bound) = self.center_bound {
+            positive("center_bound", bound)?;
+        }
+        Ok(())
+    }
+}
+
+/// RBF-network sliding-mode control, the paper's method (eq. 4.1) and its baseline:
+///
+/// `u = (1/g_n) (-f_hat + r_ddot + k e_dot + u_swi)`, `f_hat = W^T phi([e, e_dot])`,
+///
+/// with super-twisting switching for `rbf-sta` and first-order switching for `rbf-smc`, and the
+/// network adapted online by [`AdaptiveLaws`] (forward Euler at `Ts`, all from this sample's
+/// values, then the width projection and center clamp). `k` in 1/s; `u` in N·m.
+///
+/// `S` is the per-neuron storage: `[f64; N]` for a fixed neuron count, `Vec<f64>` (feature
+/// `alloc`) for one chosen at run time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RbfController<S> {
+    k: f64,
+    switching: Switching,
+    inertia: f64,
+    ts: f64,
+    laws: AdaptiveLaws,
+    gain_w: f64,
+    gain_b: f64,
+    gain_c: f64,
+    leak: f64,
+    initial: Network<S>,
+}
+
+/// `rbf-sta`: an [`RbfController`] with super-twisting switching.
+pub type RbfSta<S> = RbfController<S>;
+/// `rbf-smc`: an [`RbfController`] with first-order switching.
+pub type RbfSmc<S> = RbfController<S>;
+
+/// What an RBF controller carries from sample to sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RbfState<S> {
+    /// Super-twisting integral `v` (0 for first-order switching).
+    pub v: f64,
+    /// The network as adapted so far.
+    pub net: Network<S>,
+}
+
+impl<S: Neurons> RbfState<S> {
+    /// Every value finite and within `±limit`.
+    pub fn is_bounded(&self, limit: f64) -> bool {
+        self.v.abs() <= limit && self.net.is_bounded(limit)
+    }
+}
+
+impl<S: Neurons> RbfController<S> {
+    /// Builds the controller: `k > 0`, `ts > 0`, learning rates > 0, `width_min > 0`, and
+    /// initial widths at or above `width_min`.
+    pub fn try_new(
+        k: f64,
+        switching: Switching,
+        model: NominalModel,
+        laws: AdaptiveLaws,
+        initial: Network<S>,
+        ts: f64,
+    ) -> Result<Self, ConfigError> {
+        switching.validate()?;
+        laws.validate()?;
+        let initial = Network::try_new(initial.weights, initial.widths, initial.centers)?;
+        if initial.min_width() < laws.width_min {
+            return Err(ConfigError::NotPositive("widths - width_min"));
+        }
+        let ts = positive("Ts", ts)?;
+        let gain = |eta: Option<f64>| eta.map_or(0.0, |eta| ts / eta);
+        Ok(RbfController {
+            k: positive("k", k)?,
+            switching,
+            inertia: positive("inertia", model.inertia())?,
+            ts,
+            laws,
+            gain_w: gain(laws.eta_w),
+            gain_b: gain(laws.eta_b),
+            gain_c: gain(laws.eta_c),
+            leak: if laws.eta_w.is_some() {
+                ts * laws.sigma
+            } else {
+                0.0
+            },
+            initial,
+        })
+    }
+
+    /// The network at `t = 0`.
+    pub fn initial_network(&self) -> &Network<S> {
+        &self.initial
+    }
+
+    /// The adaptive laws.
+    pub fn laws(&self) -> &AdaptiveLaws {
+        &self.laws
+    }
+
+    /// The switching law.
+    pub fn switching(&self) -> Switching {
+        self.switching
+    }
+}
+
+impl<S: Neurons> Controller for RbfController<S> {
+    type State = RbfState<S>;
+
+    fn initial_state(&self) -> RbfState<S> {
+        RbfState {
+            v: 0.0,
+            net: self.initial.clone(),
+        }
+    }
+
+    /// One pass over the neurons: `phi_j` and `f_hat` from the current parameters, and each
+    /// neuron's parameters advanced from its own current values (the laws of neuron `j` need
+    /// only `zeta`, `x` and neuron `j`), so no scratch storage is needed.
+    #[inline]
+    fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
+        let (e, e_dot) = s.errors();
+        let zeta = e_dot + self.k * e;
+        let net = &mut state.net;
+        let [c0, c1] = &mut net.centers;
+        let (gw, gb, gc) = (self.gain_w * zeta, self.gain_b * zeta, self.gain_c * zeta);
+        let (width_min, bound) = (self.laws.width_min, self.laws.center_bound);
+        let mut f_hat = 0.0;
+        let mut max_phi = 0.0f64;
+        let mut width_projections = 0;
+        let neurons = net
+            .weights
+            .as_mut()
+            .iter_mut()
+            .zip(net.widths.as_mut().iter_mut())
+            .zip(c0.as_mut().iter_mut().zip(c1.as_mut().iter_mut()));
+        for ((w, b), (c0, c1)) in neurons {
+            let (d0, d1) = (e - *c0, e_dot - *c1);
+            let d2 = d0 * d0 + d1 * d1;
+            let inv_b2 = 1.0 / (*b * *b);
+            let phi = exp(-0.5 * d2 * inv_b2);
+            let w_old = *w;
+            f_hat += w_old * phi;
+            max_phi = max_phi.max(phi);
+            // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
+            *w = w_old - gw * phi - self.leak * w_old;
+            let pull = w_old * phi * inv_b2;
+            let mut b_new = *b - gb * pull * d2 / *b;
+            if b_new < width_min {
+                b_new = width_min;
+                width_projections += 1;
+            }
+            *c0 -= gc * pull * d0;
+            *c1 -= gc * pull * d1;
+            *b = b_new;
+            if let Some(bound) = bound {
+                *c0 = c0.clamp(-bound, bound);
+                *c1 = c1.clamp(-bound, bound);
+            }
+        }
+        let u_swi = self.switching.term(zeta, state.v);
+        let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
+        state.v = self.switching.integrate(state.v, zeta, self.ts);
+        Output {
+            u,
+            e,
+            e_dot,
+            zeta,
+            f_hat,
+            width_projections,
+            silent: max_phi < SILENT_ACTIVATION,
+        }
+    }
+
+    fn slope(&self) -> f64 {
+        self.k
+    }
+}

@@ -1,0 +1,213 @@
+//! The RBF network's gradients and the adaptive laws, checked against finite differences and
+//! the descent property the paper's Lyapunov argument rests on.
+
+use proptest::prelude::*;
+use supertwist_core::{
+    AdaptiveLaws, Controller, Measured, Network, NominalModel, RbfController, Sample, Switching,
+};
+
+fn network(w: [f64; 4], b: [f64; 4], c0: [f64; 4], c1: [f64; 4]) -> Network<[f64; 4]> {
+    Network::try_new(w, b, [c0, c1]).unwrap()
+}
+
+fn arr() -> impl Strategy<Value = [f64; 4]> {
+    prop::array::uniform4(-1.0f64..1.0)
+}
+
+fn widths() -> impl Strategy<Value = [f64; 4]> {
+    prop::array::uniform4(0.2f64..3.0)
+}
+
+/// The sample that makes a controller see `x = [e, e_dot]`.
+fn sample_at(x: [f64; 2]) -> Sample {
+    Sample {
+        r: x[0],
+        r_dot: x[1],
+        r_ddot: 0.0,
+        y: Measured::default(),
+    }
+}
+
+proptest! {
+    #[test]
+    fn width_gradient_equals_central_difference(
+        w in arr(), b in widths(), c0 in arr(), c1 in arr(), x in prop::array::uniform2(-1.5f64..1.5), j in 0usize..4
+    ) {
+        let net = network(w, b, c0, c1);
+        let h = 1e-6;
+        let (mut up, mut down) = (net.clone(), net.clone());
+        up.widths[j] += h;
+        down.widths[j] -= h;
+        let fd = (up.activation(j, x) - down.activation(j, x)) / (2.0 * h);
+        let have = net.dphi_dwidth(j, x);
+        prop_assert!((have - fd).abs() <= 1e-7 * (1.0 + fd.abs()), "have {have} want {fd}");
+    }
+
+    #[test]
+    fn center_gradient_equals_central_difference(
+        w in arr(), b in widths(), c0 in arr(), c1 in arr(), x in prop::array::uniform2(-1.5f64..1.5), j in 0usize..4
+    ) {
+        let net = network(w, b, c0, c1);
+        let h = 1e-6;
+        let have = net.dphi_dcenter(j, x);
+        for i in 0..2 {
+            let (mut up, mut down) = (net.clone(), net.clone());
+            up.centers[i][j] += h;
+            down.centers[i][j] -= h;
+            let fd = (up.activation(j, x) - down.activation(j, x)) / (2.0 * h);
+            prop_assert!((have[i] - fd).abs() <= 1e-7 * (1.0 + fd.abs()), "input {i}: have {} want {fd}", have[i]);
+        }
+    }
+
+    #[test]
+    fn output_is_weighted_sum_and_each_activation_in_unit_interval(
+        w in arr(), b in widths(), c0 in arr(), c1 in arr(), x in prop::array::uniform2(-1.5f64..1.5)
+    ) {
+        let net = network(w, b, c0, c1);
+        let mut phi = [0.0; 4];
+        net.activations_into(x, &mut phi);
+        prop_assert!(phi.iter().all(|p| (0.0..=1.0).contains(p)));
+        let sum: f64 = w.iter().zip(phi).map(|(w, p)| w * p).sum();
+        prop_assert!((net.output(x) - sum).abs() < 1e-14);
+    }
+
+    /// One small Euler step of any single law changes f_hat against the sign of zeta: the
+    /// descent that makes the cross terms of (4.12) vanish.
+    #[test]
+    fn each_law_moves_f_hat_against_zeta(
+        w in arr(), b in widths(), c0 in arr(), c1 in arr(),
+        x in prop::array::uniform2(-1.0f64..1.0), law in 0usize..3
+    ) {
+        let net = network(w, b, c0, c1);
+        let mut laws = AdaptiveLaws::frozen();
+        match law {
+            0 => laws.eta_w = Some(1.0),
+            1 => laws.eta_b = Some(1.0),
+            _ => laws.eta_c = Some(1.0),
+        }
+        laws.width_min = 1e-3;
+        let k = 2.0;
+        let ctrl = RbfController::try_new(
+            k, Switching::super_twisting(1.0, 1.0).unwrap(),
+            NominalModel::double_integrator(1.0).unwrap(), laws, net.clone(), 1e-6,
+        ).unwrap();
+        let mut st = ctrl.initial_state();
+        let out = ctrl.update(&mut st, &sample_at(x));
+        let zeta = x[1] + k * x[0];
+        prop_assert_eq!(out.zeta, zeta);
+        prop_assert!((out.f_hat - net.output(x)).abs() < 1e-14, "f_hat uses the parameters before the update");
+        let change = st.net.output(x) - net.output(x);
+        // The first-order prediction: -Ts zeta |gradient|², gradient of f_hat in the law's parameters.
+        let grad2: f64 = (0..4).map(|j| match law {
+            0 => net.activation(j, x).powi(2),
+            1 => (w[j] * net.dphi_dwidth(j, x)).powi(2),
+            _ => net.dphi_dcenter(j, x).iter().map(|g| (w[j] * g).powi(2)).sum(),
+        }).sum();
+        let predicted = -1e-6 * zeta * grad2;
+        prop_assert!(change * zeta <= 0.0, "law {law}: zeta {zeta}, f_hat change {change}");
+        prop_assert!((change - predicted).abs() <= 1e-3 * predicted.abs() + 1e-18,
+            "law {law}: change {change}, first-order prediction {predicted}");
+    }
+
+    /// Whatever the inputs, however hard the width law pulls, no width falls below the floor.
+    #[test]
+    fn projection_keeps_every_width_above_its_floor(
+        w in prop::array::uniform4(-50.0f64..50.0), b in prop::array::uniform4(0.01f64..5.0),
+        inputs in prop::collection::vec(prop::array::uniform2(-20.0f64..20.0), 1..40),
+        width_min in 1e-4f64..0.5,
+    ) {
+        let b = b.map(|b| b.max(width_min));
+        let net = network(w, b, [0.0; 4], [0.1, -0.1, 0.2, -0.2]);
+        let laws = AdaptiveLaws { width_min, ..AdaptiveLaws::paper(1e-3, 1e-4, 1e-4) };
+        let ctrl = RbfController::try_new(
+            10.0, Switching::first_order(1.0).unwrap(),
+            NominalModel::double_integrator(1.0).unwrap(), laws, net, 1e-3,
+        ).unwrap();
+        let mut st = ctrl.initial_state();
+        for x in inputs {
+            let out = ctrl.update(&mut st, &sample_at(x));
+            prop_assert!(out.u.is_finite());
+            prop_assert!(st.net.widths.iter().all(|&b| b >= width_min), "widths {:?}", st.net.widths);
+        }
+    }
+}
+
+#[test]
+fn grid_is_the_papers_layout() {
+    let net = Network::try_grid([0.0; 9], 5.0, 0.4).unwrap();
+    let want = [-0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4];
+    for (have, want) in net.centers[0].iter().zip(want) {
+        assert!((have - want).abs() < 1e-15, "have {have} want {want}");
+    }
+    assert_eq!(net.centers[0], net.centers[1]);
+    assert_eq!(net.widths, [5.0; 9]);
+}
+
+#[test]
+fn bad_networks_name_the_parameter() {
+    use supertwist_core::ConfigError;
+    let empty: Result<Network<[f64; 0]>, _> = Network::try_grid([], 5.0, 0.4);
+    assert_eq!(empty.unwrap_err(), ConfigError::NoNeurons);
+    assert_eq!(
+        Network::try_grid([0.0; 3], 0.0, 0.4).unwrap_err(),
+        ConfigError::NotPositive("widths")
+    );
+    assert_eq!(
+        Network::try_grid([f64::NAN; 3], 1.0, 0.4).unwrap_err(),
+        ConfigError::NonFinite("weights")
+    );
+    let v = vec![0.0; 3];
+    assert_eq!(
+        Network::try_new(v.clone(), vec![1.0; 2], [v.clone(), v]).unwrap_err(),
+        ConfigError::LengthMismatch("widths")
+    );
+    let net = Network::try_grid([0.0; 3], 1.0, 0.4).unwrap();
+    let bad_eta = AdaptiveLaws::paper(0.0, 1.0, 1.0);
+    let r = RbfController::try_new(
+        10.0,
+        Switching::super_twisting(1.0, 1.0).unwrap(),
+        NominalModel::double_integrator(1.0).unwrap(),
+        bad_eta,
+        net,
+        1e-3,
+    );
+    assert_eq!(r.unwrap_err(), ConfigError::NotPositive("eta_w"));
+}
+
+#[test]
+fn runtime_sized_network_matches_const_generic_one() {
+    let w = [
+        0.08147, 0.09058, 0.01270, 0.09134, 0.06324, 0.00975, 0.02785, 0.05469, 0.09575,
+    ];
+    let fixed = Network::try_grid(w, 5.0, 0.4).unwrap();
+    let dynamic = Network::try_grid(w.to_vec(), 5.0, 0.4).unwrap();
+    let make = |ts| AdaptiveLaws::paper(0.01, 0.001, ts);
+    let a = RbfController::try_new(
+        10.0,
+        Switching::super_twisting(1.0, 110.0).unwrap(),
+        NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+        make(0.001),
+        fixed,
+        1e-3,
+    )
+    .unwrap();
+    let b = RbfController::try_new(
+        10.0,
+        Switching::super_twisting(1.0, 110.0).unwrap(),
+        NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+        make(0.001),
+        dynamic,
+        1e-3,
+    )
+    .unwrap();
+    let (mut sa, mut sb) = (a.initial_state(), b.initial_state());
+    for k in 0..500 {
+        let x = [0.3 * (k as f64 * 0.01).sin(), (k as f64 * 0.02).cos()];
+        let (oa, ob) = (
+            a.update(&mut sa, &sample_at(x)),
+            b.update(&mut sb, &sample_at(x)),
+        );
+        assert_eq!(oa, ob);
+    }
+    assert_eq!(sa.net.weights.to_vec(), sb.net.weights);
+}
