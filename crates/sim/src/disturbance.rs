@@ -1,0 +1,172 @@
+use crate::error::{SimError, finite, non_negative, positive};
+use core::f64::consts::PI;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64;
+
+/// One term `a sin(2π f t + p)` of a multisine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tone {
+    /// Amplitude `a` (N·m).
+    pub amplitude: f64,
+    /// Frequency `f` (Hz).
+    pub frequency: f64,
+    /// Phase `p` (rad).
+    pub phase: f64,
+}
+
+/// Disturbance torque `L(t)` on the motor side (SPEC §2), in N·m.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Disturbance {
+    /// `L = 0`.
+    None,
+    /// `L(t) = Σ a_i sin(2π f_i t + p_i)`, evaluated at every integrator stage.
+    Multisine(Vec<Tone>),
+    /// Stationary first-order low-pass Gaussian process, drawn once per sample and held:
+    /// `d_k = α d_{k-1} + sqrt(1-α²) std w_k`, `α = exp(-2π cutoff Ts)`, `d_0 = std w_0`.
+    Random {
+        /// Standard deviation (N·m).
+        std: f64,
+        /// Corner frequency (Hz).
+        cutoff_hz: f64,
+        /// Seed of the generator (PCG-64) that draws `w_k`.
+        seed: u64,
+    },
+}
+
+impl Disturbance {
+    /// Checks every value.
+    pub fn validate(&self, ts: f64) -> Result<(), SimError> {
+        match self {
+            Disturbance::None => {}
+            Disturbance::Multisine(tones) => {
+                for t in tones {
+                    finite("amplitude", t.amplitude)?;
+                    non_negative("frequency_hz", t.frequency)?;
+                    finite("phase", t.phase)?;
+                }
+            }
+            Disturbance::Random { std, cutoff_hz, .. } => {
+                non_negative("std", *std)?;
+                positive("cutoff_hz", *cutoff_hz)?;
+                if *cutoff_hz >= 0.5 / ts {
+                    return Err(SimError::invalid(
+                        "cutoff_hz",
+                        format!("must lie below the Nyquist frequency {} Hz", 0.5 / ts),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The signal of one run.
+    pub fn signal(&self, ts: f64) -> DisturbanceSignal<'_> {
+        let random = match *self {
+            Disturbance::Random {
+                std,
+                cutoff_hz,
+                seed,
+            } => Some(RandomState {
+                alpha: (-2.0 * PI * cutoff_hz * ts).exp(),
+                std,
+                rng: Pcg64::seed_from_u64(seed),
+                held: 0.0,
+            }),
+            _ => None,
+        };
+        DisturbanceSignal {
+            source: self,
+            random,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct RandomState {
+    alpha: f64,
+    std: f64,
+    rng: Pcg64,
+    held: f64,
+}
+
+/// A disturbance being played out over one run.
+#[derive(Clone, Debug)]
+pub struct DisturbanceSignal<'a> {
+    source: &'a Disturbance,
+    random: Option<RandomState>,
+}
+
+impl DisturbanceSignal<'_> {
+    /// Called once at the start of sample `k` (draws the held random value).
+    #[inline]
+    pub fn begin_sample(&mut self, k: usize) {
+        if let Some(r) = &mut self.random {
+            let w: f64 = StandardNormal.sample(&mut r.rng);
+            r.held = if k == 0 {
+                r.std * w
+            } else {
+                r.alpha * r.held + (1.0 - r.alpha * r.alpha).sqrt() * r.std * w
+            };
+        }
+    }
+
+    /// `L(t)` (N·m) at a time inside the current sample.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        match self.source {
+            Disturbance::None => 0.0,
+            Disturbance::Multisine(tones) => tones
+                .iter()
+                .map(|x| x.amplitude * (2.0 * PI * x.frequency * t + x.phase).sin())
+                .sum(),
+            Disturbance::Random { .. } => self.random.as_ref().map_or(0.0, |r| r.held),
+        }
+    }
+
+    /// Whether `L` is constant over a sample (so integrators need not re-evaluate it).
+    pub fn is_held(&self) -> bool {
+        !matches!(self.source, Disturbance::Multisine(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn random_disturbance_has_the_stated_std_and_correlation() {
+        let d = Disturbance::Random {
+            std: 0.5,
+            cutoff_hz: 2.0,
+            seed: 7,
+        };
+        let ts = 1e-3;
+        let mut s = d.signal(ts);
+        let n = 400_000;
+        let mut xs = Vec::with_capacity(n);
+        for k in 0..n {
+            s.begin_sample(k);
+            xs.push(s.at(k as f64 * ts));
+        }
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!((var.sqrt() - 0.5).abs() < 0.05, "std {}", var.sqrt());
+        // Lag-1 correlation is alpha.
+        let c1 = xs
+            .windows(2)
+            .map(|w| (w[0] - mean) * (w[1] - mean))
+            .sum::<f64>()
+            / (n - 1) as f64;
+        let alpha = (-2.0 * PI * 2.0 * ts).exp();
+        assert!(
+            (c1 / var - alpha).abs() < 1e-3,
+            "lag-1 {} want {alpha}",
+            c1 / var
+        );
+        // Same seed, same sequence.
+        let mut again = d.signal(ts);
+        again.begin_sample(0);
+        assert_eq!(again.at(0.0), xs[0]);
+    }
+}

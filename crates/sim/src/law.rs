@@ -1,0 +1,77 @@
+use supertwist_core::{
+    Controller, ModelController, ModelState, Output, RbfController, RbfState, Sample,
+};
+
+/// Any controller of supertwist-core, with the neuron count chosen at run time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Law {
+    /// `sta` or `smc` (model-based or model-free).
+    Model(ModelController),
+    /// `rbf-sta` or `rbf-smc`.
+    Rbf(RbfController<Vec<f64>>),
+}
+
+/// The state of a [`Law`] during a run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LawState {
+    /// Of a model-based law.
+    Model(ModelState),
+    /// Of an RBF law.
+    Rbf(RbfState<Vec<f64>>),
+}
+
+impl Law {
+    /// `"sta"`, `"smc"`, `"rbf-sta"` or `"rbf-smc"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Law::Model(c) if c.switching().is_super_twisting() => "sta",
+            Law::Model(_) => "smc",
+            Law::Rbf(c) if c.switching().is_super_twisting() => "rbf-sta",
+            Law::Rbf(_) => "rbf-smc",
+        }
+    }
+
+    /// The state at `t = 0`.
+    pub fn initial_state(&self) -> LawState {
+        match self {
+            Law::Model(c) => LawState::Model(c.initial_state()),
+            Law::Rbf(c) => LawState::Rbf(c.initial_state()),
+        }
+    }
+
+    /// One sample (see [`Controller::update`]).
+    #[inline]
+    pub fn update(&self, state: &mut LawState, s: &Sample) -> Output {
+        match (self, state) {
+            (Law::Model(c), LawState::Model(st)) => c.update(st, s),
+            (Law::Rbf(c), LawState::Rbf(st)) => c.update(st, s),
+            _ => unreachable!("a law is only ever run with its own state"),
+        }
+    }
+
+    /// The sliding slope `k` (1/s).
+    pub fn slope(&self) -> f64 {
+        match self {
+            Law::Model(c) => c.slope(),
+            Law::Rbf(c) => c.slope(),
+        }
+    }
+}
+
+impl LawState {
+    /// Every value finite and within `±limit`.
+    pub fn is_bounded(&self, limit: f64) -> bool {
+        match self {
+            LawState::Model(s) => s.v.abs() <= limit,
+            LawState::Rbf(s) => s.is_bounded(limit),
+        }
+    }
+
+    /// The network, for RBF laws.
+    pub fn network(&self) -> Option<&supertwist_core::Network<Vec<f64>>> {
+        match self {
+            LawState::Model(_) => None,
+            LawState::Rbf(s) => Some(&s.net),
+        }
+    }
+}

@@ -1,0 +1,20 @@
+#![doc = include_str!("../README.md")]
+
+mod disturbance;
+mod error;
+mod integrator;
+mod law;
+mod plant;
+mod reference;
+mod run;
+mod sensor;
+
+pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
+pub use error::SimError;
+pub use integrator::{Integrator, IntegratorKind};
+pub use law::{Law, LawState};
+pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
+pub use reference::Reference;
+pub use run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+pub use sensor::{Sensor, SensorState, VelocityModel};
+pub use supertwist_core as core;

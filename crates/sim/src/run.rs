@@ -1,0 +1,224 @@
+use crate::disturbance::Disturbance;
+use crate::error::{SimError, positive};
+use crate::integrator::Integrator;
+use crate::law::{Law, LawState};
+use crate::plant::Plant;
+use crate::reference::Reference;
+use crate::sensor::Sensor;
+use supertwist_core::{Measured, Output, Sample};
+
+/// A state or controller value beyond this magnitude ends the run as diverged (SPEC §7).
+pub const DIVERGENCE_LIMIT: f64 = 1e6;
+
+/// Everything one closed-loop run needs besides the controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setup {
+    /// Sample time `Ts` (s).
+    pub ts: f64,
+    /// Number of samples `N = round(duration / Ts)`.
+    pub samples: usize,
+    /// The true plant.
+    pub plant: Plant,
+    /// How it is integrated between samples.
+    pub integrator: Integrator,
+    /// What `theta` should follow.
+    pub reference: Reference,
+    /// Torque disturbance on the motor.
+    pub disturbance: Disturbance,
+    /// What the controller sees.
+    pub sensor: Sensor,
+    /// Symmetric limit on the applied torque (N·m), or none.
+    pub torque_limit: Option<f64>,
+    /// Whole samples between computing `u_k` and applying it (0 = none).
+    pub delay_samples: usize,
+}
+
+impl Setup {
+    /// Checks what the builders of the parts do not.
+    pub fn validate(&self) -> Result<(), SimError> {
+        positive("ts", self.ts)?;
+        if self.samples == 0 {
+            return Err(SimError::invalid(
+                "duration",
+                "must hold at least one sample",
+            ));
+        }
+        self.reference.validate()?;
+        self.disturbance.validate(self.ts)?;
+        if let Some(limit) = self.torque_limit {
+            positive("torque_limit", limit)?;
+        }
+        self.sensor.start(self.ts)?;
+        self.integrator.start(&self.plant, self.ts)?;
+        Ok(())
+    }
+}
+
+/// What the loop reports of one sample to an [`Observer`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Record {
+    /// Sample index `k`.
+    pub k: usize,
+    /// `t_k = k Ts` (s).
+    pub t: f64,
+    /// `r, r_dot, r_ddot` at `t_k`.
+    pub reference: (f64, f64, f64),
+    /// Index of the reference segment of `t_k`.
+    pub segment: u64,
+    /// Time since that segment started (s).
+    pub since_segment: f64,
+    /// True `[theta, theta_dot, phi, phi_dot]` at `t_k`.
+    pub x: [f64; 4],
+    /// What the sensor gave the controller.
+    pub y: Measured,
+    /// What the controller computed (from measured signals).
+    pub out: Output,
+    /// The torque applied over `[t_k, t_k+1)` after limit and delay (N·m).
+    pub u: f64,
+    /// `L(t_k)` (N·m).
+    pub disturbance: f64,
+}
+
+impl Record {
+    /// True tracking error `e = r - theta`.
+    #[inline]
+    pub fn e_true(&self) -> f64 {
+        self.reference.0 - self.x[0]
+    }
+
+    /// True sliding variable `r_dot - theta_dot + k e` for slope `k`.
+    #[inline]
+    pub fn zeta_true(&self, k: f64) -> f64 {
+        self.reference.1 - self.x[1] + k * self.e_true()
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// Samples logged.
+    pub samples: usize,
+    /// `Some(t)` if the run diverged, `t` the time of the state that failed the test.
+    pub diverged: Option<f64>,
+}
+
+/// Watches a run (argmin's `Observe` pattern): every method has a no-op default.
+pub trait Observer {
+    /// Before the first sample.
+    fn observe_init(&mut self, _setup: &Setup, _law: &Law) {}
+    /// After each sample's control computation; `state` is the controller state after this
+    /// sample's update (what acts at `k + 1`).
+    fn observe_sample(&mut self, _record: &Record, _state: &LawState) {}
+    /// After the last sample.
+    fn observe_final(&mut self, _outcome: &Outcome) {}
+}
+
+impl Observer for () {}
+
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe_init(&mut self, setup: &Setup, law: &Law) {
+        self.0.observe_init(setup, law);
+        self.1.observe_init(setup, law);
+    }
+    fn observe_sample(&mut self, record: &Record, state: &LawState) {
+        self.0.observe_sample(record, state);
+        self.1.observe_sample(record, state);
+    }
+    fn observe_final(&mut self, outcome: &Outcome) {
+        self.0.observe_final(outcome);
+        self.1.observe_final(outcome);
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn observe_init(&mut self, setup: &Setup, law: &Law) {
+        (**self).observe_init(setup, law);
+    }
+    fn observe_sample(&mut self, record: &Record, state: &LawState) {
+        (**self).observe_sample(record, state);
+    }
+    fn observe_final(&mut self, outcome: &Outcome) {
+        (**self).observe_final(outcome);
+    }
+}
+
+/// Runs one closed loop, in the order of SPEC §4 at each `t_k = k Ts`:
+///
+/// 1. measure the plant at `t_k`;
+/// 2. reference, errors, sliding variable, RBF outputs (inside the controller);
+/// 3. `u_k` from the current state, then the torque limit;
+/// 4. report the sample; the controller state has advanced by its own update;
+/// 5. hold the applied torque over `[t_k, t_k+1)` and advance the plant;
+///
+/// then the divergence test on the plant and controller states.
+pub fn simulate<O: Observer>(
+    setup: &Setup,
+    law: &Law,
+    observer: &mut O,
+) -> Result<Outcome, SimError> {
+    setup.validate()?;
+    let ts = setup.ts;
+    let plant = &setup.plant;
+    let mut stepper = setup.integrator.start(plant, ts)?;
+    let mut sensor = setup.sensor.start(ts)?;
+    let mut disturbance = setup.disturbance.signal(ts);
+    let mut state = law.initial_state();
+    let mut pending = vec![0.0; setup.delay_samples];
+    let mut x = [0.0; 4];
+    observer.observe_init(setup, law);
+    let mut outcome = Outcome {
+        samples: setup.samples,
+        diverged: None,
+    };
+    for k in 0..setup.samples {
+        let t = k as f64 * ts;
+        disturbance.begin_sample(k);
+        let outputs = plant.outputs(&x);
+        let y = sensor.measure(&outputs);
+        let (r, r_dot, r_ddot) = setup.reference.eval(t);
+        let out = law.update(
+            &mut state,
+            &Sample {
+                r,
+                r_dot,
+                r_ddot,
+                y,
+            },
+        );
+        let limited = match setup.torque_limit {
+            Some(limit) => out.u.clamp(-limit, limit),
+            None => out.u,
+        };
+        let u = if pending.is_empty() {
+            limited
+        } else {
+            let slot = k % pending.len();
+            core::mem::replace(&mut pending[slot], limited)
+        };
+        let segment = setup.reference.segment(t);
+        let record = Record {
+            k,
+            t,
+            reference: (r, r_dot, r_ddot),
+            segment,
+            since_segment: t - setup.reference.segment_start(segment),
+            x: outputs,
+            y,
+            out,
+            u,
+            disturbance: disturbance.at(t),
+        };
+        observer.observe_sample(&record, &state);
+        stepper.advance(plant, &mut x, t, u, &disturbance);
+        let plant_ok = x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT);
+        if !plant_ok || !state.is_bounded(DIVERGENCE_LIMIT) || !u.is_finite() {
+            outcome = Outcome {
+                samples: k + 1,
+                diverged: Some((k + 1) as f64 * ts),
+            };
+            break;
+        }
+    }
+    observer.observe_final(&outcome);
+    Ok(outcome)
+}
