@@ -109,8 +109,8 @@ pub trait Observer {
     /// After each sample's control computation; `state` is the controller state after this
     /// sample's update (what acts at `k + 1`).
     fn observe_sample(&mut self, _record: &Record, _state: &LawState) {}
-    /// After the last sample.
-    fn observe_final(&mut self, _outcome: &Outcome) {}
+    /// After the last sample, with the controller's final state.
+    fn observe_final(&mut self, _outcome: &Outcome, _state: &LawState) {}
 }
 
 impl Observer for () {}
@@ -124,9 +124,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.observe_sample(record, state);
         self.1.observe_sample(record, state);
     }
-    fn observe_final(&mut self, outcome: &Outcome) {
-        self.0.observe_final(outcome);
-        self.1.observe_final(outcome);
+    fn observe_final(&mut self, outcome: &Outcome, state: &LawState) {
+        self.0.observe_final(outcome, state);
+        self.1.observe_final(outcome, state);
     }
 }
 
@@ -137,8 +137,8 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn observe_sample(&mut self, record: &Record, state: &LawState) {
         (**self).observe_sample(record, state);
     }
-    fn observe_final(&mut self, outcome: &Outcome) {
-        (**self).observe_final(outcome);
+    fn observe_final(&mut self, outcome: &Outcome, state: &LawState) {
+        (**self).observe_final(outcome, state);
     }
 }
 
@@ -219,6 +219,6 @@ pub fn simulate<O: Observer>(
             break;
         }
     }
-    observer.observe_final(&outcome);
+    observer.observe_final(&outcome, &state);
     Ok(outcome)
 }

@@ -1,0 +1,63 @@
+use std::path::PathBuf;
+
+/// What can go wrong in the lab, each naming where.
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    /// A value in a scenario that cannot run, with its key path and what is allowed.
+    #[error("{origin}: {path}: {message}")]
+    Invalid {
+        /// The file (or built-in scenario) it came from.
+        origin: String,
+        /// Key path, e.g. `joints[1].controllers[0].rbf.eta_w`.
+        path: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// The TOML itself does not parse or does not fit the schema.
+    #[error("{origin}: {message}")]
+    Parse {
+        /// The file.
+        origin: String,
+        /// The parser's words (with line and column).
+        message: String,
+    },
+    /// Reading or writing a file.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Writing a CSV.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: csv::Error,
+    },
+    /// Refused to overwrite a directory that is not a supertwist output.
+    #[error("{}: {message}", path.display())]
+    Refused {
+        /// The directory.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+impl LabError {
+    /// Whether the error lies in what the user gave (exit status 2) rather than the machine.
+    pub fn is_usage(&self) -> bool {
+        matches!(
+            self,
+            LabError::Invalid { .. } | LabError::Parse { .. } | LabError::Refused { .. }
+        )
+    }
+
+    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> LabError {
+        let path = path.into();
+        move |source| LabError::Io { path, source }
+    }
+}

@@ -1,0 +1,330 @@
+//! The metrics of SPEC §5, computed from the true signals of one run.
+
+use serde::Serialize;
+
+/// What the metrics are computed from: one value per logged sample, all true (not measured)
+/// quantities except `u`, which is the torque as applied.
+#[derive(Clone, Copy, Debug)]
+pub struct Signals<'a> {
+    /// Sample time (s).
+    pub ts: f64,
+    /// `e_k = r_k - theta_k` (rad).
+    pub e: &'a [f64],
+    /// `zeta_k = r_dot_k - theta_dot_k + k e_k` (rad/s).
+    pub zeta: &'a [f64],
+    /// Applied torque (N·m).
+    pub u: &'a [f64],
+    /// True motor rate (rad/s).
+    pub theta_dot: &'a [f64],
+    /// `r_k - phi_k` (rad).
+    pub link_error: &'a [f64],
+    /// Time since the start of the sample's reference segment (s).
+    pub since_segment: &'a [f64],
+    /// Reference segment index of each sample.
+    pub segment: &'a [u64],
+}
+
+/// SPEC §5, in its order. Units: rad, s, N·m, J.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Metrics {
+    /// `Σ e² Ts` (rad²·s).
+    pub ise: f64,
+    /// `ise / duration` (rad²).
+    pub mse: f64,
+    /// `Σ |e| Ts` (rad·s).
+    pub iae: f64,
+    /// `Σ τ |e| Ts`, `τ` since the segment's start (rad·s²).
+    pub itae: f64,
+    /// `Σ u² Ts` (N²m²s).
+    pub control_effort: f64,
+    /// `Σ |u theta_dot| Ts` (J).
+    pub mechanical_work: f64,
+    /// `Σ (r - phi)² Ts` (rad²·s).
+    pub link_ise: f64,
+    /// `sqrt(control_effort / duration)` (N·m).
+    pub rms_u: f64,
+    /// `max |u|` (N·m).
+    pub max_abs_u: f64,
+    /// `Σ_{k≥1} |u_k - u_{k-1}| / duration` (N·m/s).
+    pub control_variation: f64,
+    /// `(P99 - P1)/2` of the high-pass torque in the steady-state windows (N·m).
+    pub chattering_amplitude: f64,
+    /// RMS of the high-pass torque in the windows (N·m).
+    pub chattering_rms: f64,
+    /// Sign reversals of `zeta` per second in the windows (1/s).
+    pub switching_rate: f64,
+    /// Mean `|e|` in the windows (degrees).
+    pub steady_state_error_deg: f64,
+    /// Max `|e|` in the windows (degrees).
+    pub max_steady_state_error_deg: f64,
+    /// Max `|zeta|` in the windows (rad/s).
+    pub sliding_sup: f64,
+}
+
+impl Metrics {
+    /// Every key, in order, with its value.
+    pub fn entries(&self) -> [(&'static str, f64); 16] {
+        [
+            ("ise", self.ise),
+            ("mse", self.mse),
+            ("iae", self.iae),
+            ("itae", self.itae),
+            ("control_effort", self.control_effort),
+            ("mechanical_work", self.mechanical_work),
+            ("link_ise", self.link_ise),
+            ("rms_u", self.rms_u),
+            ("max_abs_u", self.max_abs_u),
+            ("control_variation", self.control_variation),
+            ("chattering_amplitude", self.chattering_amplitude),
+            ("chattering_rms", self.chattering_rms),
+            ("switching_rate", self.switching_rate),
+            ("steady_state_error_deg", self.steady_state_error_deg),
+            (
+                "max_steady_state_error_deg",
+                self.max_steady_state_error_deg,
+            ),
+            ("sliding_sup", self.sliding_sup),
+        ]
+    }
+
+    /// The metric keys, in order.
+    pub const KEYS: [&'static str; 16] = [
+        "ise",
+        "mse",
+        "iae",
+        "itae",
+        "control_effort",
+        "mechanical_work",
+        "link_ise",
+        "rms_u",
+        "max_abs_u",
+        "control_variation",
+        "chattering_amplitude",
+        "chattering_rms",
+        "switching_rate",
+        "steady_state_error_deg",
+        "max_steady_state_error_deg",
+        "sliding_sup",
+    ];
+
+    /// All values finite.
+    pub fn is_finite(&self) -> bool {
+        self.entries().iter().all(|(_, v)| v.is_finite())
+    }
+}
+
+/// The steady-state windows: the second half of every reference segment, as sample ranges.
+/// A segment of `n` samples starting at `a` gives `a + floor(n/2) .. a + n`.
+pub fn steady_state_windows(segment: &[u64]) -> Vec<core::ops::Range<usize>> {
+    let mut windows = Vec::new();
+    let mut start = 0;
+    for k in 1..=segment.len() {
+        if k == segment.len() || segment[k] != segment[start] {
+            let n = k - start;
+            windows.push(start + n / 2..k);
+            start = k;
+        }
+    }
+    windows
+}
+
+/// Percentile `p` (0–100) by linear interpolation between order statistics (numpy's
+/// default). `sorted` must be sorted and non-empty.
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let pos = p / 100.0 * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// Half-width `m` of the chattering filter's centered moving average: `round(0.01 / Ts)`.
+pub fn smoothing_half_width(ts: f64) -> usize {
+    (0.01 / ts).round() as usize
+}
+
+/// Computes every metric. The signals must be non-empty and of one length.
+pub fn compute(s: &Signals) -> Metrics {
+    let n = s.e.len();
+    debug_assert!(n > 0);
+    let ts = s.ts;
+    let duration = n as f64 * ts;
+    let sum = |f: &dyn Fn(usize) -> f64| (0..n).map(f).sum::<f64>();
+    let ise = sum(&|k| s.e[k] * s.e[k]) * ts;
+    let iae = sum(&|k| s.e[k].abs()) * ts;
+    let itae = sum(&|k| s.since_segment[k] * s.e[k].abs()) * ts;
+    let control_effort = sum(&|k| s.u[k] * s.u[k]) * ts;
+    let mechanical_work = sum(&|k| (s.u[k] * s.theta_dot[k]).abs()) * ts;
+    let link_ise = sum(&|k| s.link_error[k] * s.link_error[k]) * ts;
+    let max_abs_u = s.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    let variation: f64 = s.u.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+
+    let windows = steady_state_windows(s.segment);
+    let m = smoothing_half_width(ts);
+    let mut high_pass = Vec::with_capacity(n / 2 + windows.len());
+    let (mut abs_e, mut max_e, mut max_zeta, mut reversals, mut window_samples) =
+        (0.0, 0.0f64, 0.0f64, 0usize, 0usize);
+    for w in &windows {
+        for k in w.clone() {
+            let (lo, hi) = (k.saturating_sub(m), (k + m).min(n - 1));
+            let mean = s.u[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
+            high_pass.push(s.u[k] - mean);
+            abs_e += s.e[k].abs();
+            max_e = max_e.max(s.e[k].abs());
+            max_zeta = max_zeta.max(s.zeta[k].abs());
+            if k > w.start && sign(s.zeta[k - 1]) * sign(s.zeta[k]) < 0.0 {
+                reversals += 1;
+            }
+        }
+        window_samples += w.len();
+    }
+    let chattering_rms =
+        (high_pass.iter().map(|x| x * x).sum::<f64>() / high_pass.len() as f64).sqrt();
+    high_pass.sort_by(f64::total_cmp);
+    let chattering_amplitude = (percentile(&high_pass, 99.0) - percentile(&high_pass, 1.0)) / 2.0;
+    let window_time = window_samples as f64 * ts;
+    Metrics {
+        ise,
+        mse: ise / duration,
+        iae,
+        itae,
+        control_effort,
+        mechanical_work,
+        link_ise,
+        rms_u: (control_effort / duration).sqrt(),
+        max_abs_u,
+        control_variation: variation / duration,
+        chattering_amplitude,
+        chattering_rms,
+        switching_rate: reversals as f64 / window_time,
+        steady_state_error_deg: (abs_e / window_samples as f64).to_degrees(),
+        max_steady_state_error_deg: max_e.to_degrees(),
+        sliding_sup: max_zeta,
+    }
+}
+
+fn sign(x: f64) -> f64 {
+    supertwist_core::sign(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    struct Owned {
+        ts: f64,
+        e: Vec<f64>,
+        zeta: Vec<f64>,
+        u: Vec<f64>,
+        theta_dot: Vec<f64>,
+        link_error: Vec<f64>,
+        since: Vec<f64>,
+        segment: Vec<u64>,
+    }
+
+    impl Owned {
+        /// `n` samples in segments of `per_segment`, everything zero.
+        fn zeros(n: usize, per_segment: usize, ts: f64) -> Self {
+            Owned {
+                ts,
+                e: vec![0.0; n],
+                zeta: vec![0.0; n],
+                u: vec![0.0; n],
+                theta_dot: vec![0.0; n],
+                link_error: vec![0.0; n],
+                since: (0..n).map(|k| (k % per_segment) as f64 * ts).collect(),
+                segment: (0..n).map(|k| (k / per_segment) as u64).collect(),
+            }
+        }
+        fn metrics(&self) -> Metrics {
+            compute(&Signals {
+                ts: self.ts,
+                e: &self.e,
+                zeta: &self.zeta,
+                u: &self.u,
+                theta_dot: &self.theta_dot,
+                link_error: &self.link_error,
+                since_segment: &self.since,
+                segment: &self.segment,
+            })
+        }
+    }
+
+    fn close(have: f64, want: f64, rel: f64) {
+        assert!(
+            (have - want).abs() <= rel * want.abs().max(1e-300),
+            "have {have} want {want}"
+        );
+    }
+
+    #[test]
+    fn constant_error_gives_known_integrals() {
+        let ts = 1e-3;
+        let mut s = Owned::zeros(4000, 1000, ts);
+        s.e.fill(0.02);
+        let m = s.metrics();
+        close(m.ise, 0.02 * 0.02 * 4.0, 1e-12);
+        close(m.mse, 0.0004, 1e-12);
+        close(m.iae, 0.02 * 4.0, 1e-12);
+        // Each 1 s segment: Σ τ |e| Ts = 0.02 * Ts² * Σ_{i<1000} i = 0.02 * 1e-6 * 499500.
+        close(m.itae, 4.0 * 0.02 * 1e-6 * 499_500.0, 1e-12);
+        close(m.steady_state_error_deg, 0.02f64.to_degrees(), 1e-12);
+        close(m.max_steady_state_error_deg, 0.02f64.to_degrees(), 1e-12);
+    }
+
+    #[test]
+    fn chattering_amplitude_of_a_sine_on_a_ramp() {
+        // 0.3 sin(2π 100 t) on a slow ramp: the 21-sample average removes the ramp exactly
+        // and passes almost none of a 10-sample-period sine; P99-P1 over two gives its amplitude
+        // times the filter's gain at 100 Hz.
+        let ts = 1e-3;
+        let n = 10_000;
+        let mut s = Owned::zeros(n, 5000, ts);
+        for k in 0..n {
+            let t = k as f64 * ts;
+            s.u[k] = 0.5 * t + 0.3 * (2.0 * PI * 100.0 * t + 0.1).sin();
+        }
+        let m = s.metrics();
+        // 21-point mean of a sine with period 10 samples: gain sin(21 π/10)/(21 sin(π/10)).
+        let g = (21.0 * PI / 10.0).sin() / (21.0 * (PI / 10.0).sin());
+        let amplitude = 0.3 * (1.0 - g);
+        // The sine is sampled at ten phases; P99/P1 of those land within 3 % of the peaks.
+        close(m.chattering_amplitude, amplitude, 0.03);
+        close(m.chattering_rms, amplitude / 2f64.sqrt(), 0.01);
+    }
+
+    #[test]
+    fn total_variation_effort_and_switching_of_a_square_torque() {
+        let ts = 1e-3;
+        let n = 2000;
+        let mut s = Owned::zeros(n, 1000, ts);
+        for k in 0..n {
+            s.u[k] = if k % 2 == 0 { 1.0 } else { -1.0 };
+            s.zeta[k] = s.u[k] * 0.01;
+            s.theta_dot[k] = 2.0;
+        }
+        let m = s.metrics();
+        close(m.control_variation, 2.0 * (n - 1) as f64 / 2.0, 1e-12);
+        close(m.control_effort, 2.0, 1e-12);
+        close(m.rms_u, 1.0, 1e-12);
+        close(m.max_abs_u, 1.0, 0.0);
+        close(m.mechanical_work, 4.0, 1e-12);
+        // Windows: 500..1000 and 1500..2000, 499 reversals each, 0.5 s each.
+        close(m.switching_rate, 998.0 / 1.0, 1e-12);
+        close(m.sliding_sup, 0.01, 1e-12);
+    }
+
+    #[test]
+    fn windows_are_second_halves_of_segments() {
+        let seg = [0, 0, 0, 0, 0, 1, 1, 1, 2];
+        assert_eq!(steady_state_windows(&seg), vec![2..5, 6..8, 8..9]);
+    }
+
+    #[test]
+    fn percentile_interpolates_like_numpy() {
+        let v = [1.0, 2.0, 3.0, 4.0, 10.0];
+        assert_eq!(percentile(&v, 50.0), 3.0);
+        close(percentile(&v, 99.0), 4.0 + 6.0 * 0.96, 1e-12);
+        close(percentile(&v, 1.0), 1.04, 1e-12);
+    }
+}

@@ -1,0 +1,288 @@
+//! Runs jobs, in parallel, and turns each log into metrics and diagnostics.
+
+use crate::build::Job;
+use crate::metrics::{self, Metrics, Signals};
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use supertwist_sim::{Law, LawState, Observer, Outcome, Record, Setup, simulate};
+
+/// One trajectory sample, in the CSV's column order (SPEC §7).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Row {
+    /// Time (s).
+    pub t: f64,
+    /// `r` (rad).
+    pub reference: f64,
+    /// True motor angle (rad).
+    pub theta: f64,
+    /// True motor rate (rad/s).
+    pub theta_dot: f64,
+    /// True link angle (rad).
+    pub phi: f64,
+    /// True link rate (rad/s).
+    pub phi_dot: f64,
+    /// Measured motor angle (rad).
+    pub theta_measured: f64,
+    /// Measured or estimated motor rate (rad/s).
+    pub theta_dot_measured: f64,
+    /// Measured link angle (rad).
+    pub phi_measured: f64,
+    /// The controller's `e` (rad).
+    pub e: f64,
+    /// The controller's `e_dot` (rad/s).
+    pub e_dot: f64,
+    /// The controller's `zeta` (rad/s).
+    pub zeta: f64,
+    /// Applied torque (N·m).
+    pub u: f64,
+    /// The controller's estimate of `f` (rad/s²).
+    pub f_hat: f64,
+    /// `L(t)` (N·m).
+    pub disturbance: f64,
+}
+
+/// The CSV header, in order.
+pub const CSV_COLUMNS: [&str; 15] = [
+    "t",
+    "reference",
+    "theta",
+    "theta_dot",
+    "phi",
+    "phi_dot",
+    "theta_measured",
+    "theta_dot_measured",
+    "phi_measured",
+    "e",
+    "e_dot",
+    "zeta",
+    "u",
+    "f_hat",
+    "disturbance",
+];
+
+/// What the RBF controllers did to their networks (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Widths clamped by the projection, each neuron at each sample counted.
+    pub width_projections: u64,
+    /// Time of the first clamp (s), if any.
+    pub first_projection_time: Option<f64>,
+    /// Smallest width at the end.
+    pub min_width: f64,
+    /// Largest `|c_ij|` at the end.
+    pub max_abs_center: f64,
+    /// Share of samples at which every activation was below 1e-6.
+    pub dead_fraction: f64,
+}
+
+/// The result of one job.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Joint number (1-based).
+    pub joint: usize,
+    /// Joint name.
+    pub joint_name: String,
+    /// Controller kind.
+    pub controller: &'static str,
+    /// Label.
+    pub label: String,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// The metrics; `None` if the run diverged.
+    pub metrics: Option<Metrics>,
+    /// For RBF controllers.
+    pub diagnostics: Option<Diagnostics>,
+    /// The trajectory, if it was kept.
+    pub trajectory: Option<Vec<Row>>,
+}
+
+/// Collects what the metrics and the CSV need.
+#[derive(Debug, Default)]
+pub struct Recorder {
+    ts: f64,
+    slope: f64,
+    e: Vec<f64>,
+    zeta: Vec<f64>,
+    u: Vec<f64>,
+    theta_dot: Vec<f64>,
+    link_error: Vec<f64>,
+    since: Vec<f64>,
+    segment: Vec<u64>,
+    rbf: bool,
+    projections: u64,
+    first_projection: Option<f64>,
+    silent: u64,
+    end_network: Option<(f64, f64)>,
+    rows: Option<Vec<Row>>,
+}
+
+impl Recorder {
+    /// A recorder that keeps the full trajectory too if `keep_rows`.
+    pub fn new(keep_rows: bool) -> Self {
+        Recorder {
+            rows: keep_rows.then(Vec::new),
+            ..Default::default()
+        }
+    }
+
+    /// Metrics and diagnostics of the finished run (metrics `None` if it diverged).
+    pub fn finish(
+        self,
+        outcome: &Outcome,
+    ) -> (Option<Metrics>, Option<Diagnostics>, Option<Vec<Row>>) {
+        let n = self.e.len();
+        let metrics = (outcome.diverged.is_none() && n > 0).then(|| {
+            metrics::compute(&Signals {
+                ts: self.ts,
+                e: &self.e,
+                zeta: &self.zeta,
+                u: &self.u,
+                theta_dot: &self.theta_dot,
+                link_error: &self.link_error,
+                since_segment: &self.since,
+                segment: &self.segment,
+            })
+        });
+        // A run that stayed bounded can still produce a non-finite metric only if the log was
+        // empty; report that as missing rather than NaN.
+        let metrics = metrics.filter(Metrics::is_finite);
+        let diagnostics = self.rbf.then(|| {
+            let (min_width, max_abs_center) = self.end_network.unwrap_or((f64::NAN, f64::NAN));
+            Diagnostics {
+                width_projections: self.projections,
+                first_projection_time: self.first_projection,
+                min_width,
+                max_abs_center,
+                dead_fraction: if n == 0 {
+                    0.0
+                } else {
+                    self.silent as f64 / n as f64
+                },
+            }
+        });
+        (metrics, diagnostics, self.rows)
+    }
+}
+
+impl Observer for Recorder {
+    fn observe_init(&mut self, setup: &Setup, law: &Law) {
+        self.ts = setup.ts;
+        self.slope = law.slope();
+        self.rbf = matches!(law, Law::Rbf(_));
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+            &mut self.since,
+        ] {
+            v.reserve_exact(setup.samples);
+        }
+        self.segment.reserve_exact(setup.samples);
+        if let Some(rows) = &mut self.rows {
+            rows.reserve_exact(setup.samples);
+        }
+    }
+
+    #[inline]
+    fn observe_sample(&mut self, r: &Record, _state: &LawState) {
+        self.e.push(r.e_true());
+        self.zeta.push(r.zeta_true(self.slope));
+        self.u.push(r.u);
+        self.theta_dot.push(r.x[1]);
+        self.link_error.push(r.reference.0 - r.x[2]);
+        self.since.push(r.since_segment);
+        self.segment.push(r.segment);
+        if self.rbf {
+            let p = r.out.width_projections as u64;
+            if p > 0 && self.first_projection.is_none() {
+                self.first_projection = Some(r.t);
+            }
+            self.projections += p;
+            self.silent += r.out.silent as u64;
+        }
+        if let Some(rows) = &mut self.rows {
+            rows.push(Row {
+                t: r.t,
+                reference: r.reference.0,
+                theta: r.x[0],
+                theta_dot: r.x[1],
+                phi: r.x[2],
+                phi_dot: r.x[3],
+                theta_measured: r.y.theta,
+                theta_dot_measured: r.y.theta_dot,
+                phi_measured: r.y.phi,
+                e: r.out.e,
+                e_dot: r.out.e_dot,
+                zeta: r.out.zeta,
+                u: r.u,
+                f_hat: r.out.f_hat,
+                disturbance: r.disturbance,
+            });
+        }
+    }
+
+    fn observe_final(&mut self, _outcome: &Outcome, state: &LawState) {
+        if let Some(net) = state.network() {
+            self.end_network = Some((net.min_width(), net.max_abs_center()));
+        }
+    }
+}
+
+/// Runs one job.
+pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
+    let mut rec = Recorder::new(keep_trajectory);
+    let outcome =
+        simulate(&job.setup, &job.law, &mut rec).expect("jobs are validated when they are built");
+    let (metrics, diagnostics, trajectory) = rec.finish(&outcome);
+    RunResult {
+        joint: job.joint,
+        joint_name: job.joint_name.clone(),
+        controller: job.controller,
+        label: job.label.clone(),
+        outcome,
+        metrics,
+        diagnostics,
+        trajectory,
+    }
+}
+
+/// Runs every job on up to `threads` threads (0: all cores); results keep the jobs' order
+/// and do not depend on the thread count.
+pub fn run_all(jobs: &[Job], keep_trajectories: bool, threads: usize) -> Vec<RunResult> {
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+    .min(jobs.len())
+    .max(1);
+    let next = AtomicUsize::new(0);
+    let mut results: Vec<Option<RunResult>> = vec![None; jobs.len()];
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= jobs.len() {
+                            break done;
+                        }
+                        done.push((i, run_job(&jobs[i], keep_trajectories)));
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            for (i, r) in w.join().expect("a simulation thread panicked") {
+                results[i] = Some(r);
+            }
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect()
+}

@@ -1,0 +1,242 @@
+//! The built-in scenarios end to end: every run finishes, every metric is finite, results are
+//! reproducible and independent of the thread count, and the outputs follow SPEC §7.
+
+use supertwist_lab::{BUILTINS, build, builtin, output, parse_scenario, run_all};
+
+#[test]
+fn builtin_scenarios_run_every_pair_without_divergence() {
+    for b in BUILTINS {
+        let spec = builtin(b.name).unwrap();
+        let jobs = build(&spec, b.name, 0, &[]).unwrap();
+        assert_eq!(jobs.len(), 6, "{}: two joints × three controllers", b.name);
+        let kinds: Vec<_> = jobs.iter().map(|j| (j.joint, j.controller)).collect();
+        for joint in [1, 2] {
+            for c in ["sta", "rbf-smc", "rbf-sta"] {
+                assert!(
+                    kinds.contains(&(joint, c)),
+                    "{}: missing {c} on joint {joint}",
+                    b.name
+                );
+            }
+        }
+        let results = run_all(&jobs, false, 0);
+        for r in &results {
+            assert!(
+                r.outcome.diverged.is_none(),
+                "{} joint {} {} diverged",
+                b.name,
+                r.joint,
+                r.label
+            );
+            assert_eq!(r.outcome.samples, 20_000);
+            let m = r.metrics.expect("metrics of a finished run");
+            for (key, v) in m.entries() {
+                assert!(
+                    v.is_finite() && v >= 0.0,
+                    "{} joint {} {}: {key} = {v}",
+                    b.name,
+                    r.joint,
+                    r.label
+                );
+            }
+            assert_eq!(r.diagnostics.is_some(), r.controller.starts_with("rbf"));
+        }
+    }
+}
+
+#[test]
+fn same_scenario_same_metrics_whatever_the_thread_count() {
+    let spec = builtin("paper").unwrap();
+    let jobs = build(&spec, "paper", 0, &[]).unwrap();
+    let one = run_all(&jobs, false, 1);
+    let two = run_all(&jobs, false, 2);
+    let again = run_all(&jobs, false, 0);
+    for ((a, b), c) in one.iter().zip(&two).zip(&again) {
+        assert_eq!(a.metrics, b.metrics);
+        assert_eq!(a.metrics, c.metrics);
+        assert_eq!(a.diagnostics, b.diagnostics);
+    }
+}
+
+#[test]
+fn model_based_sta_tracks_the_nominal_plant_closely() {
+    // With the exact model and ideal sensors, STA's steady state is limited only by sampling:
+    // the sliding variable stays within a small band and the error well below a degree.
+    let spec = builtin("nominal").unwrap();
+    let jobs = build(&spec, "nominal", 0, &[]).unwrap();
+    for r in run_all(&jobs, false, 0)
+        .iter()
+        .filter(|r| r.controller == "sta")
+    {
+        let m = r.metrics.unwrap();
+        assert!(
+            m.sliding_sup < 0.01,
+            "joint {}: sup |zeta| {}",
+            r.joint,
+            m.sliding_sup
+        );
+        assert!(
+            m.steady_state_error_deg < 0.01,
+            "joint {}: {}",
+            r.joint,
+            m.steady_state_error_deg
+        );
+    }
+}
+
+#[test]
+fn outputs_follow_the_interface() {
+    let dir = std::env::temp_dir().join(format!("supertwist-test-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut spec = builtin("nominal").unwrap();
+    spec.duration = 0.5;
+    let jobs = build(&spec, "nominal", 0, &[]).unwrap();
+    let results = run_all(&jobs, true, 0);
+    output::write_outputs(&dir, &spec, &results, false).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(json["scenario"], "nominal");
+    let runs = json["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 6);
+    for run in runs {
+        for key in supertwist_lab::Metrics::KEYS {
+            assert!(run[key].is_number(), "{key} missing in {run}");
+        }
+        assert_eq!(run["diverged"], false);
+        let controller = run["controller"].as_str().unwrap();
+        assert_eq!(
+            run.get("diagnostics").is_some(),
+            controller.starts_with("rbf")
+        );
+        let csv = std::fs::read_to_string(dir.join(run["csv"].as_str().unwrap())).unwrap();
+        let mut lines = csv.lines();
+        assert_eq!(
+            lines.next().unwrap(),
+            "t,reference,theta,theta_dot,phi,phi_dot,theta_measured,theta_dot_measured,phi_measured,e,e_dot,zeta,u,f_hat,disturbance"
+        );
+        assert_eq!(lines.count(), 500);
+    }
+    // The scenario written beside the results reads back as the same scenario.
+    let back = parse_scenario(
+        &std::fs::read_to_string(dir.join("scenario.toml")).unwrap(),
+        "x",
+    )
+    .unwrap();
+    assert_eq!(back, spec);
+    // An output directory is replaced; a foreign non-empty one is refused.
+    output::write_outputs(&dir, &spec, &results, false).unwrap();
+    let foreign = dir.with_extension("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    assert!(output::write_outputs(&foreign, &spec, &results, false).is_err());
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&foreign).unwrap();
+}
+
+#[test]
+fn bad_values_name_their_key_path() {
+    let base = BUILTINS[0].toml;
+    let cases = [
+        (
+            "motor_inertia = 0.0637",
+            "motor_inertia = 0.0",
+            "joints[0].plant.motor_inertia",
+        ),
+        (
+            "link_inertia = 0.0107",
+            "link_inertia = -1.0",
+            "joints[1].plant.link_inertia",
+        ),
+        ("ts = 0.001", "ts = 0.0", "ts"),
+        (
+            "lambda2 = 300.0",
+            "lambda2 = nan",
+            "joints[0].controllers[0].lambda2",
+        ),
+        (
+            "eta_w = 0.01",
+            "eta_w = 0.0",
+            "joints[0].controllers[1].rbf.eta_w",
+        ),
+        (
+            "width = 5.0",
+            "width = 0.0",
+            "joints[0].controllers[1].rbf.width:",
+        ),
+        (
+            "neurons = 9",
+            "neurons = 0",
+            "joints[0].controllers[1].rbf.neurons",
+        ),
+        (
+            "counts_per_rev = 4096",
+            "counts_per_rev = 0",
+            "joints[0].sensor.counts_per_rev",
+        ),
+        (
+            "cutoff_hz = 50.0",
+            "cutoff_hz = 600.0",
+            "joints[0].sensor.velocity.cutoff_hz",
+        ),
+        ("substeps = 10", "substeps = 0", "integrator.substeps"),
+        (
+            "stiffness = 0.2",
+            "stiffness = -1.5",
+            "joints[0].variation.stiffness",
+        ),
+    ];
+    for (from, to, path) in cases {
+        assert!(base.contains(from), "{from}");
+        let text = base.replacen(from, to, 1);
+        let err = parse_scenario(&text, "paper.toml")
+            .and_then(|s| build(&s, "paper.toml", 0, &[]).map(drop))
+            .expect_err(to);
+        let msg = err.to_string();
+        assert!(err.is_usage(), "{msg}");
+        assert!(msg.starts_with("paper.toml: "), "{msg}");
+        assert!(msg.contains(path), "{to}: '{msg}' should name {path}");
+        assert!(!msg.contains('\n'), "one line: {msg}");
+    }
+}
+
+#[test]
+fn a_diverging_run_is_reported_with_its_time_and_null_metrics() {
+    // SPEC §6: -20 % on all five parameters makes model-based STA on joint 2 diverge (its
+    // nominal cancellation removes more damping and stiffness than the plant has).
+    let mut spec = builtin("paper").unwrap();
+    for j in &mut spec.joints {
+        j.variation = supertwist_lab::scenario::VariationSpec {
+            motor_inertia: Some(-0.2),
+            motor_damping: Some(-0.2),
+            link_inertia: Some(-0.2),
+            link_damping: Some(-0.2),
+            stiffness: Some(-0.2),
+            ..Default::default()
+        };
+    }
+    let jobs = build(&spec, "paper", 0, &[]).unwrap();
+    let results = run_all(&jobs, false, 0);
+    let sta2 = results
+        .iter()
+        .find(|r| r.joint == 2 && r.controller == "sta")
+        .unwrap();
+    let t = sta2.outcome.diverged.expect("joint 2 STA diverges");
+    assert!(t > 0.0 && t < 20.0, "diverged at {t}");
+    assert!(sta2.metrics.is_none());
+    let json = output::metrics_json(&spec, &results, &output::csv_names(&results));
+    let run = json["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["joint"] == 2 && r["controller"] == "sta")
+        .unwrap();
+    assert_eq!(run["diverged"], true);
+    assert_eq!(run["diverged_time"].as_f64(), Some(t));
+    assert!(run["ise"].is_null() && run["chattering_amplitude"].is_null());
+    let text = serde_json::to_string(&json).unwrap();
+    assert!(!text.contains("NaN") && !text.contains("nan"));
+}
