@@ -1,9 +1,12 @@
 //! `supertwist`: argument parsing, and nothing else.
 
-use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use supertwist_lab::{LabError, build, builtin, output, run_all, table};
+use supertwist_lab::{
+    BUILTINS, Job, LabError, Scenario, apply_overrides, build, output, parse_scenario, run_all,
+    table,
+};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -18,26 +21,54 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Runs the paper's experiment (a built-in scenario) and writes metrics.json and CSVs.
+    /// Runs the paper's experiment: `run` on a built-in scenario (default `paper`).
     Paper {
-        /// Which built-in scenario: `paper` (SPEC §6, the default) or `nominal`.
+        /// Which built-in scenario (`supertwist scenarios` lists them).
         #[arg(long, default_value = "paper")]
         scenario: String,
-        /// Output directory (default: out/<scenario>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace the output directory even if it is not a supertwist output.
-        #[arg(long)]
-        force: bool,
-        /// Worker threads (0: every core).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
+        #[command(flatten)]
+        run: RunArgs,
     },
+    /// Runs a scenario file and writes metrics.json, CSVs and the scenario into --out.
+    Run {
+        /// The scenario (TOML).
+        file: PathBuf,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Validates a scenario file without running it.
+    Check {
+        /// The scenario (TOML).
+        file: PathBuf,
+        /// Overrides one value by its key path, e.g. `joints[0].controllers[1].lambda2=90`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Lists the built-in scenarios.
+    Scenarios,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// Output directory (default: out/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overrides one value by its key path, e.g. `joints[0].controllers[1].lambda2=90`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Replace the output directory even if it is not a supertwist output.
+    #[arg(long)]
+    force: bool,
+    /// Worker threads (0: every core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Write metrics.json (and the scenario) only: no trajectory CSVs.
+    #[arg(long)]
+    metrics_only: bool,
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match run(cli) {
+    match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("supertwist: {e}");
@@ -49,16 +80,18 @@ fn main() -> ExitCode {
     }
 }
 
+fn read(file: &Path) -> Result<String, LabError> {
+    std::fs::read_to_string(file).map_err(|e| LabError::Parse {
+        origin: file.display().to_string(),
+        message: format!("cannot read the scenario: {e}"),
+    })
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Paper {
-            scenario,
-            out,
-            force,
-            jobs,
-        } => {
-            let Some(spec) = builtin(&scenario) else {
-                let names: Vec<_> = supertwist_lab::BUILTINS.iter().map(|b| b.name).collect();
+        Command::Paper { scenario, run } => {
+            let Some(b) = BUILTINS.iter().find(|b| b.name == scenario) else {
+                let names: Vec<_> = BUILTINS.iter().map(|b| b.name).collect();
                 return Err(LabError::Invalid {
                     origin: "--scenario".into(),
                     path: scenario,
@@ -66,15 +99,59 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 .into());
             };
-            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&spec.name));
-            output::check_destination(&out, force)?;
-            let origin = format!("scenarios/{}.toml", spec.name);
-            let jobs_list = build(&spec, &origin, 0, &[])?;
-            let results = run_all(&jobs_list, true, jobs);
-            output::write_outputs(&out, &spec, &results, force)?;
-            print!("{}", table::metrics_table(&results));
-            println!("wrote {}", out.join(output::MARKER).display());
+            execute(b.toml, &format!("scenarios/{}.toml", b.name), run)
+        }
+        Command::Run { file, run } => execute(&read(&file)?, &file.display().to_string(), run),
+        Command::Check { file, sets } => {
+            let origin = file.display().to_string();
+            let (spec, jobs) = load(&read(&file)?, &origin, &sets)?;
+            let samples = jobs.first().map_or(0, |j| j.setup.samples);
+            println!(
+                "{origin}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples",
+                spec.name,
+                spec.joints.len(),
+                jobs.len()
+            );
+            Ok(())
+        }
+        Command::Scenarios => {
+            for b in BUILTINS {
+                let spec = parse_scenario(b.toml, b.name)?;
+                println!("{:<28} {}", b.name, spec.description);
+            }
             Ok(())
         }
     }
+}
+
+/// How errors name the scenario: after `--set` the line numbers are those of the rewritten
+/// file, so say so.
+fn origin_of(file: &str, sets: &[String]) -> String {
+    if sets.is_empty() {
+        file.to_string()
+    } else {
+        format!("{file} (with --set)")
+    }
+}
+
+/// Parses, overrides and validates a scenario into its runs.
+fn load(text: &str, file: &str, sets: &[String]) -> Result<(Scenario, Vec<Job>), LabError> {
+    let origin = origin_of(file, sets);
+    let text = apply_overrides(text, &origin, sets)?;
+    let spec = parse_scenario(&text, &origin)?;
+    let jobs = build(&spec, file, 0, &[])?;
+    Ok((spec, jobs))
+}
+
+fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
+    let (spec, jobs) = load(text, file, &args.sets)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(&spec.name));
+    output::check_destination(&out, args.force)?;
+    let results = run_all(&jobs, !args.metrics_only, args.jobs);
+    output::write_outputs(&out, &spec, &results, args.force)?;
+    print!("{}", table::metrics_table(&results));
+    println!("wrote {}", out.join(output::MARKER).display());
+    Ok(())
 }

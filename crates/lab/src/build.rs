@@ -5,16 +5,20 @@ use crate::error::LabError;
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use rand::RngExt;
+use std::path::Path;
 use supertwist_core::{
     AdaptiveLaws, ConfigError, ModelController, Network, NominalModel, RbfController, Switching,
 };
 use supertwist_sim::{
     Disturbance, FlexibleJointParams, Integrator, Law, Plant, PlantVariant, Reference,
-    SecondOrderParams, Sensor, Setup, SimError, Tone, Variation, VelocityModel,
+    SecondOrderParams, Sensor, Setup, Signal, SimError, Tone, Variation, VelocityModel,
 };
 
 /// The most samples one run may have.
 pub const MAX_SAMPLES: usize = 100_000_000;
+
+/// The most neurons one network may have.
+pub const MAX_NEURONS: usize = 4096;
 
 /// One closed-loop run: a controller on a joint.
 #[derive(Clone, Debug)]
@@ -23,7 +27,7 @@ pub struct Job {
     pub joint: usize,
     /// The joint's display name.
     pub joint_name: String,
-    /// `sta`, `smc`, `rbf-sta` or `rbf-smc`.
+    /// `sta`, `smc`, `rbf-sta`, `rbf-smc` or `open-loop`.
     pub controller: &'static str,
     /// Display label.
     pub label: String,
@@ -33,8 +37,7 @@ pub struct Job {
     pub law: Law,
 }
 
-/// What a study may change in a joint before it is built (SPEC §6 Monte Carlo): the drawn
-/// variation and initial weights; `None` keeps the scenario's.
+/// What a study draws per joint (SPEC §6 Monte Carlo); `None` keeps the scenario's value.
 #[derive(Clone, Debug, Default)]
 pub struct Draw {
     /// Replaces the joint's variation.
@@ -69,9 +72,8 @@ impl Ctx<'_> {
         let key = match e.parameter() {
             "Ts" => return self.invalid("ts", e.to_string()),
             p @ ("eta_w" | "eta_b" | "eta_c" | "width_min" | "sigma" | "center_bound"
-            | "widths" | "weights" | "centers" | "neurons" | "center span") => {
-                format!("rbf.{}", p.replace(' ', "_"))
-            }
+            | "widths" | "weights" | "centers" | "neurons") => format!("rbf.{p}"),
+            "center span" => "rbf.center_span".into(),
             "widths - width_min" => {
                 return self.invalid(
                     format!("{prefix}rbf.widths"),
@@ -82,49 +84,84 @@ impl Ctx<'_> {
         };
         self.invalid(format!("{prefix}{key}"), e.to_string())
     }
-}
 
-fn check(ctx: &Ctx, path: &str, x: f64, ok: bool, allowed: &str) -> Result<f64, LabError> {
-    if x.is_finite() && ok {
-        Ok(x)
-    } else {
-        Err(ctx.invalid(path, format!("must be {allowed}, got {x}")))
+    /// A number that must satisfy `ok`.
+    fn number(&self, path: &str, x: f64, ok: bool, allowed: &str) -> Result<f64, LabError> {
+        if x.is_finite() && ok {
+            Ok(x)
+        } else {
+            Err(self.invalid(path, format!("must be {allowed}, got {x}")))
+        }
+    }
+
+    /// A key the kind needs.
+    fn required<T>(&self, table: &str, key: &str, v: Option<T>, kind: &str) -> Result<T, LabError> {
+        v.ok_or_else(|| {
+            self.invalid(
+                format!("{table}.{key}"),
+                format!("is required for kind = '{kind}'"),
+            )
+        })
+    }
+
+    /// Refuses keys the kind does not use.
+    fn unused(
+        &self,
+        table: &str,
+        present: &[(&str, bool)],
+        kind: &str,
+        keys: &str,
+    ) -> Result<(), LabError> {
+        match present.iter().find(|(_, p)| *p) {
+            Some((key, _)) => Err(self.invalid(
+                format!("{table}.{key}"),
+                format!("is not a key of kind = '{kind}' (its keys: {keys})"),
+            )),
+            None => Ok(()),
+        }
     }
 }
 
 fn reference(ctx: &Ctx, path: &str, r: &ReferenceSpec) -> Result<Reference, LabError> {
-    let amp = |a: f64| {
-        check(
-            ctx,
+    let amplitude = ctx
+        .number(
             &format!("{path}.amplitude_deg"),
-            a,
+            r.amplitude_deg,
             true,
-            "a finite number",
+            "a finite number (degrees)",
+        )?
+        .to_radians();
+    let freq = |kind| -> Result<f64, LabError> {
+        let f = ctx.required(path, "frequency_hz", r.frequency_hz, kind)?;
+        ctx.number(
+            &format!("{path}.frequency_hz"),
+            f,
+            f > 0.0,
+            "a finite number > 0 (Hz)",
         )
     };
-    let freq = |f: f64| check(ctx, &format!("{path}.frequency_hz"), f, f > 0.0, "> 0");
-    Ok(match *r {
-        ReferenceSpec::Square {
-            amplitude_deg,
-            frequency_hz,
-        } => Reference::Square {
-            amplitude: amp(amplitude_deg)?.to_radians(),
-            frequency: freq(frequency_hz)?,
+    Ok(match r.kind {
+        ReferenceKind::Square => Reference::Square {
+            amplitude,
+            frequency: freq("square")?,
         },
-        ReferenceSpec::Step { amplitude_deg } => Reference::Step {
-            amplitude: amp(amplitude_deg)?.to_radians(),
+        ReferenceKind::Sine => Reference::Sine {
+            amplitude,
+            frequency: freq("sine")?,
         },
-        ReferenceSpec::Sine {
-            amplitude_deg,
-            frequency_hz,
-        } => Reference::Sine {
-            amplitude: amp(amplitude_deg)?.to_radians(),
-            frequency: freq(frequency_hz)?,
-        },
+        ReferenceKind::Step => {
+            ctx.unused(
+                path,
+                &[("frequency_hz", r.frequency_hz.is_some())],
+                "step",
+                "kind, amplitude_deg",
+            )?;
+            Reference::Step { amplitude }
+        }
     })
 }
 
-/// The nominal plant (what controllers know), the true plant, and the controllers' model.
+/// The true plant and the controllers' nominal model.
 fn plant(
     ctx: &Ctx,
     p: &str,
@@ -133,42 +170,65 @@ fn plant(
     draw: &Draw,
 ) -> Result<(Plant, NominalModel), LabError> {
     let v = &spec.variation;
+    let ps = &spec.plant;
+    let pp = format!("{p}.plant");
+    let vp = format!("{p}.variation");
     let rel = |name: &str, x: Option<f64>| -> Result<f64, LabError> {
         let x = x.unwrap_or(0.0);
-        check(
-            ctx,
-            &format!("{p}.variation.{name}"),
+        ctx.number(
+            &format!("{vp}.{name}"),
             x,
             x > -1.0,
-            "a finite number > -1",
+            "a finite number > -1 (relative)",
         )
     };
-    match spec.plant {
-        PlantSpec::FlexibleJoint {
-            variant,
-            motor_inertia,
-            motor_damping,
-            link_inertia,
-            link_damping,
-            stiffness,
-            motor_coulomb,
-        } => {
-            for (name, x) in [("mass", v.mass), ("damping", v.damping)] {
-                if x.is_some() {
-                    return Err(ctx.invalid(
-                        format!("{p}.variation.{name}"),
-                        "not a parameter of a flexible-joint plant (allowed: motor_inertia, \
-                         motor_damping, link_inertia, link_damping, stiffness)",
-                    ));
-                }
-            }
+    let positive =
+        |name: &str, x: f64| ctx.number(&format!("{pp}.{name}"), x, x > 0.0, "a finite number > 0");
+    let non_negative = |name: &str, x: f64| {
+        ctx.number(&format!("{pp}.{name}"), x, x >= 0.0, "a finite number >= 0")
+    };
+    match ps.kind {
+        PlantKind::FlexibleJoint => {
+            const KEYS: &str = "kind, variant, motor_inertia, motor_damping, link_inertia, link_damping, stiffness, motor_coulomb";
+            ctx.unused(
+                &pp,
+                &[
+                    ("mass", ps.mass.is_some()),
+                    ("damping", ps.damping.is_some()),
+                ],
+                "flexible-joint",
+                KEYS,
+            )?;
+            ctx.unused(
+                &vp,
+                &[("mass", v.mass.is_some()), ("damping", v.damping.is_some())],
+                "flexible-joint",
+                "motor_inertia, motor_damping, link_inertia, link_damping, stiffness",
+            )?;
+            let k = "flexible-joint";
             let nominal = FlexibleJointParams {
-                motor_inertia,
-                motor_damping,
-                link_inertia,
-                link_damping,
-                stiffness,
+                motor_inertia: positive(
+                    "motor_inertia",
+                    ctx.required(&pp, "motor_inertia", ps.motor_inertia, k)?,
+                )?,
+                motor_damping: non_negative(
+                    "motor_damping",
+                    ctx.required(&pp, "motor_damping", ps.motor_damping, k)?,
+                )?,
+                link_inertia: positive(
+                    "link_inertia",
+                    ctx.required(&pp, "link_inertia", ps.link_inertia, k)?,
+                )?,
+                link_damping: non_negative(
+                    "link_damping",
+                    ctx.required(&pp, "link_damping", ps.link_damping, k)?,
+                )?,
+                stiffness: positive(
+                    "stiffness",
+                    ctx.required(&pp, "stiffness", ps.stiffness, k)?,
+                )?,
             };
+            let coulomb = non_negative("motor_coulomb", ps.motor_coulomb.unwrap_or(0.0))?;
             let variation = match draw.variation {
                 Some(v) => v,
                 None => Variation {
@@ -179,7 +239,7 @@ fn plant(
                     stiffness: rel("stiffness", v.stiffness)?,
                 },
             };
-            let variant = match variant {
+            let variant = match ps.variant.unwrap_or_default() {
                 VariantSpec::Corrected => PlantVariant::Corrected,
                 VariantSpec::PaperEq51 => PlantVariant::PaperEq51,
                 VariantSpec::PaperEq53 => PlantVariant::PaperEq53,
@@ -188,7 +248,7 @@ fn plant(
                     2 => PlantVariant::PaperEq53,
                     _ => {
                         return Err(ctx.invalid(
-                            format!("{p}.plant.variant"),
+                            format!("{pp}.variant"),
                             "'paper' exists for joints 1 and 2 only (the paper prints one form \
                              each); use 'paper-eq5.1' or 'paper-eq5.3' for other joints",
                         ));
@@ -197,33 +257,50 @@ fn plant(
             };
             let model = nominal
                 .nominal_model()
-                .map_err(|e| ctx.sim(&format!("{p}.plant."), e))?;
-            let truth = Plant::flexible_joint(nominal, variant, motor_coulomb)
-                .and_then(|_| {
-                    Plant::flexible_joint(nominal.varied(&variation), variant, motor_coulomb)
-                })
-                .map_err(|e| ctx.sim(&format!("{p}.plant."), e))?;
+                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
+            let truth = Plant::flexible_joint(nominal.varied(&variation), variant, coulomb)
+                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
             Ok((truth, model))
         }
-        PlantSpec::SecondOrder {
-            mass,
-            damping,
-            stiffness,
-        } => {
-            for (name, x) in [
-                ("motor_inertia", v.motor_inertia),
-                ("motor_damping", v.motor_damping),
-                ("link_inertia", v.link_inertia),
-                ("link_damping", v.link_damping),
-            ] {
-                if x.is_some() {
-                    return Err(ctx.invalid(
-                        format!("{p}.variation.{name}"),
-                        "not a parameter of a second-order plant (allowed: mass, damping, \
-                         stiffness)",
-                    ));
-                }
-            }
+        PlantKind::SecondOrder => {
+            const KEYS: &str = "kind, mass, damping, stiffness";
+            ctx.unused(
+                &pp,
+                &[
+                    ("variant", ps.variant.is_some()),
+                    ("motor_inertia", ps.motor_inertia.is_some()),
+                    ("motor_damping", ps.motor_damping.is_some()),
+                    ("link_inertia", ps.link_inertia.is_some()),
+                    ("link_damping", ps.link_damping.is_some()),
+                    ("motor_coulomb", ps.motor_coulomb.is_some()),
+                ],
+                "second-order",
+                KEYS,
+            )?;
+            ctx.unused(
+                &vp,
+                &[
+                    ("motor_inertia", v.motor_inertia.is_some()),
+                    ("motor_damping", v.motor_damping.is_some()),
+                    ("link_inertia", v.link_inertia.is_some()),
+                    ("link_damping", v.link_damping.is_some()),
+                ],
+                "second-order",
+                "mass, damping, stiffness",
+            )?;
+            let mass = positive("mass", ctx.required(&pp, "mass", ps.mass, "second-order")?)?;
+            let damping = ctx.number(
+                &format!("{pp}.damping"),
+                ps.damping.unwrap_or(0.0),
+                true,
+                "a finite number",
+            )?;
+            let stiffness = ctx.number(
+                &format!("{pp}.stiffness"),
+                ps.stiffness.unwrap_or(0.0),
+                true,
+                "a finite number",
+            )?;
             let nominal = SecondOrderParams {
                 mass,
                 damping,
@@ -231,14 +308,13 @@ fn plant(
             };
             let model = nominal
                 .nominal_model()
-                .map_err(|e| ctx.sim(&format!("{p}.plant."), e))?;
+                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
             let truth = SecondOrderParams {
                 mass: mass * (1.0 + rel("mass", v.mass)?),
                 damping: damping * (1.0 + rel("damping", v.damping)?),
                 stiffness: stiffness * (1.0 + rel("stiffness", v.stiffness)?),
             };
-            let truth =
-                Plant::second_order(truth).map_err(|e| ctx.sim(&format!("{p}.plant."), e))?;
+            let truth = Plant::second_order(truth).map_err(|e| ctx.sim(&format!("{pp}."), e))?;
             Ok((truth, model))
         }
     }
@@ -248,67 +324,173 @@ fn disturbance(
     ctx: &Ctx,
     p: &str,
     d: &DisturbanceSpec,
+    ts: f64,
     seed: u64,
 ) -> Result<Disturbance, LabError> {
-    Ok(match d {
-        DisturbanceSpec::None => Disturbance::None,
-        DisturbanceSpec::Multisine {
-            amplitudes,
-            frequencies_hz,
-            phases,
-        } => {
-            let n = amplitudes.len();
-            if frequencies_hz.len() != n {
-                return Err(ctx.invalid(
-                    format!("{p}.disturbance.frequencies_hz"),
-                    format!(
-                        "needs one entry per amplitude ({n}), got {}",
-                        frequencies_hz.len()
-                    ),
-                ));
-            }
-            if !phases.is_empty() && phases.len() != n {
-                return Err(ctx.invalid(
-                    format!("{p}.disturbance.phases"),
-                    format!(
-                        "needs one entry per amplitude ({n}) or none, got {}",
-                        phases.len()
-                    ),
-                ));
-            }
-            Disturbance::Multisine(
-                (0..n)
-                    .map(|i| Tone {
-                        amplitude: amplitudes[i],
-                        frequency: frequencies_hz[i],
-                        phase: phases.get(i).copied().unwrap_or(0.0),
-                    })
-                    .collect(),
-            )
+    let dp = format!("{p}.disturbance");
+    let multi = [
+        ("amplitudes", d.amplitudes.is_some()),
+        ("frequencies_hz", d.frequencies_hz.is_some()),
+        ("phases", d.phases.is_some()),
+    ];
+    let random = [
+        ("std", d.std.is_some()),
+        ("cutoff_hz", d.cutoff_hz.is_some()),
+    ];
+    Ok(match d.kind {
+        DisturbanceKind::None => {
+            ctx.unused(
+                &dp,
+                &[multi.as_slice(), random.as_slice()].concat(),
+                "none",
+                "kind",
+            )?;
+            Disturbance::None
         }
-        DisturbanceSpec::Random { std, cutoff_hz } => Disturbance::Random {
-            std: *std,
-            cutoff_hz: *cutoff_hz,
-            seed,
-        },
+        DisturbanceKind::Multisine => {
+            ctx.unused(
+                &dp,
+                &random,
+                "multisine",
+                "kind, amplitudes, frequencies_hz, phases",
+            )?;
+            let a = ctx.required(&dp, "amplitudes", d.amplitudes.as_ref(), "multisine")?;
+            let f = ctx.required(
+                &dp,
+                "frequencies_hz",
+                d.frequencies_hz.as_ref(),
+                "multisine",
+            )?;
+            let n = a.len();
+            if f.len() != n {
+                return Err(ctx.invalid(
+                    format!("{dp}.frequencies_hz"),
+                    format!("needs one entry per amplitude ({n}), got {}", f.len()),
+                ));
+            }
+            let phases = d.phases.clone().unwrap_or_else(|| vec![0.0; n]);
+            if phases.len() != n {
+                return Err(ctx.invalid(
+                    format!("{dp}.phases"),
+                    format!("needs one entry per amplitude ({n}), got {}", phases.len()),
+                ));
+            }
+            let mut tones = Vec::with_capacity(n);
+            for i in 0..n {
+                tones.push(Tone {
+                    amplitude: ctx.number(
+                        &format!("{dp}.amplitudes[{i}]"),
+                        a[i],
+                        true,
+                        "a finite number (N m)",
+                    )?,
+                    frequency: ctx.number(
+                        &format!("{dp}.frequencies_hz[{i}]"),
+                        f[i],
+                        f[i] >= 0.0,
+                        "a finite number >= 0 (Hz)",
+                    )?,
+                    phase: ctx.number(
+                        &format!("{dp}.phases[{i}]"),
+                        phases[i],
+                        true,
+                        "a finite number (rad)",
+                    )?,
+                });
+            }
+            Disturbance::Multisine(tones)
+        }
+        DisturbanceKind::Random => {
+            ctx.unused(&dp, &multi, "random", "kind, std, cutoff_hz")?;
+            let std = ctx.required(&dp, "std", d.std, "random")?;
+            let fc = ctx.required(&dp, "cutoff_hz", d.cutoff_hz, "random")?;
+            let nyquist = 0.5 / ts;
+            Disturbance::Random {
+                std: ctx.number(
+                    &format!("{dp}.std"),
+                    std,
+                    std >= 0.0,
+                    "a finite number >= 0 (N m)",
+                )?,
+                cutoff_hz: ctx.number(
+                    &format!("{dp}.cutoff_hz"),
+                    fc,
+                    fc > 0.0 && fc < nyquist,
+                    &format!("a number above 0 and below the Nyquist frequency {nyquist} Hz"),
+                )?,
+                seed,
+            }
+        }
     })
 }
 
-fn sensor(s: &SensorSpec) -> Sensor {
-    match *s {
-        SensorSpec::Ideal => Sensor::Ideal,
-        SensorSpec::Encoder {
-            counts_per_rev,
-            velocity,
-        } => Sensor::Encoder {
-            counts_per_rev,
-            velocity: match velocity {
-                VelocitySpec::FilteredDifference { cutoff_hz } => {
-                    VelocityModel::FilteredDifference { cutoff_hz }
+fn sensor(ctx: &Ctx, p: &str, s: &SensorSpec, ts: f64) -> Result<Sensor, LabError> {
+    let sp = format!("{p}.sensor");
+    match s.kind {
+        SensorKind::Ideal => {
+            ctx.unused(
+                &sp,
+                &[
+                    ("counts_per_rev", s.counts_per_rev.is_some()),
+                    ("velocity", s.velocity.is_some()),
+                ],
+                "ideal",
+                "kind",
+            )?;
+            Ok(Sensor::Ideal)
+        }
+        SensorKind::Encoder => {
+            let counts = ctx.required(&sp, "counts_per_rev", s.counts_per_rev, "encoder")?;
+            if counts == 0 {
+                return Err(ctx.invalid(
+                    format!("{sp}.counts_per_rev"),
+                    "must be a whole number >= 1",
+                ));
+            }
+            let v = ctx.required(&sp, "velocity", s.velocity, "encoder")?;
+            let vp = format!("{sp}.velocity");
+            let velocity = match v.kind {
+                VelocityKind::FilteredDifference => {
+                    ctx.unused(
+                        &vp,
+                        &[("lipschitz", v.lipschitz.is_some())],
+                        "filtered-difference",
+                        "kind, cutoff_hz",
+                    )?;
+                    let fc = ctx.required(&vp, "cutoff_hz", v.cutoff_hz, "filtered-difference")?;
+                    let nyquist = 0.5 / ts;
+                    VelocityModel::FilteredDifference {
+                        cutoff_hz: ctx.number(
+                            &format!("{vp}.cutoff_hz"),
+                            fc,
+                            fc > 0.0 && fc < nyquist,
+                            &format!("a number above 0 and below the Nyquist frequency 1/(2 ts) = {nyquist} Hz"),
+                        )?,
+                    }
                 }
-                VelocitySpec::Levant { lipschitz } => VelocityModel::Levant { lipschitz },
-            },
-        },
+                VelocityKind::Levant => {
+                    ctx.unused(
+                        &vp,
+                        &[("cutoff_hz", v.cutoff_hz.is_some())],
+                        "levant",
+                        "kind, lipschitz",
+                    )?;
+                    let l = ctx.required(&vp, "lipschitz", v.lipschitz, "levant")?;
+                    VelocityModel::Levant {
+                        lipschitz: ctx.number(
+                            &format!("{vp}.lipschitz"),
+                            l,
+                            l > 0.0,
+                            "a finite number > 0 (rad/s^2)",
+                        )?,
+                    }
+                }
+            };
+            Ok(Sensor::Encoder {
+                counts_per_rev: counts,
+                velocity,
+            })
+        }
     }
 }
 
@@ -319,10 +501,10 @@ fn network(
     random: &[f64],
 ) -> Result<Network<Vec<f64>>, LabError> {
     let n = rbf.neurons;
-    if n == 0 || n > 4096 {
+    if n == 0 || n > MAX_NEURONS {
         return Err(ctx.invalid(
             format!("{p}rbf.neurons"),
-            format!("must be 1 to 4096, got {n}"),
+            format!("must be 1 to {MAX_NEURONS}, got {n}"),
         ));
     }
     let weights = match &rbf.weights {
@@ -333,11 +515,13 @@ fn network(
                     format!("needs one value per neuron ({n}), got {}", w.len()),
                 ));
             }
+            for (i, x) in w.iter().enumerate() {
+                ctx.number(&format!("{p}rbf.weights[{i}]"), *x, true, "a finite number")?;
+            }
             w.clone()
         }
-        WeightsSpec::Random { random: scale } => {
-            check(
-                ctx,
+        WeightsSpec::Random(scale) => {
+            ctx.number(
                 &format!("{p}rbf.weights.random"),
                 *scale,
                 true,
@@ -346,155 +530,336 @@ fn network(
             random[..n].iter().map(|u| scale * u).collect()
         }
     };
-    if rbf.widths.is_none() {
-        let w = rbf.width;
-        check(
-            ctx,
-            &format!("{p}rbf.width"),
-            w,
-            w > 0.0,
-            "a finite number > 0",
-        )?;
-    }
-    if rbf.centers.is_none() {
-        let s = rbf.center_span;
-        check(
-            ctx,
-            &format!("{p}rbf.center_span"),
-            s,
-            s >= 0.0,
-            "a finite number >= 0",
-        )?;
-    }
-    let grid = Network::try_grid(
-        weights.clone(),
-        rbf.width.max(f64::MIN_POSITIVE),
-        rbf.center_span,
-    )
-    .map_err(|e| ctx.core(p, e))?;
-    let widths = match &rbf.widths {
-        Some(w) if w.len() != n => {
+    let widths = match (&rbf.widths, rbf.width) {
+        (Some(_), Some(_)) => {
             return Err(ctx.invalid(
-                format!("{p}rbf.widths"),
-                format!("needs one value per neuron ({n}), got {}", w.len()),
+                format!("{p}rbf.width"),
+                "give either width or widths, not both",
             ));
         }
-        Some(w) => w.clone(),
-        None => grid.widths,
+        (Some(w), None) => {
+            if w.len() != n {
+                return Err(ctx.invalid(
+                    format!("{p}rbf.widths"),
+                    format!("needs one value per neuron ({n}), got {}", w.len()),
+                ));
+            }
+            for (i, x) in w.iter().enumerate() {
+                ctx.number(
+                    &format!("{p}rbf.widths[{i}]"),
+                    *x,
+                    *x > 0.0,
+                    "a finite number > 0",
+                )?;
+            }
+            w.clone()
+        }
+        (None, w) => {
+            let w = w.unwrap_or(5.0);
+            ctx.number(&format!("{p}rbf.width"), w, w > 0.0, "a finite number > 0")?;
+            vec![w; n]
+        }
     };
-    let centers = match &rbf.centers {
-        Some(c) => {
-            for (i, c) in c.iter().enumerate() {
-                if c.len() != n {
+    let centers = match (&rbf.centers, rbf.center_span) {
+        (Some(_), Some(_)) => {
+            return Err(ctx.invalid(
+                format!("{p}rbf.center_span"),
+                "give either center_span or centers, not both",
+            ));
+        }
+        (Some(c), None) => {
+            if c.len() != 2 {
+                return Err(ctx.invalid(
+                    format!("{p}rbf.centers"),
+                    format!("needs two rows (for e and e_dot), got {}", c.len()),
+                ));
+            }
+            for (i, row) in c.iter().enumerate() {
+                if row.len() != n {
                     return Err(ctx.invalid(
                         format!("{p}rbf.centers[{i}]"),
-                        format!("needs one value per neuron ({n}), got {}", c.len()),
+                        format!("needs one value per neuron ({n}), got {}", row.len()),
                     ));
                 }
+                for (j, x) in row.iter().enumerate() {
+                    ctx.number(
+                        &format!("{p}rbf.centers[{i}][{j}]"),
+                        *x,
+                        true,
+                        "a finite number",
+                    )?;
+                }
             }
-            c.clone()
+            [c[0].clone(), c[1].clone()]
         }
-        None => grid.centers,
+        (None, span) => {
+            let span = span.unwrap_or(0.4);
+            ctx.number(
+                &format!("{p}rbf.center_span"),
+                span,
+                span >= 0.0,
+                "a finite number >= 0",
+            )?;
+            Network::try_grid(weights.clone(), 1.0, span)
+                .map_err(|e| ctx.core(p, e))?
+                .centers
+        }
     };
     Network::try_new(weights, widths, centers).map_err(|e| ctx.core(p, e))
 }
 
+fn signal(
+    ctx: &Ctx,
+    cp: &str,
+    input: &InputSpec,
+    duration: f64,
+    base: Option<&Path>,
+) -> Result<Signal, LabError> {
+    let ip = format!("{cp}input");
+    let kind = match input.kind {
+        InputKind::Step => "step",
+        InputKind::Sine => "sine",
+        InputKind::Chirp => "chirp",
+        InputKind::Csv => "csv",
+    };
+    let present = [
+        ("amplitude", input.amplitude.is_some()),
+        ("offset", input.offset.is_some()),
+        ("start", input.start.is_some()),
+        ("frequency_hz", input.frequency_hz.is_some()),
+        ("f0_hz", input.f0_hz.is_some()),
+        ("f1_hz", input.f1_hz.is_some()),
+        ("sweep_time", input.sweep_time.is_some()),
+        ("file", input.file.is_some()),
+        ("interpolation", input.interpolation.is_some()),
+    ];
+    let allowed: &[&str] = match input.kind {
+        InputKind::Step => &["amplitude", "offset", "start"],
+        InputKind::Sine => &["amplitude", "offset", "start", "frequency_hz"],
+        InputKind::Chirp => &[
+            "amplitude",
+            "offset",
+            "start",
+            "f0_hz",
+            "f1_hz",
+            "sweep_time",
+        ],
+        InputKind::Csv => &["file", "interpolation"],
+    };
+    let extra: Vec<_> = present
+        .iter()
+        .filter(|(k, _)| !allowed.contains(k))
+        .copied()
+        .collect();
+    ctx.unused(&ip, &extra, kind, &format!("kind, {}", allowed.join(", ")))?;
+    let offset = input.offset.unwrap_or(0.0);
+    let start = input.start.unwrap_or(0.0);
+    let signal = match input.kind {
+        InputKind::Step => Signal::Step {
+            amplitude: ctx.required(&ip, "amplitude", input.amplitude, kind)?,
+            offset,
+            start,
+        },
+        InputKind::Sine => Signal::Sine {
+            amplitude: ctx.required(&ip, "amplitude", input.amplitude, kind)?,
+            offset,
+            start,
+            frequency: ctx.required(&ip, "frequency_hz", input.frequency_hz, kind)?,
+        },
+        InputKind::Chirp => Signal::Chirp {
+            amplitude: ctx.required(&ip, "amplitude", input.amplitude, kind)?,
+            offset,
+            start,
+            f0: ctx.required(&ip, "f0_hz", input.f0_hz, kind)?,
+            f1: ctx.required(&ip, "f1_hz", input.f1_hz, kind)?,
+            sweep: input.sweep_time.unwrap_or(duration - start),
+        },
+        InputKind::Csv => {
+            let file = ctx.required(&ip, "file", input.file.as_ref(), kind)?;
+            let path = base.map_or_else(|| Path::new(file).to_path_buf(), |b| b.join(file));
+            let (t, u) = read_samples(&path).map_err(|m| ctx.invalid(format!("{ip}.file"), m))?;
+            Signal::Samples {
+                t,
+                u,
+                linear: input.interpolation.unwrap_or_default() == Interpolation::Linear,
+            }
+        }
+    };
+    signal
+        .validate()
+        .map_err(|e| ctx.sim(&format!("{ip}."), e))?;
+    Ok(signal)
+}
+
+/// Reads `t,u` rows (a header line is allowed) from a CSV file.
+fn read_samples(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let (mut t, mut u) = (Vec::new(), Vec::new());
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| format!("'{}': {e}", path.display()))?;
+        let row = i + 1;
+        if record.len() != 2 {
+            return Err(format!(
+                "'{}' row {row}: needs two columns t,u, got {}",
+                path.display(),
+                record.len()
+            ));
+        }
+        let parse = |s: &str| s.parse::<f64>();
+        match (parse(&record[0]), parse(&record[1])) {
+            (Ok(a), Ok(b)) if a.is_finite() && b.is_finite() => {
+                t.push(a);
+                u.push(b);
+            }
+            _ if row == 1 => {} // a header
+            _ => {
+                return Err(format!(
+                    "'{}' row {row}: '{}' is not a pair of numbers",
+                    path.display(),
+                    record.iter().collect::<Vec<_>>().join(",")
+                ));
+            }
+        }
+    }
+    if t.is_empty() {
+        return Err(format!("'{}' holds no t,u rows", path.display()));
+    }
+    if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(format!(
+            "'{}': t must increase strictly, but sample {} (t = {}) follows t = {}",
+            path.display(),
+            i + 2,
+            t[i + 1],
+            t[i]
+        ));
+    }
+    Ok((t, u))
+}
+
 fn law(
     ctx: &Ctx,
-    p: &str,
+    cp: &str,
     c: &ControllerSpec,
     model: NominalModel,
-    ts: f64,
+    scenario: &Scenario,
     random: &[f64],
+    base: Option<&Path>,
 ) -> Result<Law, LabError> {
-    let core = |e: ConfigError| ctx.core(p, e);
-    Ok(match c {
-        ControllerSpec::Sta {
-            k,
-            lambda1,
-            lambda2,
-            model: m,
-            ..
-        } => {
-            let sw = Switching::super_twisting(*lambda1, *lambda2).map_err(core)?;
-            model_law(*k, sw, model, *m, ts).map_err(core)?
+    let ts = scenario.ts;
+    let core = |e: ConfigError| ctx.core(cp, e);
+    let table = cp.trim_end_matches('.');
+    let kind = c.kind.name();
+    let k = ctx.number(
+        &format!("{cp}k"),
+        c.k.unwrap_or(10.0),
+        c.k.unwrap_or(10.0) > 0.0,
+        "a finite number > 0 (1/s)",
+    )?;
+    let gains = |lambda: bool, gain: bool| -> Vec<(&str, bool)> {
+        let mut v = vec![];
+        if !lambda {
+            v.push(("lambda1", c.lambda1.is_some()));
+            v.push(("lambda2", c.lambda2.is_some()));
         }
-        ControllerSpec::Smc {
-            k, gain, model: m, ..
-        } => {
-            let sw = Switching::first_order(*gain).map_err(core)?;
-            model_law(*k, sw, model, *m, ts).map_err(core)?
+        if !gain {
+            v.push(("K", c.gain.is_some()));
         }
-        ControllerSpec::RbfSta {
-            k,
-            lambda1,
-            lambda2,
-            rbf,
-            ..
-        } => {
-            let sw = Switching::super_twisting(*lambda1, *lambda2).map_err(core)?;
-            rbf_law(ctx, p, *k, sw, model, rbf, ts, random)?
-        }
-        ControllerSpec::RbfSmc { k, gain, rbf, .. } => {
-            let sw = Switching::first_order(*gain).map_err(core)?;
-            rbf_law(ctx, p, *k, sw, model, rbf, ts, random)?
-        }
-    })
-}
-
-fn model_law(
-    k: f64,
-    sw: Switching,
-    model: NominalModel,
-    use_model: ModelSpec,
-    ts: f64,
-) -> Result<Law, ConfigError> {
-    let c = ModelController::try_new(k, sw, model, ts)?;
-    Ok(Law::Model(match use_model {
-        ModelSpec::Nominal => c,
-        ModelSpec::None => c.model_free(),
-    }))
-}
-
-fn rbf_law(
-    ctx: &Ctx,
-    p: &str,
-    k: f64,
-    sw: Switching,
-    model: NominalModel,
-    rbf: &RbfSpec,
-    ts: f64,
-    random: &[f64],
-) -> Result<Law, LabError> {
-    let net = network(ctx, p, rbf, random)?;
-    let laws = AdaptiveLaws {
-        eta_w: rbf.adapt_weights.then_some(rbf.eta_w),
-        eta_b: rbf.adapt_widths.then_some(rbf.eta_b),
-        eta_c: rbf.adapt_centers.then_some(rbf.eta_c),
-        width_min: rbf.width_min,
-        sigma: rbf.sigma,
-        center_bound: rbf.center_bound,
+        v
     };
-    // Learning rates are checked even when their law is off: a typo should not hide.
-    for (name, eta) in [
-        ("eta_w", rbf.eta_w),
-        ("eta_b", rbf.eta_b),
-        ("eta_c", rbf.eta_c),
-    ] {
-        check(
-            ctx,
-            &format!("{p}rbf.{name}"),
-            eta,
-            eta > 0.0,
-            "a finite number > 0",
-        )?;
+    let super_twisting = || -> Result<Switching, LabError> {
+        let l1 = ctx.required(table, "lambda1", c.lambda1, kind)?;
+        let l2 = ctx.required(table, "lambda2", c.lambda2, kind)?;
+        Switching::super_twisting(l1, l2).map_err(core)
+    };
+    let first_order = || -> Result<Switching, LabError> {
+        Switching::first_order(ctx.required(table, "K", c.gain, kind)?).map_err(core)
+    };
+    match c.kind {
+        ControllerKind::Sta | ControllerKind::Smc => {
+            let sta = c.kind == ControllerKind::Sta;
+            let mut extra = gains(sta, !sta);
+            extra.extend([("rbf", c.rbf.is_some()), ("input", c.input.is_some())]);
+            let keys = if sta {
+                "kind, label, k, lambda1, lambda2, model"
+            } else {
+                "kind, label, k, K, model"
+            };
+            ctx.unused(table, &extra, kind, keys)?;
+            let sw = if sta {
+                super_twisting()?
+            } else {
+                first_order()?
+            };
+            let ctrl = ModelController::try_new(k, sw, model, ts).map_err(core)?;
+            Ok(Law::Model(match c.model.unwrap_or_default() {
+                ModelSpec::Nominal => ctrl,
+                ModelSpec::None => ctrl.model_free(),
+            }))
+        }
+        ControllerKind::RbfSta | ControllerKind::RbfSmc => {
+            let sta = c.kind == ControllerKind::RbfSta;
+            let mut extra = gains(sta, !sta);
+            extra.extend([("model", c.model.is_some()), ("input", c.input.is_some())]);
+            let keys = if sta {
+                "kind, label, k, lambda1, lambda2, rbf"
+            } else {
+                "kind, label, k, K, rbf"
+            };
+            ctx.unused(table, &extra, kind, keys)?;
+            let sw = if sta {
+                super_twisting()?
+            } else {
+                first_order()?
+            };
+            let rbf = ctx.required(table, "rbf", c.rbf.as_ref(), kind)?;
+            let net = network(ctx, cp, rbf, random)?;
+            for (name, eta) in [
+                ("eta_w", rbf.eta_w),
+                ("eta_b", rbf.eta_b),
+                ("eta_c", rbf.eta_c),
+            ] {
+                // Checked even when the law is off: a typo should not hide behind a switch.
+                ctx.number(
+                    &format!("{cp}rbf.{name}"),
+                    eta,
+                    eta > 0.0,
+                    "a finite number > 0",
+                )?;
+            }
+            let laws = AdaptiveLaws {
+                eta_w: rbf.adapt_weights.then_some(rbf.eta_w),
+                eta_b: rbf.adapt_widths.then_some(rbf.eta_b),
+                eta_c: rbf.adapt_centers.then_some(rbf.eta_c),
+                width_min: rbf.width_min,
+                sigma: rbf.sigma,
+                center_bound: rbf.center_bound,
+            };
+            Ok(Law::Rbf(
+                RbfController::try_new(k, sw, model, laws, net, ts).map_err(core)?,
+            ))
+        }
+        ControllerKind::OpenLoop => {
+            let mut extra = gains(false, false);
+            extra.extend([("model", c.model.is_some()), ("rbf", c.rbf.is_some())]);
+            ctx.unused(table, &extra, kind, "kind, label, k, input")?;
+            let input = ctx.required(table, "input", c.input.as_ref(), kind)?;
+            Ok(Law::OpenLoop {
+                signal: signal(ctx, cp, input, scenario.duration, base)?,
+                slope: k,
+            })
+        }
     }
-    let c = RbfController::try_new(k, sw, model, laws, net, ts).map_err(|e| ctx.core(p, e))?;
-    Ok(Law::Rbf(c))
 }
 
 /// Builds every run of `scenario` for study run `run` (0 for a plain scenario). `origin`
-/// names the file in errors; `draw` replaces what a study draws per joint.
+/// names the file in errors (and is the base for relative paths inside it); `draws` replace,
+/// per joint, what a study draws.
 pub fn build(
     scenario: &Scenario,
     origin: &str,
@@ -502,39 +867,52 @@ pub fn build(
     draws: &[Draw],
 ) -> Result<Vec<Job>, LabError> {
     let ctx = Ctx { origin };
-    let ts = check(
-        &ctx,
+    let base = Path::new(origin).parent();
+    let ts = ctx.number(
         "ts",
         scenario.ts,
         scenario.ts > 0.0,
         "a finite number > 0 (s)",
     )?;
-    let duration = check(
-        &ctx,
+    let duration = ctx.number(
         "duration",
         scenario.duration,
         scenario.duration > 0.0,
         "a finite number > 0 (s)",
     )?;
     let samples = (duration / ts).round();
-    if samples < 1.0 || samples > MAX_SAMPLES as f64 {
+    if !(1.0..=MAX_SAMPLES as f64).contains(&samples) {
         return Err(ctx.invalid(
             "duration",
-            format!(
-                "duration / ts must round to 1 .. {MAX_SAMPLES} samples, got {samples} \
-                 (duration {duration} s, ts {ts} s)"
-            ),
+            format!("duration / ts must round to 1 .. {MAX_SAMPLES} samples, got {samples:e} (duration {duration} s, ts {ts} s)"),
         ));
     }
     let samples = samples as usize;
     let integ = &scenario.integrator;
+    if integ.substeps == 0 {
+        return Err(ctx.invalid("integrator.substeps", "must be a whole number >= 1"));
+    }
     let integrator = match integ.kind {
-        IntegratorKindSpec::Rk4 => Integrator::rk4(integ.substeps),
-        IntegratorKindSpec::Exact => Integrator::exact(integ.substeps),
-        IntegratorKindSpec::Dopri5 => Integrator::dopri5(integ.rtol, integ.atol),
+        IntegratorKind::Rk4 => Integrator::rk4(integ.substeps),
+        IntegratorKind::Exact => Integrator::exact(integ.substeps),
+        IntegratorKind::Dopri5 => {
+            ctx.number(
+                "integrator.rtol",
+                integ.rtol,
+                integ.rtol > 0.0,
+                "a finite number > 0",
+            )?;
+            ctx.number(
+                "integrator.atol",
+                integ.atol,
+                integ.atol > 0.0,
+                "a finite number > 0",
+            )?;
+            Integrator::dopri5(integ.rtol, integ.atol)
+        }
     };
     if scenario.joints.is_empty() {
-        return Err(ctx.invalid("joints", "needs at least one [[joints]] entry"));
+        return Err(ctx.invalid("joints", "needs at least one [[joints]] table"));
     }
     let default_reference = reference(&ctx, "reference", &scenario.reference)?;
     let mut jobs = Vec::new();
@@ -547,15 +925,19 @@ pub fn build(
             Some(r) => reference(&ctx, &format!("{p}.reference"), r)?,
             None => default_reference,
         };
-        let dist = disturbance(
-            &ctx,
-            &p,
-            &spec.disturbance,
-            stream(scenario.seed, run, ji, Purpose::Disturbance).random::<u64>(),
-        )?;
+        let seed = stream(scenario.seed, run, ji, Purpose::Disturbance).random::<u64>();
+        let dist = disturbance(&ctx, &p, &spec.disturbance, ts, seed)?;
+        if spec.delay_samples as usize >= samples {
+            return Err(ctx.invalid(
+                format!("{p}.delay_samples"),
+                format!(
+                    "must be below the run's {samples} samples, got {}",
+                    spec.delay_samples
+                ),
+            ));
+        }
         if let Some(limit) = spec.torque_limit {
-            check(
-                &ctx,
+            ctx.number(
                 &format!("{p}.torque_limit"),
                 limit,
                 limit > 0.0,
@@ -569,55 +951,38 @@ pub fn build(
             integrator,
             reference,
             disturbance: dist,
-            sensor: sensor(&spec.sensor),
+            sensor: sensor(&ctx, &p, &spec.sensor, ts)?,
             torque_limit: spec.torque_limit,
             delay_samples: spec.delay_samples as usize,
         };
-        setup.validate().map_err(|e| {
-            let prefix = match e.parameter() {
-                "substeps" | "rtol" | "atol" => "integrator.".to_string(),
-                "integrator" => String::new(),
-                "counts_per_rev" => format!("{p}.sensor."),
-                "cutoff_hz"
-                    if matches!(spec.sensor, SensorSpec::Encoder { .. })
-                        && !matches!(spec.disturbance, DisturbanceSpec::Random { .. }) =>
-                {
-                    format!("{p}.sensor.velocity.")
-                }
-                "lipschitz" => format!("{p}.sensor.velocity."),
-                "amplitude" | "frequency_hz" | "phase" | "std" | "cutoff_hz" => {
-                    format!("{p}.disturbance.")
-                }
-                _ => format!("{p}."),
-            };
-            ctx.sim(&prefix, e)
+        setup.validate().map_err(|e| match e.parameter() {
+            "integrator" => ctx.invalid("integrator.kind", e.to_string()),
+            _ => ctx.sim(&format!("{p}."), e),
         })?;
+        if spec.controllers.is_empty() {
+            return Err(ctx.invalid(
+                format!("{p}.controllers"),
+                "needs at least one [[joints.controllers]] table",
+            ));
+        }
         let most = spec
             .controllers
             .iter()
-            .filter_map(|c| match c {
-                ControllerSpec::RbfSta { rbf, .. } | ControllerSpec::RbfSmc { rbf, .. } => {
-                    Some(rbf.neurons.min(4096))
-                }
-                _ => None,
-            })
+            .filter_map(|c| c.rbf.as_ref().map(|r| r.neurons.min(MAX_NEURONS)))
             .max()
             .unwrap_or(0);
         let mut rng = stream(scenario.seed, run, ji, Purpose::Weights);
         let random: Vec<f64> = (0..most).map(|_| rng.random::<f64>()).collect();
-        if spec.controllers.is_empty() {
-            return Err(ctx.invalid(format!("{p}.controllers"), "needs at least one controller"));
-        }
         for (ci, c) in spec.controllers.iter().enumerate() {
             let cp = format!("{p}.controllers[{ci}].");
-            let law = law(&ctx, &cp, c, model, ts, &random)?;
+            let law = law(&ctx, &cp, c, model, scenario, &random, base)?;
             jobs.push(Job {
                 joint,
                 joint_name: spec
                     .name
                     .clone()
                     .unwrap_or_else(|| format!("joint {joint}")),
-                controller: c.kind(),
+                controller: c.kind.name(),
                 label: c.label(),
                 setup: setup.clone(),
                 law,

@@ -2,6 +2,7 @@
 
 pub mod build;
 mod error;
+pub mod load;
 pub mod metrics;
 pub mod output;
 pub mod runner;
@@ -11,6 +12,7 @@ pub mod table;
 
 pub use build::{Draw, Job, build};
 pub use error::LabError;
+pub use load::{apply_overrides, parse_scenario};
 pub use metrics::Metrics;
 pub use runner::{Diagnostics, Row, RunResult, run_all, run_job};
 pub use scenario::Scenario;
@@ -24,8 +26,9 @@ pub struct Builtin {
     pub toml: &'static str,
 }
 
-/// The built-in scenarios (the files under `scenarios/`, compiled in).
-pub const BUILTINS: [Builtin; 2] = [
+/// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
+/// are SPEC §6's; the others are examples to learn from.
+pub const BUILTINS: [Builtin; 9] = [
     Builtin {
         name: "paper",
         toml: include_str!("../../../scenarios/paper.toml"),
@@ -34,23 +37,35 @@ pub const BUILTINS: [Builtin; 2] = [
         name: "nominal",
         toml: include_str!("../../../scenarios/nominal.toml"),
     },
+    Builtin {
+        name: "double-integrator",
+        toml: include_str!("../../../scenarios/double-integrator.toml"),
+    },
+    Builtin {
+        name: "model-free-sta",
+        toml: include_str!("../../../scenarios/model-free-sta.toml"),
+    },
+    Builtin {
+        name: "encoder-levant",
+        toml: include_str!("../../../scenarios/encoder-levant.toml"),
+    },
+    Builtin {
+        name: "torque-limited",
+        toml: include_str!("../../../scenarios/torque-limited.toml"),
+    },
+    Builtin {
+        name: "paper-printed-plant",
+        toml: include_str!("../../../scenarios/paper-printed-plant.toml"),
+    },
+    Builtin {
+        name: "open-loop-chirp",
+        toml: include_str!("../../../scenarios/open-loop-chirp.toml"),
+    },
+    Builtin {
+        name: "open-loop-csv",
+        toml: include_str!("../../../scenarios/open-loop-csv.toml"),
+    },
 ];
-
-/// Parses a scenario from TOML text; `origin` names the file in errors.
-pub fn parse_scenario(text: &str, origin: &str) -> Result<Scenario, LabError> {
-    toml::from_str(text).map_err(|e: toml::de::Error| {
-        let at = e.span().map(|s| {
-            let before = &text[..s.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!(" (line {line}, column {col})")
-        });
-        LabError::Parse {
-            origin: origin.to_string(),
-            message: format!("{}{}", e.message().trim(), at.unwrap_or_default()),
-        }
-    })
-}
 
 /// A built-in scenario by name.
 pub fn builtin(name: &str) -> Option<Scenario> {

@@ -1,9 +1,12 @@
 //! The scenario file: every setting of an experiment, as a user writes it (TOML).
 //!
-//! Units are SI except keys ending in `_deg` (degrees) and `_hz` (hertz). Defaults are the
-//! paper's where it gives one; see `docs/scenarios.md` for every key.
+//! Every table is a flat struct with a `kind` key, so that any error, from the parser or from
+//! validation, can name the exact key path and, for type errors, the line and column.
+//! Kind-specific keys are `Option`s checked in `build`: required where a kind needs them,
+//! refused where it does not. Units are SI except keys ending in `_deg` (degrees) and `_hz`
+//! (hertz). `docs/scenarios.md` lists every key.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// A whole experiment.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -36,7 +39,7 @@ pub struct Scenario {
 pub struct IntegratorSpec {
     /// `rk4`, `exact` or `dopri5`.
     #[serde(default)]
-    pub kind: IntegratorKindSpec,
+    pub kind: IntegratorKind,
     /// Substeps per sample (rk4, exact).
     #[serde(default = "default_substeps")]
     pub substeps: u32,
@@ -61,7 +64,7 @@ fn default_atol() -> f64 {
 impl Default for IntegratorSpec {
     fn default() -> Self {
         IntegratorSpec {
-            kind: IntegratorKindSpec::Rk4,
+            kind: IntegratorKind::Rk4,
             substeps: default_substeps(),
             rtol: default_rtol(),
             atol: default_atol(),
@@ -72,7 +75,7 @@ impl Default for IntegratorSpec {
 /// Integrator names.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum IntegratorKindSpec {
+pub enum IntegratorKind {
     /// Classical RK4.
     #[default]
     Rk4,
@@ -82,29 +85,29 @@ pub enum IntegratorKindSpec {
     Dopri5,
 }
 
-/// `[reference]`.
+/// `[reference]`: `square` (±A), `step` (A) or `sine` (A sin 2πft).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum ReferenceSpec {
-    /// ±amplitude square wave.
-    Square {
-        /// Amplitude (degrees).
-        amplitude_deg: f64,
-        /// Frequency (Hz).
-        frequency_hz: f64,
-    },
-    /// Constant.
-    Step {
-        /// Amplitude (degrees).
-        amplitude_deg: f64,
-    },
-    /// Sine.
-    Sine {
-        /// Amplitude (degrees).
-        amplitude_deg: f64,
-        /// Frequency (Hz).
-        frequency_hz: f64,
-    },
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// The shape.
+    pub kind: ReferenceKind,
+    /// Amplitude (degrees).
+    pub amplitude_deg: f64,
+    /// Frequency (Hz): square and sine.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+}
+
+/// Reference shapes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReferenceKind {
+    /// ±A square wave.
+    Square,
+    /// Constant A.
+    Step,
+    /// A sin(2π f t).
+    Sine,
 }
 
 /// `[[joints]]`: one plant and the controllers that each drive it in a run of their own.
@@ -112,7 +115,7 @@ pub enum ReferenceSpec {
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
     /// Display name (default `joint N`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// Nominal plant: what the controllers know.
     pub plant: PlantSpec,
@@ -126,13 +129,13 @@ pub struct JointSpec {
     #[serde(default)]
     pub sensor: SensorSpec,
     /// Symmetric torque limit (N·m); none if absent.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_limit: Option<f64>,
     /// Whole samples of computation delay.
     #[serde(default)]
     pub delay_samples: u32,
     /// Overrides the scenario's reference for this joint.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<ReferenceSpec>,
     /// The controllers; each runs the joint on its own.
     pub controllers: Vec<ControllerSpec>,
@@ -140,39 +143,47 @@ pub struct JointSpec {
 
 /// `[joints.plant]`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum PlantSpec {
-    /// The flexible joint of SPEC §1.
-    FlexibleJoint {
-        /// Which equations: `corrected` (default), `paper` (as printed, by joint number),
-        /// `paper-eq5.1` or `paper-eq5.3`.
-        #[serde(default)]
-        variant: VariantSpec,
-        /// `Jm` (kg·m²).
-        motor_inertia: f64,
-        /// `Bm` (N·m·s/rad).
-        motor_damping: f64,
-        /// `Jl` (kg·m²).
-        link_inertia: f64,
-        /// `Bl` (N·m·s/rad).
-        link_damping: f64,
-        /// `Ks` (N·m/rad).
-        stiffness: f64,
-        /// Coulomb friction torque on the motor (N·m), smoothed by `tanh(theta_dot/0.001)`.
-        #[serde(default)]
-        motor_coulomb: f64,
-    },
-    /// `m x_ddot + c x_dot + s x = u + L`.
-    SecondOrder {
-        /// `m`.
-        mass: f64,
-        /// `c`.
-        #[serde(default)]
-        damping: f64,
-        /// `s`.
-        #[serde(default)]
-        stiffness: f64,
-    },
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// `flexible-joint` or `second-order`.
+    pub kind: PlantKind,
+    /// Flexible joint: which equations (`corrected`, `paper`, `paper-eq5.1`, `paper-eq5.3`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<VariantSpec>,
+    /// `Jm` (kg·m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_inertia: Option<f64>,
+    /// `Bm` (N·m·s/rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_damping: Option<f64>,
+    /// `Jl` (kg·m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_inertia: Option<f64>,
+    /// `Bl` (N·m·s/rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_damping: Option<f64>,
+    /// `Ks` (N·m/rad) or the second-order `s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+    /// Coulomb friction torque on the motor (N·m), smoothed by `tanh(theta_dot/0.001)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_coulomb: Option<f64>,
+    /// Second order: `m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Second order: `c`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+}
+
+/// Plant kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// SPEC §1.
+    FlexibleJoint,
+    /// `m x'' + c x' + s x = u + L`.
+    SecondOrder,
 }
 
 /// Plant equations.
@@ -220,132 +231,152 @@ pub struct VariationSpec {
     pub damping: Option<f64>,
 }
 
-/// `[joints.disturbance]`, in N·m.
+/// `[joints.disturbance]`, in N·m on the motor.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum DisturbanceSpec {
-    /// None.
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// `none`, `multisine` or `random`.
+    #[serde(default)]
+    pub kind: DisturbanceKind,
+    /// Multisine: `a_i` (N·m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitudes: Option<Vec<f64>>,
+    /// Multisine: `f_i` (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequencies_hz: Option<Vec<f64>>,
+    /// Multisine: `p_i` (rad); zeros if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phases: Option<Vec<f64>>,
+    /// Random: standard deviation (N·m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std: Option<f64>,
+    /// Random: corner (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cutoff_hz: Option<f64>,
+}
+
+/// Disturbance kinds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DisturbanceKind {
+    /// `L = 0`.
     #[default]
     None,
     /// `Σ a_i sin(2π f_i t + p_i)`.
-    Multisine {
-        /// `a_i` (N·m).
-        amplitudes: Vec<f64>,
-        /// `f_i` (Hz).
-        frequencies_hz: Vec<f64>,
-        /// `p_i` (rad); zeros if absent.
-        #[serde(default)]
-        phases: Vec<f64>,
-    },
+    Multisine,
     /// Low-pass Gaussian, held per sample.
-    Random {
-        /// Standard deviation (N·m).
-        std: f64,
-        /// Corner (Hz).
-        cutoff_hz: f64,
-    },
+    Random,
 }
 
 /// `[joints.sensor]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum SensorSpec {
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// `ideal` or `encoder`.
+    #[serde(default)]
+    pub kind: SensorKind,
+    /// Encoder: counts per revolution.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub counts_per_rev: Option<u32>,
+    /// Encoder: the rate estimator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<VelocitySpec>,
+}
+
+/// Sensor kinds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SensorKind {
     /// The true state.
     #[default]
     Ideal,
     /// Quantized angles and an estimated rate.
-    Encoder {
-        /// Counts per revolution.
-        counts_per_rev: u32,
-        /// The rate estimator.
-        velocity: VelocitySpec,
-    },
+    Encoder,
 }
 
 /// `[joints.sensor.velocity]`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum VelocitySpec {
+#[serde(deny_unknown_fields)]
+pub struct VelocitySpec {
+    /// `filtered-difference` or `levant`.
+    pub kind: VelocityKind,
+    /// Filtered difference: corner (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cutoff_hz: Option<f64>,
+    /// Levant: bound on the angle's second derivative (rad/s²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lipschitz: Option<f64>,
+}
+
+/// Velocity estimators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocityKind {
     /// Low-pass of the backward difference.
-    FilteredDifference {
-        /// Corner (Hz).
-        cutoff_hz: f64,
-    },
+    FilteredDifference,
     /// First-order Levant differentiator.
-    Levant {
-        /// Bound on the angle's second derivative (rad/s²).
-        lipschitz: f64,
-    },
+    Levant,
 }
 
 /// `[[joints.controllers]]`.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum ControllerSpec {
-    /// Conventional super-twisting (paper 2.7).
-    Sta {
-        /// Display label (default `STA`).
-        #[serde(default)]
-        label: Option<String>,
-        /// Sliding slope (1/s).
-        #[serde(default = "default_k")]
-        k: f64,
-        /// Continuous gain.
-        lambda1: f64,
-        /// Integral gain.
-        lambda2: f64,
-        /// `nominal` compensates `f_n`; `none` is model-free.
-        #[serde(default)]
-        model: ModelSpec,
-    },
-    /// First-order SMC.
-    Smc {
-        /// Display label (default `SMC`).
-        #[serde(default)]
-        label: Option<String>,
-        /// Sliding slope (1/s).
-        #[serde(default = "default_k")]
-        k: f64,
-        /// Switching gain.
-        #[serde(rename = "K")]
-        gain: f64,
-        /// `nominal` or `none`.
-        #[serde(default)]
-        model: ModelSpec,
-    },
-    /// The paper's RBF super-twisting (4.1).
-    RbfSta {
-        /// Display label (default `RBF-STA`).
-        #[serde(default)]
-        label: Option<String>,
-        /// Sliding slope (1/s).
-        #[serde(default = "default_k")]
-        k: f64,
-        /// Continuous gain.
-        lambda1: f64,
-        /// Integral gain.
-        lambda2: f64,
-        /// Network and adaptive laws.
-        rbf: RbfSpec,
-    },
-    /// RBF first-order SMC.
-    RbfSmc {
-        /// Display label (default `RBF-SMC`).
-        #[serde(default)]
-        label: Option<String>,
-        /// Sliding slope (1/s).
-        #[serde(default = "default_k")]
-        k: f64,
-        /// Switching gain.
-        #[serde(rename = "K")]
-        gain: f64,
-        /// Network and adaptive laws.
-        rbf: RbfSpec,
-    },
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `sta`, `smc`, `rbf-sta`, `rbf-smc` or `open-loop`.
+    pub kind: ControllerKind,
+    /// Display label (default from the kind).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Sliding slope (1/s); default 10 (the paper does not give it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<f64>,
+    /// Super-twisting continuous gain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda1: Option<f64>,
+    /// Super-twisting integral gain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda2: Option<f64>,
+    /// First-order switching gain.
+    #[serde(rename = "K", default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+    /// `nominal` (compensate `f_n`) or `none` (model-free): sta, smc.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelSpec>,
+    /// The network and its laws: rbf-sta, rbf-smc.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rbf: Option<RbfSpec>,
+    /// The torque signal: open-loop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<InputSpec>,
 }
 
-fn default_k() -> f64 {
-    10.0
+/// Controller kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Conventional super-twisting (paper 2.7).
+    Sta,
+    /// First-order SMC.
+    Smc,
+    /// The paper's RBF super-twisting (4.1).
+    RbfSta,
+    /// RBF first-order SMC.
+    RbfSmc,
+    /// A given torque signal, no feedback.
+    OpenLoop,
+}
+
+impl ControllerKind {
+    /// The kind's name as in files and `metrics.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Sta => "sta",
+            ControllerKind::Smc => "smc",
+            ControllerKind::RbfSta => "rbf-sta",
+            ControllerKind::RbfSmc => "rbf-smc",
+            ControllerKind::OpenLoop => "open-loop",
+        }
+    }
 }
 
 /// Whether a model-based law uses the nominal model.
@@ -366,15 +397,15 @@ pub struct RbfSpec {
     /// Number of neurons `J`.
     #[serde(default = "default_neurons")]
     pub neurons: usize,
-    /// Centers evenly over `[-span, span]` on both inputs (ignored if `centers` is given).
-    #[serde(default = "default_span")]
-    pub center_span: f64,
+    /// Centers evenly over `[-span, span]` on both inputs (unless `centers` is given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center_span: Option<f64>,
     /// Explicit centers: `[[c_1j…], [c_2j…]]` for the inputs `e` and `e_dot`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub centers: Option<[Vec<f64>; 2]>,
-    /// One width for all neurons (ignored if `widths` is given).
-    #[serde(default = "default_width")]
-    pub width: f64,
+    pub centers: Option<Vec<Vec<f64>>>,
+    /// One width for all neurons (unless `widths` is given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<f64>,
     /// Explicit widths.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub widths: Option<Vec<f64>>,
@@ -409,12 +440,6 @@ pub struct RbfSpec {
 fn default_neurons() -> usize {
     9
 }
-fn default_span() -> f64 {
-    0.4
-}
-fn default_width() -> f64 {
-    5.0
-}
 fn default_width_min() -> f64 {
     1e-3
 }
@@ -422,53 +447,126 @@ fn yes() -> bool {
     true
 }
 
-/// Initial weights.
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(untagged)]
+/// Initial weights: `weights = [w1, …]` or `weights = { random = 0.1 }`.
+#[derive(Clone, Debug, PartialEq)]
 pub enum WeightsSpec {
     /// One value per neuron.
     List(Vec<f64>),
     /// `scale * U(0,1)`, drawn per joint from the scenario's seed (every RBF controller of
     /// the joint gets the same draw).
-    Random {
-        /// The scale (the paper: 0.1).
-        random: f64,
-    },
+    Random(f64),
+}
+
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RandomWeights {
+    random: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a list of numbers, one per neuron, or { random = scale }"
+)]
+enum WeightsRepr {
+    List(Vec<f64>),
+    Random(RandomWeights),
+}
+
+impl<'de> Deserialize<'de> for WeightsSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(match WeightsRepr::deserialize(d)? {
+            WeightsRepr::List(w) => WeightsSpec::List(w),
+            WeightsRepr::Random(r) => WeightsSpec::Random(r.random),
+        })
+    }
+}
+
+impl Serialize for WeightsSpec {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            WeightsSpec::List(w) => w.serialize(s),
+            WeightsSpec::Random(scale) => RandomWeights { random: *scale }.serialize(s),
+        }
+    }
+}
+
+/// `[joints.controllers.input]`: the torque an `open-loop` controller applies (N·m).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputSpec {
+    /// `step`, `sine`, `chirp` or `csv`.
+    pub kind: InputKind,
+    /// Step, sine, chirp: amplitude (N·m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// Added to the signal (N·m); default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Step: switch-on time (s); sine, chirp: start time; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<f64>,
+    /// Sine: frequency (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+    /// Chirp: start frequency (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f0_hz: Option<f64>,
+    /// Chirp: end frequency (Hz), reached after `sweep_time`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f1_hz: Option<f64>,
+    /// Chirp: sweep time (s); default the scenario's duration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_time: Option<f64>,
+    /// CSV: file of `t,u` rows, strictly increasing `t`, relative to the scenario file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// CSV: `hold` (zero-order hold of the last sample, the default) or `linear`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interpolation: Option<Interpolation>,
+}
+
+/// Open-loop signal shapes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InputKind {
+    /// `offset + amplitude` from `start` on.
+    Step,
+    /// `offset + amplitude sin(2π f (t - start))`.
+    Sine,
+    /// Linear chirp from `f0_hz` to `f1_hz` over `sweep_time`.
+    Chirp,
+    /// Samples from a CSV file.
+    Csv,
+}
+
+/// Between CSV samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Interpolation {
+    /// The last sample at or before `t`.
+    #[default]
+    Hold,
+    /// Linear between neighbours.
+    Linear,
 }
 
 impl ControllerSpec {
-    /// `sta`, `smc`, `rbf-sta` or `rbf-smc`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            ControllerSpec::Sta { .. } => "sta",
-            ControllerSpec::Smc { .. } => "smc",
-            ControllerSpec::RbfSta { .. } => "rbf-sta",
-            ControllerSpec::RbfSmc { .. } => "rbf-smc",
-        }
-    }
-
     /// The label shown in tables and legends.
     pub fn label(&self) -> String {
-        let (label, default) = match self {
-            ControllerSpec::Sta { label, model, .. } => (
-                label,
-                if *model == ModelSpec::None {
-                    "STA (model-free)"
-                } else {
-                    "STA"
-                },
-            ),
-            ControllerSpec::Smc { label, model, .. } => (
-                label,
-                if *model == ModelSpec::None {
-                    "SMC (model-free)"
-                } else {
-                    "SMC"
-                },
-            ),
-            ControllerSpec::RbfSta { label, .. } => (label, "RBF-STA"),
-            ControllerSpec::RbfSmc { label, .. } => (label, "RBF-SMC"),
-        };
-        label.clone().unwrap_or_else(|| default.to_string())
+        if let Some(l) = &self.label {
+            return l.clone();
+        }
+        let free = self.model == Some(ModelSpec::None);
+        match self.kind {
+            ControllerKind::Sta if free => "STA (model-free)",
+            ControllerKind::Sta => "STA",
+            ControllerKind::Smc if free => "SMC (model-free)",
+            ControllerKind::Smc => "SMC",
+            ControllerKind::RbfSta => "RBF-STA",
+            ControllerKind::RbfSmc => "RBF-SMC",
+            ControllerKind::OpenLoop => "open loop",
+        }
+        .to_string()
     }
 }

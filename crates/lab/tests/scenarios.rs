@@ -5,7 +5,8 @@ use supertwist_lab::{BUILTINS, build, builtin, output, parse_scenario, run_all};
 
 #[test]
 fn builtin_scenarios_run_every_pair_without_divergence() {
-    for b in BUILTINS {
+    for name in ["paper", "nominal"] {
+        let b = BUILTINS.iter().find(|b| b.name == name).unwrap();
         let spec = builtin(b.name).unwrap();
         let jobs = build(&spec, b.name, 0, &[]).unwrap();
         assert_eq!(jobs.len(), 6, "{}: two joints × three controllers", b.name);

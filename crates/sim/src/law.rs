@@ -1,3 +1,4 @@
+use crate::signal::Signal;
 use supertwist_core::{
     Controller, ModelController, ModelState, Output, RbfController, RbfState, Sample,
 };
@@ -9,6 +10,13 @@ pub enum Law {
     Model(ModelController),
     /// `rbf-sta` or `rbf-smc`.
     Rbf(RbfController<Vec<f64>>),
+    /// `open-loop`: a given torque signal; `slope` is the `k` of the logged `zeta`.
+    OpenLoop {
+        /// The torque.
+        signal: Signal,
+        /// Slope `k` (1/s) of the sliding variable reported for metrics.
+        slope: f64,
+    },
 }
 
 /// The state of a [`Law`] during a run.
@@ -18,6 +26,8 @@ pub enum LawState {
     Model(ModelState),
     /// Of an RBF law.
     Rbf(RbfState<Vec<f64>>),
+    /// Of an open-loop signal: where its sample look-up stands.
+    OpenLoop(usize),
 }
 
 impl Law {
@@ -28,6 +38,7 @@ impl Law {
             Law::Model(_) => "smc",
             Law::Rbf(c) if c.switching().is_super_twisting() => "rbf-sta",
             Law::Rbf(_) => "rbf-smc",
+            Law::OpenLoop { .. } => "open-loop",
         }
     }
 
@@ -36,15 +47,26 @@ impl Law {
         match self {
             Law::Model(c) => LawState::Model(c.initial_state()),
             Law::Rbf(c) => LawState::Rbf(c.initial_state()),
+            Law::OpenLoop { .. } => LawState::OpenLoop(0),
         }
     }
 
-    /// One sample (see [`Controller::update`]).
+    /// One sample at time `t` (see [`Controller::update`]).
     #[inline]
-    pub fn update(&self, state: &mut LawState, s: &Sample) -> Output {
+    pub fn update(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
         match (self, state) {
             (Law::Model(c), LawState::Model(st)) => c.update(st, s),
             (Law::Rbf(c), LawState::Rbf(st)) => c.update(st, s),
+            (Law::OpenLoop { signal, slope }, LawState::OpenLoop(cursor)) => {
+                let (e, e_dot) = s.errors();
+                Output {
+                    u: signal.at(t, cursor),
+                    e,
+                    e_dot,
+                    zeta: e_dot + slope * e,
+                    ..Output::default()
+                }
+            }
             _ => unreachable!("a law is only ever run with its own state"),
         }
     }
@@ -54,6 +76,7 @@ impl Law {
         match self {
             Law::Model(c) => c.slope(),
             Law::Rbf(c) => c.slope(),
+            Law::OpenLoop { slope, .. } => *slope,
         }
     }
 }
@@ -64,14 +87,15 @@ impl LawState {
         match self {
             LawState::Model(s) => s.v.abs() <= limit,
             LawState::Rbf(s) => s.is_bounded(limit),
+            LawState::OpenLoop(_) => true,
         }
     }
 
     /// The network, for RBF laws.
     pub fn network(&self) -> Option<&supertwist_core::Network<Vec<f64>>> {
         match self {
-            LawState::Model(_) => None,
             LawState::Rbf(s) => Some(&s.net),
+            LawState::Model(_) | LawState::OpenLoop(_) => None,
         }
     }
 }

@@ -8,6 +8,7 @@ mod plant;
 mod reference;
 mod run;
 mod sensor;
+mod signal;
 
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
@@ -17,4 +18,5 @@ pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Var
 pub use reference::Reference;
 pub use run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
 pub use sensor::{Sensor, SensorState, VelocityModel};
+pub use signal::Signal;
 pub use supertwist_core as core;

@@ -52,6 +52,15 @@ impl Setup {
         self.integrator.start(&self.plant, self.ts)?;
         Ok(())
     }
+
+    /// Checks the setup and a law for it together.
+    pub fn validate_with(&self, law: &Law) -> Result<(), SimError> {
+        self.validate()?;
+        if let Law::OpenLoop { signal, .. } = law {
+            signal.validate()?;
+        }
+        Ok(())
+    }
 }
 
 /// What the loop reports of one sample to an [`Observer`].
@@ -156,7 +165,7 @@ pub fn simulate<O: Observer>(
     law: &Law,
     observer: &mut O,
 ) -> Result<Outcome, SimError> {
-    setup.validate()?;
+    setup.validate_with(law)?;
     let ts = setup.ts;
     let plant = &setup.plant;
     let mut stepper = setup.integrator.start(plant, ts)?;
@@ -184,6 +193,7 @@ pub fn simulate<O: Observer>(
                 r_ddot,
                 y,
             },
+            t,
         );
         let limited = match setup.torque_limit {
             Some(limit) => out.u.clamp(-limit, limit),

@@ -1,0 +1,297 @@
+//! The command line as a user meets it: every shipped scenario checks and runs, bad input is
+//! one clear line with exit status 2 and leaves nothing behind, and `paper` is `run` on the
+//! shipped paper file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn supertwist(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_supertwist"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("supertwist-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn metrics(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn every_shipped_scenario_checks_and_runs() {
+    let repo = repo();
+    let out = scratch("shipped");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo.join("scenarios"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 9, "{files:?}");
+    for f in &files {
+        let name = f.file_stem().unwrap().to_str().unwrap();
+        let check = supertwist(&["check", f.to_str().unwrap()], &repo);
+        assert!(check.status.success(), "check {name}: {}", stderr(&check));
+        let dir = out.join(name);
+        let run = supertwist(
+            &[
+                "run",
+                f.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+                "--metrics-only",
+            ],
+            &repo,
+        );
+        assert!(run.status.success(), "run {name}: {}", stderr(&run));
+        let m = metrics(&dir);
+        assert!(!m["runs"].as_array().unwrap().is_empty());
+    }
+    // Every shipped file is also a built-in scenario.
+    let listed = supertwist(&["scenarios"], &repo);
+    let listed = String::from_utf8(listed.stdout).unwrap();
+    for f in &files {
+        let name = f.file_stem().unwrap().to_str().unwrap();
+        assert!(
+            listed.lines().any(|l| l.starts_with(name)),
+            "{name} not listed:\n{listed}"
+        );
+    }
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+#[test]
+fn paper_is_run_on_the_shipped_paper_file() {
+    let repo = repo();
+    let out = scratch("paper");
+    let a = supertwist(
+        &[
+            "paper",
+            "--out",
+            out.join("a").to_str().unwrap(),
+            "--metrics-only",
+        ],
+        &repo,
+    );
+    assert!(a.status.success(), "{}", stderr(&a));
+    let b = supertwist(
+        &[
+            "run",
+            "scenarios/paper.toml",
+            "--out",
+            out.join("b").to_str().unwrap(),
+            "--metrics-only",
+        ],
+        &repo,
+    );
+    assert!(b.status.success(), "{}", stderr(&b));
+    assert_eq!(
+        metrics(&out.join("a"))["runs"],
+        metrics(&out.join("b"))["runs"]
+    );
+    // --set changes exactly what it names.
+    let c = supertwist(
+        &[
+            "paper",
+            "--out",
+            out.join("c").to_str().unwrap(),
+            "--metrics-only",
+            "--set",
+            "joints[0].controllers[0].lambda2=301",
+        ],
+        &repo,
+    );
+    assert!(c.status.success(), "{}", stderr(&c));
+    let (ma, mc) = (metrics(&out.join("a")), metrics(&out.join("c")));
+    assert_ne!(ma["runs"][0]["ise"], mc["runs"][0]["ise"]);
+    assert_eq!(ma["runs"][3], mc["runs"][3]);
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+#[test]
+fn bad_input_is_one_line_exit_two_and_nothing_written() {
+    let repo = repo();
+    let dir = scratch("bad");
+    let paper = std::fs::read_to_string(repo.join("scenarios/paper.toml")).unwrap();
+    std::fs::write(dir.join("steps.csv"), "t,u\n0,1\n0.5,2\n0.4,3\n").unwrap();
+    std::fs::write(dir.join("junk.csv"), "t,u\n0,1\n0.5,abc\n").unwrap();
+    let open_loop = |input: &str| {
+        format!(
+            "name = \"ol\"\nduration = 1.0\nts = 0.001\n[reference]\nkind = \"step\"\namplitude_deg = 0.0\n\
+             [[joints]]\n[joints.plant]\nkind = \"second-order\"\nmass = 1.0\n[[joints.controllers]]\n\
+             kind = \"open-loop\"\n[joints.controllers.input]\n{input}\n"
+        )
+    };
+    // (what to replace, with what, the key path the message must name, a word it must hold)
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            paper.replacen("lambda2 = 300.0", "lamda2 = 300.0", 1),
+            "joints[0].controllers[0].lamda2",
+            "did you mean `lambda2`",
+        ),
+        (
+            paper.replacen("lambda2 = 300.0", "lambda2 = \"high\"", 1),
+            "joints[0].controllers[0].lambda2",
+            "line",
+        ),
+        (
+            paper.replacen("lambda2 = 300.0", "lambda2 = nan", 1),
+            "joints[0].controllers[0].lambda2",
+            "finite",
+        ),
+        (
+            paper.replacen("motor_inertia = 0.0637", "motor_inertia = 0.0", 1),
+            "joints[0].plant.motor_inertia",
+            "> 0",
+        ),
+        (
+            paper.replacen("stiffness = 9.0", "stiffness = -9.0", 1),
+            "joints[0].plant.stiffness",
+            "> 0",
+        ),
+        (paper.replacen("ts = 0.001", "ts = 0.0", 1), "ts", "> 0"),
+        (
+            paper.replacen("width = 5.0", "width = -5.0", 1),
+            "joints[0].controllers[1].rbf.width",
+            "> 0",
+        ),
+        (
+            paper.replacen("eta_b = 0.001", "eta_b = 0.0", 1),
+            "joints[0].controllers[1].rbf.eta_b",
+            "> 0",
+        ),
+        (
+            paper.replacen("substeps = 10", "substeps = 0", 1),
+            "integrator.substeps",
+            ">= 1",
+        ),
+        (
+            paper.replacen("duration = 20.0", "duration = 1.0e6", 1),
+            "duration",
+            "100000000",
+        ),
+        (
+            paper.replacen("cutoff_hz = 50.0", "cutoff_hz = 500.0", 1),
+            "joints[0].sensor.velocity.cutoff_hz",
+            "Nyquist",
+        ),
+        (
+            paper.replacen("counts_per_rev = 4096", "counts_per_rev = 0", 1),
+            "joints[0].sensor.counts_per_rev",
+            ">= 1",
+        ),
+        (
+            paper.replacen("kind = \"rbf-sta\"", "kind = \"rbf-st\"", 1),
+            "joints[0].controllers[2].kind",
+            "did you mean `rbf-sta`",
+        ),
+        (
+            open_loop("kind = \"csv\"\nfile = \"missing.csv\""),
+            "joints[0].controllers[0].input.file",
+            "cannot read",
+        ),
+        (
+            open_loop("kind = \"csv\"\nfile = \"junk.csv\""),
+            "joints[0].controllers[0].input.file",
+            "not a pair of numbers",
+        ),
+        (
+            open_loop("kind = \"csv\"\nfile = \"steps.csv\""),
+            "joints[0].controllers[0].input.file",
+            "increase",
+        ),
+        (
+            open_loop("kind = \"sine\"\namplitude = 1.0"),
+            "joints[0].controllers[0].input.frequency_hz",
+            "required",
+        ),
+    ];
+    for (i, (text, path, word)) in cases.iter().enumerate() {
+        let file = dir.join(format!("case{i}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join(format!("out{i}"));
+        for cmd in ["check", "run"] {
+            let mut args = vec![cmd, file.to_str().unwrap()];
+            if cmd == "run" {
+                args.extend(["--out", out.to_str().unwrap()]);
+            }
+            let o = supertwist(&args, &dir);
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "case {i} ({cmd}): {err}");
+            assert_eq!(
+                err.trim_end().lines().count(),
+                1,
+                "case {i}: one line, got {err}"
+            );
+            assert!(
+                err.contains(&format!("case{i}.toml")),
+                "case {i}: names the file: {err}"
+            );
+            assert!(err.contains(path), "case {i}: names {path}: {err}");
+            assert!(err.contains(word), "case {i}: says '{word}': {err}");
+            assert!(!out.exists(), "case {i}: nothing written");
+        }
+    }
+    // Leftover temporaries would show as hidden siblings.
+    let hidden: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_foreign_directory_is_refused_unless_forced() {
+    let repo = repo();
+    let dir = scratch("foreign");
+    std::fs::write(dir.join("thesis.tex"), "precious").unwrap();
+    let o = supertwist(
+        &[
+            "paper",
+            "--scenario",
+            "nominal",
+            "--metrics-only",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &repo,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--force"));
+    assert!(dir.join("thesis.tex").exists());
+    let o = supertwist(
+        &[
+            "paper",
+            "--scenario",
+            "nominal",
+            "--metrics-only",
+            "--force",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &repo,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("metrics.json").exists() && !dir.join("thesis.tex").exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}

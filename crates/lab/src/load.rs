@@ -1,0 +1,236 @@
+//! Reading scenario files: TOML errors as one line with the key path, the line and column,
+//! and the nearest valid name; `--set key.path=value` overrides.
+
+use crate::error::LabError;
+use crate::scenario::Scenario;
+
+/// Parses a scenario from TOML text; `origin` names the file in errors.
+pub fn parse_scenario(text: &str, origin: &str) -> Result<Scenario, LabError> {
+    let parse_error = |message: String| LabError::Parse {
+        origin: origin.to_string(),
+        message,
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| parse_error(one_line(&e, text)))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let message = one_line(&inner, text);
+        match path.as_str() {
+            "" | "." => parse_error(message),
+            _ => LabError::Invalid {
+                origin: origin.to_string(),
+                path,
+                message,
+            },
+        }
+    })
+}
+
+/// A TOML error as one line: the message, a suggestion for a misspelt name, line and column.
+fn one_line(e: &toml::de::Error, text: &str) -> String {
+    let message = e.message().trim().replace('\n', " ");
+    let mut out = message.clone();
+    if let Some(s) = suggestion(&message) {
+        out.push_str(&format!(" (did you mean `{s}`?)"));
+    }
+    if let Some(span) = e.span() {
+        let before = &text[..span.start.min(text.len())];
+        let line = before.matches('\n').count() + 1;
+        let col = before.chars().rev().take_while(|&c| c != '\n').count() + 1;
+        out.push_str(&format!(" at line {line}, column {col}"));
+    }
+    out
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (or variant), the closest name.
+fn suggestion(message: &str) -> Option<String> {
+    let unknown = ["unknown field `", "unknown variant `"]
+        .iter()
+        .find_map(|p| message.strip_prefix(p))?;
+    let (given, rest) = unknown.split_once('`')?;
+    let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    expected
+        .iter()
+        .map(|name| {
+            let prefix = name.starts_with(given) || given.starts_with(name);
+            (
+                if prefix {
+                    0
+                } else {
+                    strsim::damerau_levenshtein(given, name)
+                },
+                *name,
+            )
+        })
+        .filter(|(d, name)| *d <= 2.max(name.len() / 3))
+        .min()
+        .map(|(_, name)| name.to_string())
+}
+
+/// Applies `key.path=value` overrides to TOML text and returns the new text.
+///
+/// Paths use dots and indices (`joints[0].controllers[1].lambda2`); missing tables on the way
+/// are created, array indices must exist. A value is read as TOML (`90`, `"x"`, `[1, 2]`,
+/// `true`), or as a plain string if it is not valid TOML (`kind=rbf-sta`).
+pub fn apply_overrides(text: &str, origin: &str, sets: &[String]) -> Result<String, LabError> {
+    if sets.is_empty() {
+        return Ok(text.to_string());
+    }
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| LabError::Parse {
+        origin: origin.to_string(),
+        message: one_line(&e, text),
+    })?;
+    for set in sets {
+        let bad = |message: String| LabError::Invalid {
+            origin: "--set".into(),
+            path: set.clone(),
+            message,
+        };
+        let (path, raw) = set
+            .split_once('=')
+            .ok_or_else(|| bad("expected key.path=value".into()))?;
+        let value = parse_value(raw.trim());
+        let steps = parse_path(path.trim()).map_err(bad)?;
+        set_value(&mut doc, &steps, value).map_err(bad)?;
+    }
+    Ok(toml::to_string(&doc).expect("a TOML table always serializes"))
+}
+
+#[derive(Debug, PartialEq)]
+enum Step {
+    Key(String),
+    Index(usize),
+}
+
+fn parse_path(path: &str) -> Result<Vec<Step>, String> {
+    let mut steps = Vec::new();
+    for part in path.split('.') {
+        let (name, mut rest) = part.split_once('[').map_or((part, ""), |(n, r)| (n, r));
+        if name.is_empty() {
+            return Err(format!("empty key in '{path}'"));
+        }
+        steps.push(Step::Key(name.to_string()));
+        while !rest.is_empty() {
+            let (index, after) = rest
+                .split_once(']')
+                .ok_or_else(|| format!("unclosed '[' in '{path}'"))?;
+            let i = index
+                .parse()
+                .map_err(|_| format!("'{index}' is not an index in '{path}'"))?;
+            steps.push(Step::Index(i));
+            rest = after.strip_prefix('[').unwrap_or(after);
+            if !after.is_empty() && !after.starts_with('[') {
+                return Err(format!("unexpected '{after}' in '{path}'"));
+            }
+        }
+    }
+    Ok(steps)
+}
+
+fn parse_value(raw: &str) -> toml::Value {
+    match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("the key was just written"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    }
+}
+
+fn set_value(doc: &mut toml::Table, steps: &[Step], value: toml::Value) -> Result<(), String> {
+    let mut root = toml::Value::Table(std::mem::take(doc));
+    let result = set_in(&mut root, steps, value);
+    if let toml::Value::Table(t) = root {
+        *doc = t;
+    }
+    result
+}
+
+fn set_in(here: &mut toml::Value, steps: &[Step], value: toml::Value) -> Result<(), String> {
+    let (step, rest) = steps.split_first().ok_or("empty key path")?;
+    let child = match (step, here) {
+        (Step::Key(k), toml::Value::Table(t)) => {
+            if rest.is_empty() {
+                t.insert(k.clone(), value);
+                return Ok(());
+            }
+            t.entry(k.clone()).or_insert_with(|| match rest[0] {
+                Step::Index(_) => toml::Value::Array(vec![]),
+                Step::Key(_) => toml::Value::Table(toml::Table::new()),
+            })
+        }
+        (Step::Index(n), toml::Value::Array(a)) => {
+            let len = a.len();
+            let slot = a
+                .get_mut(*n)
+                .ok_or_else(|| format!("index {n} is out of range (the array has {len})"))?;
+            if rest.is_empty() {
+                *slot = value;
+                return Ok(());
+            }
+            slot
+        }
+        (Step::Key(k), other) => {
+            return Err(format!(
+                "'{k}' is looked up in a {}, not a table",
+                other.type_str()
+            ));
+        }
+        (Step::Index(n), other) => {
+            return Err(format!(
+                "[{n}] is looked up in a {}, not an array",
+                other.type_str()
+            ));
+        }
+    };
+    set_in(child, rest, value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_reach_nested_keys() {
+        let text = "a = 1\n[[j]]\n[j.c]\nx = 2\n[[j.d]]\ny = 3\n";
+        let out = apply_overrides(
+            text,
+            "t",
+            &[
+                "j[0].d[0].y=90".into(),
+                "j[0].c.z=rbf-sta".into(),
+                "b.c=[1, 2]".into(),
+            ],
+        )
+        .unwrap();
+        let t: toml::Table = out.parse().unwrap();
+        assert_eq!(t["j"][0]["d"][0]["y"].as_integer(), Some(90));
+        assert_eq!(t["j"][0]["c"]["z"].as_str(), Some("rbf-sta"));
+        assert_eq!(t["b"]["c"].as_array().unwrap().len(), 2);
+        let e = apply_overrides(text, "t", &["j[3].x=1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("out of range"), "{e}");
+        let e = apply_overrides(text, "t", &["a.b=1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a table"), "{e}");
+        assert!(apply_overrides(text, "t", &["novalue".into()]).is_err());
+    }
+
+    #[test]
+    fn suggestions_find_the_nearest_name() {
+        assert_eq!(
+            suggestion("unknown field `lamda2`, expected one of `kind`, `lambda1`, `lambda2`"),
+            Some("lambda2".into())
+        );
+        assert_eq!(
+            suggestion(
+                "unknown variant `rbf-st`, expected one of `sta`, `smc`, `rbf-sta`, `rbf-smc`"
+            ),
+            Some("rbf-sta".into())
+        );
+        assert_eq!(suggestion("unknown field `zzzzzz`, expected `kind`"), None);
+        assert_eq!(
+            suggestion("unknown variant `flexible`, expected `flexible-joint` or `second-order`"),
+            Some("flexible-joint".into())
+        );
+    }
+}
