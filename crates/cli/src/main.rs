@@ -1,11 +1,13 @@
 //! `supertwist`: argument parsing, and nothing else.
 
 use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use supertwist_lab::{
-    BUILTINS, Job, LabError, Scenario, apply_overrides, build, output, parse_scenario, run_all,
-    table,
+    BUILTINS, Job, LabError, Scenario, apply_overrides, build, output, parse_scenario,
+    runner::run_all_with, sensitivity, table,
 };
 
 #[derive(Parser, Debug)]
@@ -46,6 +48,11 @@ enum Command {
     },
     /// Lists the built-in scenarios.
     Scenarios,
+    /// Makes the figures and the report of an output directory again, without simulating.
+    Report {
+        /// A directory written by `paper` or `run`.
+        dir: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -62,7 +69,7 @@ struct RunArgs {
     /// Worker threads (0: every core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
-    /// Write metrics.json (and the scenario) only: no trajectory CSVs.
+    /// Write metrics.json (and the scenario) only: no CSVs, figures, sensitivity or report.
     #[arg(long)]
     metrics_only: bool,
 }
@@ -114,6 +121,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Report { dir } => {
+            supertwist_lab::report::write_report(&dir, 0)?;
+            println!("wrote {}", dir.join("report.html").display());
+            Ok(())
+        }
         Command::Scenarios => {
             for b in BUILTINS {
                 let spec = parse_scenario(b.toml, b.name)?;
@@ -143,15 +155,59 @@ fn load(text: &str, file: &str, sets: &[String]) -> Result<(Scenario, Vec<Job>),
     Ok((spec, jobs))
 }
 
+/// A progress bar on a terminal; nothing in CI or a pipe.
+fn progress(len: usize) -> ProgressBar {
+    let quiet = std::env::var_os("CI").is_some() || !std::io::stderr().is_terminal();
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:<12} [{bar:40}] {pos}/{len} runs, {elapsed}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
 fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
     let (spec, jobs) = load(text, file, &args.sets)?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&spec.name));
     output::check_destination(&out, args.force)?;
-    let results = run_all(&jobs, !args.metrics_only, args.jobs);
-    output::write_outputs(&out, &spec, &results, args.force)?;
+    let full = !args.metrics_only;
+    let plan = if full && sensitivity::is_paper_shaped(&spec) {
+        sensitivity::plan(&spec, file)?
+    } else {
+        vec![]
+    };
+    let bar = progress(jobs.len() + sensitivity::count(&plan));
+    bar.set_message("simulating");
+    let results = run_all_with(&jobs, full, args.jobs, &|| bar.inc(1));
+    let sens = (!plan.is_empty()).then(|| {
+        bar.set_message("sensitivity");
+        sensitivity::run(plan, args.jobs, &|| bar.inc(1))
+    });
+    bar.set_message("figures");
+    output::write_atomically(&out, args.force, |tmp| {
+        output::write_results(tmp, &spec, &results)?;
+        if let Some(s) = &sens {
+            let path = tmp.join("sensitivity.json");
+            let json = serde_json::to_string_pretty(s).expect("sweeps serialize");
+            std::fs::write(&path, json + "\n").map_err(|source| LabError::Io { path, source })?;
+        }
+        if full {
+            supertwist_lab::report::write_report(tmp, args.jobs)?;
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
     print!("{}", table::metrics_table(&results));
-    println!("wrote {}", out.join(output::MARKER).display());
+    if full {
+        println!("wrote {}", out.join("report.html").display());
+    } else {
+        println!("wrote {}", out.join(output::MARKER).display());
+    }
     Ok(())
 }

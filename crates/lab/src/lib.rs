@@ -2,12 +2,16 @@
 
 pub mod build;
 mod error;
+pub mod figures;
 pub mod load;
 pub mod metrics;
+pub mod outdir;
 pub mod output;
+pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod seeds;
+pub mod sensitivity;
 pub mod table;
 
 pub use build::{Draw, Job, build};

@@ -1,6 +1,6 @@
 //! The metrics of SPEC §5, computed from the true signals of one run.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the metrics are computed from: one value per logged sample, all true (not measured)
 /// quantities except `u`, which is the torque as applied.
@@ -25,7 +25,7 @@ pub struct Signals<'a> {
 }
 
 /// SPEC §5, in its order. Units: rad, s, N·m, J.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// `Σ e² Ts` (rad²·s).
     pub ise: f64,
@@ -106,6 +106,14 @@ impl Metrics {
         "max_steady_state_error_deg",
         "sliding_sup",
     ];
+
+    /// The value of `key`.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        self.entries()
+            .into_iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, v)| v)
+    }
 
     /// All values finite.
     pub fn is_finite(&self) -> bool {

@@ -3,7 +3,7 @@
 
 use crate::error::LabError;
 use crate::metrics::Metrics;
-use crate::runner::{CSV_COLUMNS, RunResult};
+use crate::runner::{CSV_COLUMNS, NetworkLog, RunResult};
 use crate::scenario::Scenario;
 use serde_json::{Map, Value, json};
 use std::fs;
@@ -113,7 +113,12 @@ pub fn metrics_json(scenario: &Scenario, results: &[RunResult], csv: &[String]) 
                     }),
                 );
             }
-            m.insert("csv".into(), json!(csv));
+            if r.trajectory.is_some() {
+                m.insert("csv".into(), json!(csv));
+            }
+            if r.network.is_some() {
+                m.insert("network_csv".into(), json!(network_csv_name(csv)));
+            }
             Value::Object(m)
         })
         .collect();
@@ -143,13 +148,59 @@ fn write_csv(path: &Path, result: &RunResult) -> Result<(), LabError> {
     Ok(())
 }
 
-/// Writes `metrics.json`, `scenario.toml` and (if the results kept trajectories) one CSV per
-/// run into `dir`, through a temporary sibling directory renamed at the end.
-pub fn write_outputs(
+/// The name of a run's network CSV beside its trajectory CSV.
+pub fn network_csv_name(csv: &str) -> String {
+    csv.replace(".csv", "_network.csv")
+}
+
+fn write_network(path: &Path, log: &NetworkLog) -> Result<(), LabError> {
+    let err = |source| LabError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_path(path)
+        .map_err(err)?;
+    w.write_record(NetworkLog::header(log.neurons))
+        .map_err(err)?;
+    for row in &log.rows {
+        w.serialize(row).map_err(err)?;
+    }
+    w.flush().map_err(LabError::io(path))?;
+    Ok(())
+}
+
+/// Writes the results of a run into `dir`: `metrics.json`, `scenario.toml` and (if the
+/// results kept trajectories) one CSV per run and one per RBF network.
+pub fn write_results(
     dir: &Path,
     scenario: &Scenario,
     results: &[RunResult],
+) -> Result<(), LabError> {
+    let csv = csv_names(results);
+    for (r, name) in results.iter().zip(&csv) {
+        if r.trajectory.is_some() {
+            write_csv(&dir.join(name), r)?;
+        }
+        if let Some(log) = &r.network {
+            write_network(&dir.join(network_csv_name(name)), log)?;
+        }
+    }
+    let toml = toml::to_string(scenario).expect("a scenario always serializes");
+    fs::write(dir.join("scenario.toml"), toml).map_err(LabError::io(dir.join("scenario.toml")))?;
+    let json = serde_json::to_string_pretty(&metrics_json(scenario, results, &csv))
+        .expect("metrics always serialize");
+    fs::write(dir.join(MARKER), json + "\n").map_err(LabError::io(dir.join(MARKER)))
+}
+
+/// Fills a new directory at `dir` through `fill`, atomically: everything is written into a
+/// temporary sibling, which replaces `dir` only once `fill` has succeeded. A failure leaves
+/// `dir` as it was and no temporary behind.
+pub fn write_atomically(
+    dir: &Path,
     force: bool,
+    fill: impl FnOnce(&Path) -> Result<(), LabError>,
 ) -> Result<(), LabError> {
     check_destination(dir, force)?;
     let parent = match dir.parent() {
@@ -165,19 +216,7 @@ pub fn write_outputs(
         fs::remove_dir_all(&tmp).map_err(LabError::io(&tmp))?;
     }
     fs::create_dir(&tmp).map_err(LabError::io(&tmp))?;
-    let written = (|| {
-        let csv = csv_names(results);
-        for (r, name) in results.iter().zip(&csv) {
-            if r.trajectory.is_some() {
-                write_csv(&tmp.join(name), r)?;
-            }
-        }
-        let toml = toml::to_string(scenario).expect("a scenario always serializes");
-        fs::write(tmp.join("scenario.toml"), toml)
-            .map_err(LabError::io(tmp.join("scenario.toml")))?;
-        let json = serde_json::to_string_pretty(&metrics_json(scenario, results, &csv))
-            .expect("metrics always serialize");
-        fs::write(tmp.join(MARKER), json + "\n").map_err(LabError::io(tmp.join(MARKER)))?;
+    let written = fill(&tmp).and_then(|()| {
         if dir.exists() {
             if dir.is_dir() {
                 fs::remove_dir_all(dir).map_err(LabError::io(dir))?;
@@ -186,9 +225,19 @@ pub fn write_outputs(
             }
         }
         fs::rename(&tmp, dir).map_err(LabError::io(dir))
-    })();
+    });
     if written.is_err() {
         let _ = fs::remove_dir_all(&tmp);
     }
     written
+}
+
+/// [`write_results`] through [`write_atomically`].
+pub fn write_outputs(
+    dir: &Path,
+    scenario: &Scenario,
+    results: &[RunResult],
+    force: bool,
+) -> Result<(), LabError> {
+    write_atomically(dir, force, |tmp| write_results(tmp, scenario, results))
 }

@@ -61,7 +61,7 @@ pub const CSV_COLUMNS: [&str; 15] = [
 ];
 
 /// What the RBF controllers did to their networks (SPEC §5).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Diagnostics {
     /// Widths clamped by the projection, each neuron at each sample counted.
     pub width_projections: u64,
@@ -94,6 +94,43 @@ pub struct RunResult {
     pub diagnostics: Option<Diagnostics>,
     /// The trajectory, if it was kept.
     pub trajectory: Option<Vec<Row>>,
+    /// Snapshots of an RBF network as it adapts, if the trajectory was kept.
+    pub network: Option<NetworkLog>,
+}
+
+/// An RBF network over a run: one row per snapshot, `[t, W_1…W_J, b_1…b_J, c_11…c_1J,
+/// c_21…c_2J]`. Snapshots every 10 samples, and at every sample of the first 50 ms after a
+/// reference jump, where the laws move fastest.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NetworkLog {
+    /// Neurons `J`.
+    pub neurons: usize,
+    /// The rows.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl NetworkLog {
+    /// The CSV header for `neurons` neurons.
+    pub fn header(neurons: usize) -> Vec<String> {
+        let mut h = vec!["t".to_string()];
+        for (prefix, _) in [("w", 0), ("b", 1), ("c1_", 2), ("c2_", 3)] {
+            h.extend((1..=neurons).map(|j| format!("{prefix}{j}")));
+        }
+        h
+    }
+}
+
+/// What a [`Recorder`] hands back.
+#[derive(Debug)]
+pub struct Finished {
+    /// `None` if the run diverged.
+    pub metrics: Option<Metrics>,
+    /// For RBF controllers.
+    pub diagnostics: Option<Diagnostics>,
+    /// The trajectory, if kept.
+    pub rows: Option<Vec<Row>>,
+    /// The network's snapshots, if kept (RBF controllers).
+    pub network: Option<NetworkLog>,
 }
 
 /// Collects what the metrics and the CSV need.
@@ -114,6 +151,7 @@ pub struct Recorder {
     silent: u64,
     end_network: Option<(f64, f64)>,
     rows: Option<Vec<Row>>,
+    network: Option<NetworkLog>,
 }
 
 impl Recorder {
@@ -121,15 +159,13 @@ impl Recorder {
     pub fn new(keep_rows: bool) -> Self {
         Recorder {
             rows: keep_rows.then(Vec::new),
+            network: keep_rows.then(NetworkLog::default),
             ..Default::default()
         }
     }
 
     /// Metrics and diagnostics of the finished run (metrics `None` if it diverged).
-    pub fn finish(
-        self,
-        outcome: &Outcome,
-    ) -> (Option<Metrics>, Option<Diagnostics>, Option<Vec<Row>>) {
+    pub fn finish(self, outcome: &Outcome) -> Finished {
         let n = self.e.len();
         let metrics = (outcome.diverged.is_none() && n > 0).then(|| {
             metrics::compute(&Signals {
@@ -160,7 +196,12 @@ impl Recorder {
                 },
             }
         });
-        (metrics, diagnostics, self.rows)
+        Finished {
+            metrics,
+            diagnostics,
+            rows: self.rows,
+            network: if self.rbf { self.network } else { None },
+        }
     }
 }
 
@@ -186,7 +227,7 @@ impl Observer for Recorder {
     }
 
     #[inline]
-    fn observe_sample(&mut self, r: &Record, _state: &LawState) {
+    fn observe_sample(&mut self, r: &Record, state: &LawState) {
         self.e.push(r.e_true());
         self.zeta.push(r.zeta_true(self.slope));
         self.u.push(r.u);
@@ -201,6 +242,18 @@ impl Observer for Recorder {
             }
             self.projections += p;
             self.silent += r.out.silent as u64;
+            if let (Some(log), Some(net)) = (&mut self.network, state.network()) {
+                if r.k % 10 == 0 || r.since_segment < 0.05 {
+                    log.neurons = net.len();
+                    let mut row = Vec::with_capacity(1 + 4 * net.len());
+                    row.push(r.t + self.ts); // the state after this sample's update
+                    row.extend_from_slice(&net.weights);
+                    row.extend_from_slice(&net.widths);
+                    row.extend_from_slice(&net.centers[0]);
+                    row.extend_from_slice(&net.centers[1]);
+                    log.rows.push(row);
+                }
+            }
         }
         if let Some(rows) = &mut self.rows {
             rows.push(Row {
@@ -235,7 +288,12 @@ pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
     let mut rec = Recorder::new(keep_trajectory);
     let outcome =
         simulate(&job.setup, &job.law, &mut rec).expect("jobs are validated when they are built");
-    let (metrics, diagnostics, trajectory) = rec.finish(&outcome);
+    let Finished {
+        metrics,
+        diagnostics,
+        rows: trajectory,
+        network,
+    } = rec.finish(&outcome);
     RunResult {
         joint: job.joint,
         joint_name: job.joint_name.clone(),
@@ -245,12 +303,23 @@ pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
         metrics,
         diagnostics,
         trajectory,
+        network,
     }
 }
 
 /// Runs every job on up to `threads` threads (0: all cores); results keep the jobs' order
 /// and do not depend on the thread count.
 pub fn run_all(jobs: &[Job], keep_trajectories: bool, threads: usize) -> Vec<RunResult> {
+    run_all_with(jobs, keep_trajectories, threads, &|| {})
+}
+
+/// [`run_all`], calling `done` after each finished job (for a progress bar).
+pub fn run_all_with(
+    jobs: &[Job],
+    keep_trajectories: bool,
+    threads: usize,
+    done: &(dyn Fn() + Sync),
+) -> Vec<RunResult> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -264,13 +333,14 @@ pub fn run_all(jobs: &[Job], keep_trajectories: bool, threads: usize) -> Vec<Run
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
-                    let mut done = Vec::new();
+                    let mut finished = Vec::new();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         if i >= jobs.len() {
-                            break done;
+                            break finished;
                         }
-                        done.push((i, run_job(&jobs[i], keep_trajectories)));
+                        finished.push((i, run_job(&jobs[i], keep_trajectories)));
+                        done();
                     }
                 })
             })

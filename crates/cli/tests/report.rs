@@ -1,0 +1,225 @@
+//! `supertwist paper` leaves a report a person can read: every promised figure exists in SVG
+//! and PNG and decodes, shows the series it promises, every number in report.md is the one in
+//! metrics.json, report.html stands alone, and `supertwist report` makes it all again.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use supertwist_lab::{Metrics, outdir, report, table::format_value};
+
+fn supertwist(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_supertwist"))
+        .args(args)
+        .current_dir(dir)
+        .env("CI", "true")
+        .output()
+        .expect("the binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn svg_texts(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc =
+        roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    doc.descendants()
+        .filter(|n| n.is_text())
+        .map(|n| n.text().unwrap().trim().to_string())
+        .collect()
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    (info.width, info.height)
+}
+
+/// The cells of every Markdown table whose header holds `key`, by row label.
+fn table_cells(md: &str) -> Vec<(Vec<String>, Vec<String>)> {
+    let mut tables = vec![];
+    let mut lines = md.lines().peekable();
+    while let Some(line) = lines.next() {
+        if line.starts_with('|') && lines.peek().is_some_and(|l| l.starts_with("|---")) {
+            let split = |l: &str| {
+                l.trim_matches('|')
+                    .split(" | ")
+                    .map(|c| c.trim().to_string())
+                    .collect::<Vec<_>>()
+            };
+            let header = split(line);
+            lines.next();
+            while let Some(row) = lines.peek().filter(|l| l.starts_with('|')) {
+                tables.push((header.clone(), split(row)));
+                lines.next();
+            }
+        }
+    }
+    tables
+}
+
+#[test]
+fn paper_writes_a_complete_self_contained_report() {
+    let repo = repo();
+    let out = std::env::temp_dir().join(format!("supertwist-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = supertwist(
+        &[
+            "paper",
+            "--scenario",
+            "nominal",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &repo,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("report.html"),
+        "prints the report's path"
+    );
+    assert!(
+        o.stderr.is_empty(),
+        "no progress bar in CI: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for f in [
+        "metrics.json",
+        "scenario.toml",
+        "sensitivity.json",
+        "report.md",
+        "report.html",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let data = outdir::load(&out).unwrap();
+    assert_eq!(data.sensitivity.as_ref().unwrap().sweeps.len(), 4);
+    let figs = report::figures(&data);
+    // Counterparts of Figures 4-15, the overlays, the RBF figures, Table 2, four sweeps.
+    for name in [
+        "tracking_joint1_sta",
+        "effort_joint2_rbf-sta",
+        "error_joint1",
+        "torque_joint2",
+        "zoom_joint1",
+        "fhat_joint2",
+        "network_joint1_rbf-smc",
+        "table2",
+        "sensitivity_k",
+        "sensitivity_laws",
+        "sensitivity_sensor",
+        "sensitivity_delay",
+    ] {
+        assert!(figs.iter().any(|f| f.name == name), "{name} not made");
+    }
+    assert_eq!(
+        figs.iter()
+            .filter(|f| f.name.starts_with("tracking_") || f.name.starts_with("effort_"))
+            .count(),
+        12
+    );
+    for f in &figs {
+        let svg = out.join("figures").join(format!("{}.svg", f.name));
+        let png = out.join("figures").join(format!("{}.png", f.name));
+        let texts = svg_texts(&svg);
+        let (w, h) = f.size();
+        assert_eq!(png_size(&png), (2 * w, 2 * h), "{}", f.name);
+        for name in f.series_names().into_iter().filter(|n| !n.is_empty()) {
+            assert!(
+                texts.iter().any(|t| t == name),
+                "{}: legend lacks '{name}'",
+                f.name
+            );
+        }
+        for p in &f.panels {
+            assert!(
+                texts.contains(&p.title),
+                "{}: no title '{}'",
+                f.name,
+                p.title
+            );
+            assert!(
+                texts.contains(&p.x_label) && texts.contains(&p.y_label),
+                "{}: axis labels",
+                f.name
+            );
+        }
+    }
+    // Every metric in report.md's tables is metrics.json's value, formatted.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let mut checked = 0;
+    for (header, row) in table_cells(&md) {
+        if header.iter().any(|h| h == "setting") {
+            continue; // the sensitivity tables hold other runs
+        }
+        let (Some(j), Some(c)) = (
+            header.iter().position(|h| h == "joint"),
+            header.iter().position(|h| h == "controller"),
+        ) else {
+            continue;
+        };
+        let run = data
+            .runs
+            .iter()
+            .find(|r| r.joint.to_string() == row[j] && r.label == row[c]);
+        let Some(run) = run else { continue };
+        let m: &Metrics = run.metrics.as_ref().unwrap();
+        for (i, key) in header.iter().enumerate() {
+            if let Some(v) = m.get(key) {
+                assert_eq!(
+                    row[i],
+                    format_value(v),
+                    "{key} of {} joint {}",
+                    run.label,
+                    run.joint
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 6 * 16, "checked {checked} numbers");
+    for fig in &figs {
+        assert!(
+            md.contains(&format!("(figures/{}.png)", fig.name)),
+            "report.md shows {}",
+            fig.name
+        );
+    }
+    // report.html stands alone.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for bad in [
+        "src=", "<link", "<script", "@import", "url(", "http:", "https:", "<img",
+    ] {
+        assert!(!html.contains(bad), "report.html holds '{bad}'");
+    }
+    for (i, _) in html.match_indices("href=") {
+        assert!(
+            html[i + 6..].starts_with('#'),
+            "external href in report.html"
+        );
+    }
+    assert_eq!(html.matches("<svg").count(), figs.len());
+    // `supertwist report` makes the same report again from the files alone.
+    std::fs::remove_dir_all(out.join("figures")).unwrap();
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    let o = supertwist(&["report", out.to_str().unwrap()], &repo);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), md);
+    assert!(out.join("figures/table2.png").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn report_refuses_a_directory_that_is_not_an_output() {
+    let dir = std::env::temp_dir().join(format!("supertwist-notout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = supertwist(&["report", dir.to_str().unwrap()], &repo());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.json"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

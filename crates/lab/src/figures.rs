@@ -1,0 +1,485 @@
+//! Figures: a small description (panels of named series) rendered to SVG and PNG by plotters,
+//! with text from a font that ships inside the binary (no system fonts are needed).
+
+use crate::error::LabError;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+/// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| ())
+            .expect("the bundled font parses");
+    });
+}
+
+/// Colours that stay apart in print and for common colour-vision deficiencies (Okabe–Ito).
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(0, 158, 115),   // green
+    RGBColor(204, 121, 167), // purple
+    RGBColor(213, 94, 0),    // vermilion
+    RGBColor(86, 180, 233),  // sky
+    RGBColor(120, 120, 120), // grey
+];
+
+/// Black for references.
+pub const INK: RGBColor = RGBColor(20, 20, 20);
+
+/// One named curve.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// `(x, y)`, x increasing for line data.
+    pub points: Vec<(f64, f64)>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Stroke width (px at 1×).
+    pub width: u32,
+    /// Draw a marker at every point (categorical charts).
+    pub markers: bool,
+}
+
+impl Series {
+    /// A line.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Series {
+            name: name.into(),
+            points,
+            color,
+            width: 1,
+            markers: false,
+        }
+    }
+}
+
+/// One set of axes.
+#[derive(Clone, Debug, Default)]
+pub struct Panel {
+    /// Above the axes.
+    pub title: String,
+    /// With unit.
+    pub x_label: String,
+    /// With unit.
+    pub y_label: String,
+    /// The curves.
+    pub series: Vec<Series>,
+    /// Fixed x range, else the data's.
+    pub x_range: Option<(f64, f64)>,
+    /// Fixed y range, else the data's with room for the legend.
+    pub y_range: Option<(f64, f64)>,
+    /// Logarithmic y (the data must be positive).
+    pub log_y: bool,
+    /// Categorical x: labels at x = 0, 1, …
+    pub categories: Option<Vec<String>>,
+}
+
+/// A figure: panels in a grid, saved as `NAME.svg` and `NAME.png`.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File stem.
+    pub name: String,
+    /// Caption (used by the report).
+    pub caption: String,
+    /// The panels, row by row.
+    pub panels: Vec<Panel>,
+    /// Panels per row.
+    pub columns: usize,
+    /// Size of one panel (px).
+    pub panel_size: (u32, u32),
+}
+
+impl Figure {
+    /// A one-panel figure.
+    pub fn single(name: impl Into<String>, caption: impl Into<String>, panel: Panel) -> Self {
+        Figure {
+            name: name.into(),
+            caption: caption.into(),
+            panels: vec![panel],
+            columns: 1,
+            panel_size: (1000, 480),
+        }
+    }
+
+    /// Pixel size of the whole figure.
+    pub fn size(&self) -> (u32, u32) {
+        let rows = self.panels.len().div_ceil(self.columns.max(1)) as u32;
+        (
+            self.panel_size.0 * self.columns as u32,
+            self.panel_size.1 * rows,
+        )
+    }
+
+    /// Every series name, for checks.
+    pub fn series_names(&self) -> Vec<&str> {
+        self.panels
+            .iter()
+            .flat_map(|p| p.series.iter().map(|s| s.name.as_str()))
+            .collect()
+    }
+}
+
+/// Keeps the visual envelope of a long line with at most `2 · buckets` points: for each of
+/// `buckets` equal x intervals its minimum and maximum, in x order. Chattering stays visible.
+pub fn envelope(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
+    if points.len() <= 2 * buckets || points.len() < 2 {
+        return points.to_vec();
+    }
+    let (x0, x1) = (points[0].0, points[points.len() - 1].0);
+    let width = (x1 - x0) / buckets as f64;
+    let mut out = Vec::with_capacity(2 * buckets + 2);
+    let mut i = 0;
+    while i < points.len() {
+        let b = (((points[i].0 - x0) / width) as usize).min(buckets - 1);
+        let mut lo = points[i];
+        let mut hi = points[i];
+        let mut j = i;
+        while j < points.len() && (((points[j].0 - x0) / width) as usize).min(buckets - 1) == b {
+            if points[j].1 < lo.1 {
+                lo = points[j];
+            }
+            if points[j].1 > hi.1 {
+                hi = points[j];
+            }
+            j += 1;
+        }
+        if lo.0 <= hi.0 {
+            out.push(lo);
+            if hi != lo {
+                out.push(hi);
+            }
+        } else {
+            out.push(hi);
+            out.push(lo);
+        }
+        i = j;
+    }
+    out
+}
+
+/// A readable tick label.
+pub fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.0e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    }
+}
+
+/// A tick on a log axis (given as log10): decades, and 2 and 5 times them; nothing between.
+fn log_tick(v: f64) -> String {
+    let decade = v.floor();
+    let frac = v - decade;
+    let mantissa = [
+        (0.0, 1.0),
+        (2f64.log10(), 2.0),
+        (5f64.log10(), 5.0),
+        (1.0, 10.0),
+    ]
+    .iter()
+    .find(|(l, _)| (frac - l).abs() < 0.015)
+    .map(|m| m.1);
+    match mantissa {
+        Some(m) => tick(m * 10f64.powf(decade)),
+        None => String::new(),
+    }
+}
+
+/// Splits a polyline into the pieces inside `y0 ..= y1`, cut exactly at the borders (plotters
+/// does not clip lines to the plotting area).
+fn clip(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>> {
+    let inside = |y: f64| (y0..=y1).contains(&y);
+    let cross =
+        |a: (f64, f64), b: (f64, f64), y: f64| (a.0 + (b.0 - a.0) * (y - a.1) / (b.1 - a.1), y);
+    let mut pieces = vec![];
+    let mut cur: Vec<(f64, f64)> = vec![];
+    for (i, &p) in points.iter().enumerate() {
+        let prev = i.checked_sub(1).map(|j| points[j]);
+        match (prev, inside(p.1)) {
+            (None, true) => cur.push(p),
+            (None, false) => {}
+            (Some(q), true) => {
+                if !inside(q.1) {
+                    cur.push(cross(q, p, if q.1 > y1 { y1 } else { y0 }));
+                }
+                cur.push(p);
+            }
+            (Some(q), false) => {
+                if inside(q.1) {
+                    cur.push(cross(q, p, if p.1 > y1 { y1 } else { y0 }));
+                    pieces.push(std::mem::take(&mut cur));
+                } else if (q.1 > y1) != (p.1 > y1) && (q.1 < y0) != (p.1 < y0) {
+                    // Jumps over the whole range.
+                    let (a, b) = if q.1 > y1 { (y1, y0) } else { (y0, y1) };
+                    pieces.push(vec![cross(q, p, a), cross(q, p, b)]);
+                }
+            }
+        }
+    }
+    if !cur.is_empty() {
+        pieces.push(cur);
+    }
+    if pieces.is_empty() {
+        pieces.push(vec![]);
+    }
+    pieces
+}
+
+fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    let pts = panel.series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(x, y) in pts {
+        let y = if panel.log_y {
+            y.max(1e-300).log10()
+        } else {
+            y
+        };
+        if x.is_finite() && y.is_finite() {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if let Some(c) = &panel.categories {
+        (x0, x1) = (-0.5, c.len() as f64 - 0.5);
+    }
+    let x = panel.x_range.unwrap_or((x0, x1));
+    let y = match panel.y_range {
+        Some((a, b)) if panel.log_y => (a.log10(), b.log10()),
+        Some(r) => r,
+        None => {
+            let span = if y1 > y0 {
+                y1 - y0
+            } else {
+                y0.abs().max(1.0) * 0.1
+            };
+            // Room above for the legend, a little below.
+            let named = panel.series.iter().filter(|s| !s.name.is_empty()).count();
+            (
+                y0 - 0.05 * span,
+                y1 + 0.1 * span + 0.12 * span * named as f64,
+            )
+        }
+    };
+    let x = if x.1 > x.0 { x } else { (x.0 - 0.5, x.0 + 0.5) };
+    (x, y)
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    scale: f64,
+    segments: bool,
+) -> Result<(), String> {
+    let px = |v: f64| (v * scale).round() as i32;
+    let ((x0, x1), (y0, y1)) = data_range(panel);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", px(20.0)).into_font())
+        .margin(px(12.0))
+        .x_label_area_size(px(48.0))
+        .y_label_area_size(px(78.0))
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    let log = panel.log_y;
+    let cats = panel.categories.clone();
+    let zero = 1e-9 * (y1 - y0).abs();
+    let y_fmt = move |v: &f64| {
+        if log {
+            log_tick(*v)
+        } else if v.abs() < zero {
+            "0".into()
+        } else {
+            tick(*v)
+        }
+    };
+    let x_fmt = move |v: &f64| match &cats {
+        Some(c) => {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < c.len() {
+                c[i as usize].clone()
+            } else {
+                String::new()
+            }
+        }
+        None => tick(*v),
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .label_style(("sans-serif", px(14.0)).into_font())
+        .axis_desc_style(("sans-serif", px(15.0)).into_font())
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .y_labels(if log { 30 } else { 8 });
+    if let Some(c) = &panel.categories {
+        mesh.x_labels(c.len().max(2));
+    } else {
+        mesh.x_labels(10);
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
+    for s in &panel.series {
+        let style = ShapeStyle::from(&s.color).stroke_width(px(s.width as f64).max(1) as u32);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .map(|&(x, y)| (x, if log { y.max(1e-300).log10() } else { y }))
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && *x >= x0 && *x <= x1)
+            .collect();
+        let color = s.color;
+        let width = px(s.width as f64).max(1) as u32;
+        let pieces = clip(&pts, y0, y1);
+        for (i, piece) in pieces.iter().enumerate() {
+            // The bitmap backend joins thick polylines with unbounded mitres, which shoot
+            // spikes at sharp reversals (chattering): there, draw segment by segment.
+            let drawn = if segments {
+                chart.draw_series(
+                    piece
+                        .windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                )
+            } else {
+                chart.draw_series(LineSeries::new(piece.clone(), style))
+            }
+            .map_err(|e| e.to_string())?;
+            if i == 0 && !s.name.is_empty() {
+                drawn.label(s.name.as_str()).legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 22, y)],
+                        ShapeStyle::from(&color).stroke_width(width + 1),
+                    )
+                });
+            }
+        }
+        let pts: Vec<(f64, f64)> = pts.into_iter().filter(|p| p.1 >= y0 && p.1 <= y1).collect();
+        if s.markers {
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|&p| Circle::new(p, px(4.0), ShapeStyle::from(&color).filled())),
+                )
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    if panel.series.iter().any(|s| !s.name.is_empty()) {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", px(14.0)).into_font())
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    fig: &Figure,
+    scale: f64,
+    segments: bool,
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let cols = fig.columns.max(1);
+    let rows = fig.panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    for (panel, area) in fig.panels.iter().zip(areas.iter()) {
+        draw_panel(area, panel, scale, segments)?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Writes `dir/NAME.svg` and `dir/NAME.png` (the PNG at twice the SVG's pixel size, for
+/// sharp print).
+pub fn render(fig: &Figure, dir: &Path) -> Result<(), LabError> {
+    register_font();
+    let (w, h) = fig.size();
+    let svg = dir.join(format!("{}.svg", fig.name));
+    let png = dir.join(format!("{}.png", fig.name));
+    let fail = |path: &Path, e: String| LabError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    };
+    draw(
+        SVGBackend::new(&svg, (w, h)).into_drawing_area(),
+        fig,
+        1.0,
+        false,
+    )
+    .map_err(|e| fail(&svg, e))?;
+    draw(
+        BitMapBackend::new(&png, (2 * w, 2 * h)).into_drawing_area(),
+        fig,
+        2.0,
+        true,
+    )
+    .map_err(|e| fail(&png, e))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn envelope_keeps_extremes_and_order() {
+        let pts: Vec<(f64, f64)> = (0..10_000)
+            .map(|k| (k as f64, if k % 2 == 0 { 1.0 } else { -1.0 }))
+            .collect();
+        let e = envelope(&pts, 100);
+        assert!(e.len() <= 200);
+        assert!(e.windows(2).all(|w| w[0].0 <= w[1].0));
+        assert_eq!(e.iter().fold(f64::MIN, |m, p| m.max(p.1)), 1.0);
+        assert_eq!(e.iter().fold(f64::MAX, |m, p| m.min(p.1)), -1.0);
+    }
+
+    #[test]
+    fn clipping_cuts_at_the_borders() {
+        let p = [(0.0, 0.0), (1.0, 2.0), (2.0, 0.0), (3.0, -5.0), (4.0, 5.0)];
+        let pieces = clip(&p, -1.0, 1.0);
+        assert_eq!(pieces[0], vec![(0.0, 0.0), (0.5, 1.0)]);
+        assert_eq!(pieces[1], vec![(1.5, 1.0), (2.0, 0.0), (2.2, -1.0)]);
+        assert_eq!(pieces[2], vec![(3.4, -1.0), (3.6, 1.0)]);
+        for piece in &pieces {
+            assert!(piece.iter().all(|q| (-1.0..=1.0).contains(&q.1)));
+        }
+    }
+
+    #[test]
+    fn log_ticks_only_at_one_two_five() {
+        assert_eq!(log_tick(2.0), "100");
+        assert_eq!(log_tick(2f64.log10() - 1.0), "0.2");
+        assert_eq!(log_tick(0.5), "");
+    }
+
+    #[test]
+    fn ticks_read_well() {
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(20.0), "20");
+        assert_eq!(tick(1e-6), "1e-6");
+    }
+}

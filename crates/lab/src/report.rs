@@ -1,0 +1,1475 @@
+//! The report a person reads: figures (the counterparts of the paper's Figures 4–15 and what
+//! the paper lacks), our Table 2 beside the paper's, the sensitivity sweeps, and a reading of
+//! where the simulation agrees with the paper's claims, generated from the numbers.
+
+use crate::error::LabError;
+use crate::figures::{self, Figure, INK, PALETTE, Panel, Series, envelope};
+use crate::metrics::{Metrics, steady_state_windows};
+use crate::outdir::{OutputData, RunData};
+use crate::output::csv_name;
+use crate::scenario::*;
+use crate::sensitivity::{Sensitivity, is_paper_shaped};
+use crate::table::format_value;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The paper's Table 2: `(controller, joint, control effort "J", "ISE", chattering amplitude)`.
+pub const PAPER_TABLE2: [(&str, usize, f64, f64, f64); 6] = [
+    ("sta", 1, 0.2536, 0.0044, 0.1),
+    ("sta", 2, 2.1413, 0.0033, 0.3),
+    ("rbf-smc", 1, 0.7093, 0.0036, 0.2),
+    ("rbf-smc", 2, 2.5255, 0.0026, 0.17),
+    ("rbf-sta", 1, 0.1588, 0.0036, 0.04),
+    ("rbf-sta", 2, 1.8414, 0.0025, 0.015),
+];
+
+/// The paper's steady-state errors (section 5), degrees.
+pub const PAPER_STEADY_ERROR: [(&str, usize, f64); 6] = [
+    ("sta", 1, 0.41),
+    ("sta", 2, 0.38),
+    ("rbf-smc", 1, 0.4),
+    ("rbf-smc", 2, 0.39),
+    ("rbf-sta", 1, 0.4),
+    ("rbf-sta", 2, 0.38),
+];
+
+fn paper_row(controller: &str, joint: usize) -> Option<(f64, f64, f64)> {
+    PAPER_TABLE2
+        .iter()
+        .find(|r| r.0 == controller && r.1 == joint)
+        .map(|r| (r.2, r.3, r.4))
+}
+
+fn paper_figure(kind: &str, controller: &str, joint: usize) -> Option<usize> {
+    let base = match controller {
+        "sta" => 0,
+        "rbf-smc" => 2,
+        "rbf-sta" => 4,
+        _ => return None,
+    };
+    let first = if kind == "tracking" { 4 } else { 10 };
+    (joint == 1 || joint == 2).then_some(first + base + joint - 1)
+}
+
+/// A colour per controller kind, the same in every figure.
+fn color(controller: &str, label: &str, i: usize) -> plotters::style::RGBColor {
+    match (controller, label) {
+        ("sta", "STA") => PALETTE[0],
+        ("rbf-smc", _) => PALETTE[1],
+        ("rbf-sta", _) => PALETTE[2],
+        ("smc", "SMC") => PALETTE[3],
+        _ => PALETTE[(i + 3) % PALETTE.len()],
+    }
+}
+
+fn slug(label: &str) -> String {
+    csv_name(0, label)
+        .trim_start_matches("joint0_")
+        .trim_end_matches(".csv")
+        .to_string()
+}
+
+/// Samples of the steady-state windows, from the reference column (a new segment wherever
+/// the reference jumps).
+fn windows_of(reference: &[f64]) -> Vec<std::ops::Range<usize>> {
+    let mut seg = 0u64;
+    let segments: Vec<u64> = reference
+        .iter()
+        .enumerate()
+        .map(|(k, &r)| {
+            if k > 0 && r != reference[k - 1] && (r - reference[k - 1]).abs() > 1e-12 {
+                seg += 1;
+            }
+            seg
+        })
+        .collect();
+    steady_state_windows(&segments)
+}
+
+fn points(t: &[f64], y: &[f64], scale: f64) -> Vec<(f64, f64)> {
+    envelope(
+        &t.iter()
+            .zip(y)
+            .map(|(&t, &y)| (t, y * scale))
+            .collect::<Vec<_>>(),
+        1200,
+    )
+}
+
+/// `[lo, hi]` of `ys` over the windows, widened by `pad` of the span.
+fn window_range(
+    ys: &[&[f64]],
+    windows: &[std::ops::Range<usize>],
+    scale: f64,
+) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for y in ys {
+        for w in windows {
+            for &v in &y[w.start.min(y.len())..w.end.min(y.len())] {
+                lo = lo.min(v * scale);
+                hi = hi.max(v * scale);
+            }
+        }
+    }
+    (lo.is_finite() && hi > lo).then(|| {
+        let span = hi - lo;
+        (lo - 0.15 * span, hi + 0.6 * span)
+    })
+}
+
+/// Quantile range of all values, padded: keeps rare spikes from flattening a plot.
+fn robust_range(ys: &[&[f64]], q: f64) -> Option<(f64, f64)> {
+    let mut all: Vec<f64> = ys
+        .iter()
+        .flat_map(|y| y.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    if all.len() < 2 {
+        return None;
+    }
+    all.sort_by(f64::total_cmp);
+    let at = |p: f64| all[((all.len() - 1) as f64 * p) as usize];
+    let (lo, hi) = (at(q), at(1.0 - q));
+    (hi > lo).then(|| {
+        let span = hi - lo;
+        (lo - 0.1 * span, hi + 0.5 * span)
+    })
+}
+
+/// Every figure of the report, from the data alone.
+pub fn figures(data: &OutputData) -> Vec<Figure> {
+    let paper = is_paper_shaped(&data.scenario);
+    let mut figs = Vec::new();
+    let with_traj: Vec<(usize, &RunData)> = data
+        .runs
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.trajectory.as_ref().is_some_and(|t| !t.is_empty()))
+        .collect();
+    for &(i, r) in &with_traj {
+        let tr = r.trajectory.as_ref().expect("filtered");
+        let t = tr.get("t");
+        let c = color(&r.controller, &r.label, i);
+        let fig_no = |kind| {
+            paper
+                .then(|| paper_figure(kind, &r.controller, r.joint))
+                .flatten()
+                .map_or(String::new(), |n| {
+                    format!(" The counterpart of the paper's Figure {n}.")
+                })
+        };
+        let deg = 180.0 / std::f64::consts::PI;
+        let tracking = Panel {
+            title: format!("{}, {}: position tracking", r.label, r.joint_name),
+            x_label: "time t (s)".into(),
+            y_label: "angle (deg)".into(),
+            series: vec![
+                Series {
+                    width: 1,
+                    ..Series::line("reference r", points(t, tr.get("reference"), deg), INK)
+                },
+                Series {
+                    width: 2,
+                    ..Series::line("motor angle theta", points(t, tr.get("theta"), deg), c)
+                },
+                Series {
+                    width: 1,
+                    ..Series::line("link angle phi", points(t, tr.get("phi"), deg), PALETTE[6])
+                },
+            ],
+            ..Panel::default()
+        };
+        figs.push(Figure::single(
+            format!("tracking_joint{}_{}", r.joint, slug(&r.label)),
+            format!(
+                "{} on {}: reference, motor angle and link angle.{}",
+                r.label,
+                r.joint_name,
+                fig_no("tracking")
+            ),
+            tracking,
+        ));
+        let windows = windows_of(tr.get("reference"));
+        let u = tr.get("u");
+        let full = Panel {
+            title: format!("{}, {}: control effort", r.label, r.joint_name),
+            x_label: "time t (s)".into(),
+            y_label: "torque u (N m)".into(),
+            series: vec![Series::line("u", points(t, u, 1.0), c)],
+            ..Panel::default()
+        };
+        let zoomed = Panel {
+            title: "the same, y zoomed to the steady-state windows".into(),
+            y_range: window_range(&[u], &windows, 1.0),
+            ..full.clone()
+        };
+        figs.push(Figure {
+            name: format!("effort_joint{}_{}", r.joint, slug(&r.label)),
+            caption: format!(
+                "{} on {}: applied torque, in full and zoomed to the steady state.{}",
+                r.label,
+                r.joint_name,
+                fig_no("effort")
+            ),
+            panels: vec![full, zoomed],
+            columns: 1,
+            panel_size: (1000, 400),
+        });
+    }
+    let mut joints: Vec<usize> = with_traj.iter().map(|(_, r)| r.joint).collect();
+    joints.dedup();
+    for j in joints {
+        let runs: Vec<(usize, &RunData)> = with_traj
+            .iter()
+            .copied()
+            .filter(|(_, r)| r.joint == j)
+            .collect();
+        let name = &runs[0].1.joint_name;
+        let deg = 180.0 / std::f64::consts::PI;
+        let overlay = |col: &str, scale: f64| -> Vec<Series> {
+            runs.iter()
+                .map(|&(i, r)| {
+                    let tr = r.trajectory.as_ref().expect("filtered");
+                    let y: Vec<f64> = if col == "e_true" {
+                        tr.get("reference")
+                            .iter()
+                            .zip(tr.get("theta"))
+                            .map(|(r, th)| r - th)
+                            .collect()
+                    } else {
+                        tr.get(col).to_vec()
+                    };
+                    Series::line(
+                        r.label.clone(),
+                        points(tr.get("t"), &y, scale),
+                        color(&r.controller, &r.label, i),
+                    )
+                })
+                .collect()
+        };
+        let first = runs[0].1.trajectory.as_ref().expect("filtered");
+        let windows = windows_of(first.get("reference"));
+        let columns_of = |col: &str| -> Vec<Vec<f64>> {
+            runs.iter()
+                .map(|(_, r)| {
+                    let tr = r.trajectory.as_ref().expect("filtered");
+                    if col == "e_true" {
+                        tr.get("reference")
+                            .iter()
+                            .zip(tr.get("theta"))
+                            .map(|(r, th)| r - th)
+                            .collect()
+                    } else {
+                        tr.get(col).to_vec()
+                    }
+                })
+                .collect()
+        };
+        for (col, what, unit, scale, stem) in [
+            (
+                "e_true",
+                "tracking error e = r - theta",
+                "error (deg)",
+                deg,
+                "error",
+            ),
+            ("u", "applied torque u", "torque u (N m)", 1.0, "torque"),
+        ] {
+            let cols = columns_of(col);
+            let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+            let full = Panel {
+                title: format!("{name}: {what}, every controller"),
+                x_label: "time t (s)".into(),
+                y_label: unit.into(),
+                series: overlay(col, scale),
+                ..Panel::default()
+            };
+            let zoom = Panel {
+                title: "the same, y zoomed to the steady-state windows (transients clipped)".into(),
+                y_range: window_range(&refs, &windows, scale),
+                ..full.clone()
+            };
+            figs.push(Figure {
+                name: format!("{stem}_joint{j}"),
+                caption: format!(
+                    "{name}: {what} of every controller, in full and zoomed to the steady state."
+                ),
+                panels: vec![full, zoom],
+                columns: 1,
+                panel_size: (1000, 400),
+            });
+        }
+        // A time zoom into one steady-state window, where chattering shows.
+        if let Some(w) = windows.get(1).or(windows.last()) {
+            let t = first.get("t");
+            let end = t[w.end - 1];
+            let start = (end - 0.25).max(t[w.start]);
+            let clip = |s: Vec<Series>| -> Vec<Series> {
+                s.into_iter()
+                    .map(|mut s| {
+                        s.points.retain(|p| p.0 >= start && p.0 <= end);
+                        s
+                    })
+                    .collect()
+            };
+            let zoom_series = |col: &str, scale: f64| -> Vec<Series> {
+                clip(
+                    runs.iter()
+                        .map(|&(i, r)| {
+                            let tr = r.trajectory.as_ref().expect("filtered");
+                            let y: Vec<f64> = if col == "e_true" {
+                                tr.get("reference")
+                                    .iter()
+                                    .zip(tr.get("theta"))
+                                    .map(|(r, th)| r - th)
+                                    .collect()
+                            } else {
+                                tr.get(col).to_vec()
+                            };
+                            let pts = tr
+                                .get("t")
+                                .iter()
+                                .zip(&y)
+                                .map(|(&t, &y)| (t, y * scale))
+                                .collect();
+                            Series {
+                                width: 1,
+                                ..Series::line(
+                                    r.label.clone(),
+                                    pts,
+                                    color(&r.controller, &r.label, i),
+                                )
+                            }
+                        })
+                        .collect(),
+                )
+            };
+            figs.push(Figure {
+                name: format!("zoom_joint{j}"),
+                caption: format!(
+                    "{name}: the last 0.25 s of a steady-state window (t = {start:.2} to {end:.2} s), every sample: \
+                     chattering of u and the error it leaves."
+                ),
+                panels: vec![
+                    Panel {
+                        title: format!("{name}: torque u, zoom into a steady-state window"),
+                        x_label: "time t (s)".into(),
+                        y_label: "torque u (N m)".into(),
+                        series: zoom_series("u", 1.0),
+                        x_range: Some((start, end)),
+                        ..Panel::default()
+                    },
+                    Panel {
+                        title: format!("{name}: tracking error e, same window"),
+                        x_label: "time t (s)".into(),
+                        y_label: "error (deg)".into(),
+                        series: zoom_series("e_true", deg),
+                        x_range: Some((start, end)),
+                        ..Panel::default()
+                    },
+                ],
+                columns: 1,
+                panel_size: (1000, 380),
+            });
+        }
+        // f_hat against the true f of the plant, per RBF controller.
+        let rbf: Vec<(usize, &RunData)> = runs
+            .iter()
+            .copied()
+            .filter(|(_, r)| r.controller.starts_with("rbf"))
+            .collect();
+        if !rbf.is_empty() {
+            let plant = true_plant(data, j);
+            let panels = rbf
+                .iter()
+                .map(|&(i, r)| {
+                    let tr = r.trajectory.as_ref().expect("filtered");
+                    let t = tr.get("t");
+                    let f_hat = tr.get("f_hat");
+                    let mut series = vec![];
+                    let mut cols: Vec<Vec<f64>> = vec![f_hat.to_vec()];
+                    if let Some(p) = &plant {
+                        let f: Vec<f64> = (0..t.len())
+                            .map(|k| {
+                                let x = [
+                                    tr.get("theta")[k],
+                                    tr.get("theta_dot")[k],
+                                    tr.get("phi")[k],
+                                    tr.get("phi_dot")[k],
+                                ];
+                                p.deriv(&x, 0.0)[1]
+                            })
+                            .collect();
+                        series.push(Series {
+                            width: 1,
+                            ..Series::line("f of the true plant", points(t, &f, 1.0), INK)
+                        });
+                        cols.push(f);
+                    }
+                    series.push(Series::line(
+                        format!("f_hat of {}", r.label),
+                        points(t, f_hat, 1.0),
+                        color(&r.controller, &r.label, i),
+                    ));
+                    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+                    Panel {
+                        title: format!("{}, {name}: RBF estimate f_hat against f", r.label),
+                        x_label: "time t (s)".into(),
+                        y_label: "acceleration (rad/s^2)".into(),
+                        series,
+                        y_range: robust_range(&refs, 0.005),
+                        ..Panel::default()
+                    }
+                })
+                .collect();
+            figs.push(Figure {
+                name: format!("fhat_joint{j}"),
+                caption: format!(
+                    "{name}: the network's estimate f_hat beside the drift f = (-Ks(theta-phi) - Bm theta_dot)/Jm of the true \
+                     plant along the same run (y range: the 0.5-99.5 % quantiles)."
+                ),
+                panels,
+                columns: 1,
+                panel_size: (1000, 400),
+            });
+        }
+        for &(_, r) in rbf.iter() {
+            let Some(net) = &r.network else { continue };
+            let n = (net.names().len() - 1) / 4;
+            let t = net.get("t");
+            let group = |prefix: &str| -> Vec<Series> {
+                (1..=n)
+                    .map(|k| Series {
+                        width: 1,
+                        ..Series::line(
+                            "",
+                            t.iter()
+                                .zip(net.get(&format!("{prefix}{k}")))
+                                .map(|(&a, &b)| (a, b))
+                                .collect(),
+                            PALETTE[(k - 1) % PALETTE.len()],
+                        )
+                    })
+                    .collect()
+            };
+            let widths_positive = net
+                .names()
+                .iter()
+                .filter(|c| c.starts_with('b'))
+                .all(|c| net.get(c).iter().all(|&v| v > 0.0));
+            figs.push(Figure {
+                name: format!("network_joint{j}_{}", slug(&r.label)),
+                caption: format!(
+                    "{}, {name}: the {n} neurons' weights, widths and centers as the laws (4.13)-(4.15) adapt them \
+                     (one colour per neuron).",
+                    r.label
+                ),
+                panels: vec![
+                    Panel { title: format!("weights W_j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "W_j (rad/s^2)".into(), series: group("w"), ..Panel::default() },
+                    Panel { title: format!("widths b_j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "b_j".into(), series: group("b"), log_y: widths_positive, ..Panel::default() },
+                    Panel { title: format!("centers on e, c_1j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "c_1j (rad)".into(), series: group("c1_"), ..Panel::default() },
+                    Panel { title: format!("centers on e_dot, c_2j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "c_2j (rad/s)".into(), series: group("c2_"), ..Panel::default() },
+                ],
+                columns: 2,
+                panel_size: (700, 400),
+            });
+        }
+    }
+    if paper {
+        figs.push(table2_figure(data));
+    }
+    if let Some(s) = &data.sensitivity {
+        figs.extend(sensitivity_figures(s));
+    }
+    figs
+}
+
+fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> {
+    let origin = data.dir.join("scenario.toml").display().to_string();
+    let mut s = data.scenario.clone();
+    // Only the plant is wanted: drop what could need files next to the original scenario.
+    for j in &mut s.joints {
+        j.controllers.retain(|c| c.kind != ControllerKind::OpenLoop);
+    }
+    let jobs = crate::build::build(&s, &origin, 0, &[]).ok()?;
+    jobs.into_iter()
+        .find(|job| job.joint == joint)
+        .map(|job| job.setup.plant)
+}
+
+fn ours<'a>(data: &'a OutputData, controller: &str, joint: usize) -> Option<&'a Metrics> {
+    data.runs
+        .iter()
+        .find(|r| r.controller == controller && r.joint == joint)
+        .and_then(|r| r.metrics.as_ref())
+}
+
+const PAPER_KINDS: [(&str, &str); 3] = [
+    ("sta", "STA"),
+    ("rbf-smc", "RBF-SMC"),
+    ("rbf-sta", "RBF-STA"),
+];
+
+fn table2_figure(data: &OutputData) -> Figure {
+    let cats: Vec<String> = [1, 2]
+        .iter()
+        .flat_map(|j| PAPER_KINDS.iter().map(move |(_, l)| format!("{l} j{j}")))
+        .collect();
+    let metric = |title: &str, ylabel: &str, pick: fn((f64, f64, f64)) -> f64, key: &str| {
+        let mut paper_pts = vec![];
+        let mut our_pts = vec![];
+        for (ji, j) in [1usize, 2].iter().enumerate() {
+            let paper_sta = paper_row("sta", *j).map(pick);
+            let our_sta = ours(data, "sta", *j).and_then(|m| m.get(key));
+            for (ki, (kind, _)) in PAPER_KINDS.iter().enumerate() {
+                let x = (ji * 3 + ki) as f64;
+                if let (Some(p), Some(s)) = (paper_row(kind, *j).map(pick), paper_sta) {
+                    paper_pts.push((x, p / s));
+                }
+                if let (Some(o), Some(s)) = (ours(data, kind, *j).and_then(|m| m.get(key)), our_sta)
+                {
+                    if s > 0.0 && o > 0.0 {
+                        our_pts.push((x, o / s));
+                    }
+                }
+            }
+        }
+        Panel {
+            title: title.into(),
+            x_label: "controller and joint".into(),
+            y_label: ylabel.into(),
+            series: vec![
+                Series {
+                    markers: true,
+                    width: 2,
+                    ..Series::line("paper, Table 2", paper_pts, INK)
+                },
+                Series {
+                    markers: true,
+                    width: 2,
+                    ..Series::line("supertwist", our_pts, PALETTE[0])
+                },
+            ],
+            log_y: true,
+            categories: Some(cats.clone()),
+            ..Panel::default()
+        }
+    };
+    Figure {
+        name: "table2".into(),
+        caption: "Table 2's three metrics, ours beside the paper's, each relative to STA on the same joint (log scale): \
+                  the paper's absolute numbers use definitions it does not give, so orderings and ratios are what compare."
+            .into(),
+        panels: vec![
+            metric("control effort relative to STA", "effort / effort of STA", |r| r.0, "control_effort"),
+            metric("paper ISE against our MSE, relative to STA", "ISE / ISE of STA", |r| r.1, "mse"),
+            metric("chattering amplitude relative to STA", "chattering / chattering of STA", |r| r.2, "chattering_amplitude"),
+        ],
+        columns: 3,
+        panel_size: (560, 440),
+    }
+}
+
+const SENSITIVITY_METRICS: [(&str, &str); 3] = [
+    ("mse", "MSE (rad^2)"),
+    ("chattering_amplitude", "chattering amplitude (N m)"),
+    ("control_effort", "control effort (N^2 m^2 s)"),
+];
+
+fn sensitivity_figures(s: &Sensitivity) -> Vec<Figure> {
+    s.sweeps
+        .iter()
+        .map(|sweep| {
+            let cats: Vec<String> = sweep.settings.iter().map(|s| s.label.clone()).collect();
+            let mut panels = vec![];
+            for j in [1usize, 2] {
+                for (key, unit) in SENSITIVITY_METRICS {
+                    let series = PAPER_KINDS
+                        .iter()
+                        .enumerate()
+                        .map(|(i, (kind, label))| {
+                            let pts = sweep
+                                .settings
+                                .iter()
+                                .enumerate()
+                                .filter_map(|(x, st)| {
+                                    st.runs
+                                        .iter()
+                                        .find(|r| r.joint == j && r.controller == *kind)
+                                        .and_then(|r| r.metrics.as_ref())
+                                        .and_then(|m| m.get(key))
+                                        .filter(|v| *v > 0.0)
+                                        .map(|v| (x as f64, v))
+                                })
+                                .collect();
+                            Series {
+                                markers: true,
+                                width: 2,
+                                ..Series::line(*label, pts, PALETTE[i])
+                            }
+                        })
+                        .collect();
+                    panels.push(Panel {
+                        title: format!("joint {j}: {}", key.replace('_', " ")),
+                        x_label: sweep.title.to_lowercase(),
+                        y_label: unit.into(),
+                        series,
+                        log_y: true,
+                        categories: Some(cats.clone()),
+                        ..Panel::default()
+                    });
+                }
+            }
+            Figure {
+                name: format!("sensitivity_{}", sweep.key),
+                caption: format!("{}: {} Missing points diverged.", sweep.title, sweep.why),
+                panels,
+                columns: 3,
+                panel_size: (560, 400),
+            }
+        })
+        .collect()
+}
+
+/// A piece of the report, rendered to both Markdown and HTML.
+#[derive(Clone, Debug)]
+pub enum Block {
+    /// Heading of a level (1–3).
+    Heading(u8, String),
+    /// A paragraph.
+    Para(String),
+    /// A bullet list.
+    List(Vec<String>),
+    /// A table: header and rows.
+    Table(Vec<String>, Vec<Vec<String>>),
+    /// A figure by name, with caption.
+    Figure(String, String),
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or("—".into(), format_value)
+}
+
+fn run_rows(data: &OutputData, keys: &[&str]) -> Vec<Vec<String>> {
+    data.runs
+        .iter()
+        .map(|r| {
+            let mut row = vec![r.joint.to_string(), r.label.clone()];
+            match (&r.metrics, r.diverged_time) {
+                (_, Some(t)) => {
+                    row.push(format!("diverged at t = {t} s"));
+                    row.extend(keys.iter().skip(1).map(|_| String::new()));
+                }
+                (m, None) => {
+                    row.extend(keys.iter().map(|k| num(m.as_ref().and_then(|m| m.get(k)))))
+                }
+            }
+            row
+        })
+        .collect()
+}
+
+/// Where a scenario value comes from, for a paper-shaped scenario.
+fn origin_of(key: &str) -> &'static str {
+    match key {
+        "motor_inertia" | "motor_damping" | "link_inertia" | "link_damping" | "stiffness" => {
+            "paper, Table 1"
+        }
+        "variant" => "SPEC §1 (the paper's misprints corrected)",
+        "lambda1" | "lambda2" | "K" | "eta_w" | "eta_b" | "eta_c" | "neurons" | "center_span"
+        | "width" => "paper, section 5",
+        "weights" => "paper's 0.1·rand(1,9): MATLAB's first nine draws (SPEC §3)",
+        "k" => "our assumption: the paper does not give k",
+        "variation" => "SPEC §6: the paper says only ±20 %",
+        "disturbance" => "SPEC §6: a multisine in place of the paper's unspecified random signal",
+        "sensor" => "SPEC §6: the paper's encoders, resolution not given",
+        "reference" => "paper, section 5",
+        "ts" | "integrator" | "duration" | "delay" | "torque_limit" => "our assumption",
+        "width_min" | "sigma" | "center_bound" => "beyond the paper (SPEC §3)",
+        _ => "",
+    }
+}
+
+fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
+    let mut rows = vec![];
+    let mut row = |scope: String, key: &str, value: String| {
+        rows.push(vec![
+            scope,
+            key.to_string(),
+            value,
+            if paper {
+                origin_of(key).to_string()
+            } else {
+                String::new()
+            },
+        ]);
+    };
+    row("all".into(), "duration", format!("{} s", s.duration));
+    row("all".into(), "ts", format!("{} s", s.ts));
+    row(
+        "all".into(),
+        "integrator",
+        format!(
+            "{:?}, {} substeps",
+            s.integrator.kind, s.integrator.substeps
+        )
+        .to_lowercase(),
+    );
+    row("all".into(), "reference", reference_text(&s.reference));
+    for (ji, j) in s.joints.iter().enumerate() {
+        let scope = j
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("joint {}", ji + 1));
+        let p = &j.plant;
+        for (k, v) in [
+            ("motor_inertia", p.motor_inertia),
+            ("motor_damping", p.motor_damping),
+            ("link_inertia", p.link_inertia),
+            ("link_damping", p.link_damping),
+            ("stiffness", p.stiffness),
+            ("mass", p.mass),
+            ("damping", p.damping),
+            ("motor_coulomb", p.motor_coulomb),
+        ] {
+            if let Some(v) = v {
+                row(scope.clone(), k, v.to_string());
+            }
+        }
+        row(
+            scope.clone(),
+            "variant",
+            format!("{:?}", p.variant.unwrap_or_default()).to_lowercase(),
+        );
+        let v = &j.variation;
+        let var: Vec<String> = [
+            ("Jm", v.motor_inertia),
+            ("Bm", v.motor_damping),
+            ("Jl", v.link_inertia),
+            ("Bl", v.link_damping),
+            ("Ks", v.stiffness),
+            ("m", v.mass),
+            ("c", v.damping),
+        ]
+        .iter()
+        .filter_map(|(n, x)| x.map(|x| format!("{n} {:+}%", x * 100.0)))
+        .collect();
+        row(
+            scope.clone(),
+            "variation",
+            if var.is_empty() {
+                "none".into()
+            } else {
+                var.join(", ")
+            },
+        );
+        let d = &j.disturbance;
+        let dist = match d.kind {
+            DisturbanceKind::None => "none".to_string(),
+            DisturbanceKind::Multisine => {
+                let a = d.amplitudes.clone().unwrap_or_default();
+                let f = d.frequencies_hz.clone().unwrap_or_default();
+                a.iter()
+                    .zip(&f)
+                    .map(|(a, f)| format!("{a} sin(2π·{f} t)"))
+                    .collect::<Vec<_>>()
+                    .join(" + ")
+                    + " N m"
+            }
+            DisturbanceKind::Random => format!(
+                "random, std {} N m, corner {} Hz",
+                d.std.unwrap_or(0.0),
+                d.cutoff_hz.unwrap_or(0.0)
+            ),
+        };
+        row(scope.clone(), "disturbance", dist);
+        let sensor = match (j.sensor.kind, j.sensor.velocity) {
+            (SensorKind::Ideal, _) => "ideal".to_string(),
+            (SensorKind::Encoder, Some(v)) => format!(
+                "encoder {} counts/rev, velocity by {}",
+                j.sensor.counts_per_rev.unwrap_or(0),
+                match v.kind {
+                    VelocityKind::FilteredDifference =>
+                        format!("filtered difference at {} Hz", v.cutoff_hz.unwrap_or(0.0)),
+                    VelocityKind::Levant =>
+                        format!("Levant differentiator, L = {}", v.lipschitz.unwrap_or(0.0)),
+                }
+            ),
+            (SensorKind::Encoder, None) => "encoder".into(),
+        };
+        row(scope.clone(), "sensor", sensor);
+        if j.delay_samples > 0 {
+            row(
+                scope.clone(),
+                "delay",
+                format!("{} samples", j.delay_samples),
+            );
+        }
+        if let Some(l) = j.torque_limit {
+            row(scope.clone(), "torque_limit", format!("{l} N m"));
+        }
+        for c in &j.controllers {
+            let cs = format!("{scope}, {}", c.label());
+            row(cs.clone(), "k", format!("{} 1/s", c.k.unwrap_or(10.0)));
+            for (k, v) in [
+                ("lambda1", c.lambda1),
+                ("lambda2", c.lambda2),
+                ("K", c.gain),
+            ] {
+                if let Some(v) = v {
+                    row(cs.clone(), k, v.to_string());
+                }
+            }
+            if let Some(r) = &c.rbf {
+                row(cs.clone(), "neurons", r.neurons.to_string());
+                row(
+                    cs.clone(),
+                    "center_span",
+                    r.center_span.map_or("explicit".into(), |s| s.to_string()),
+                );
+                row(
+                    cs.clone(),
+                    "width",
+                    r.width.map_or("explicit".into(), |w| w.to_string()),
+                );
+                row(
+                    cs.clone(),
+                    "weights",
+                    match &r.weights {
+                        WeightsSpec::List(w) => format!("{w:?}"),
+                        WeightsSpec::Random(s) => format!("{s}·U(0,1), seeded"),
+                    },
+                );
+                let on = |b: bool| if b { "" } else { " (off)" };
+                row(
+                    cs.clone(),
+                    "eta_w",
+                    format!("{}{}", r.eta_w, on(r.adapt_weights)),
+                );
+                row(
+                    cs.clone(),
+                    "eta_b",
+                    format!("{}{}", r.eta_b, on(r.adapt_widths)),
+                );
+                row(
+                    cs.clone(),
+                    "eta_c",
+                    format!("{}{}", r.eta_c, on(r.adapt_centers)),
+                );
+                row(cs.clone(), "width_min", r.width_min.to_string());
+                if r.sigma > 0.0 {
+                    row(cs.clone(), "sigma", r.sigma.to_string());
+                }
+                if let Some(b) = r.center_bound {
+                    row(cs.clone(), "center_bound", b.to_string());
+                }
+            }
+        }
+    }
+    rows
+}
+
+fn reference_text(r: &ReferenceSpec) -> String {
+    match r.kind {
+        ReferenceKind::Square => format!(
+            "square ±{}° at {} Hz",
+            r.amplitude_deg,
+            r.frequency_hz.unwrap_or(0.0)
+        ),
+        ReferenceKind::Step => format!("step to {}°", r.amplitude_deg),
+        ReferenceKind::Sine => format!(
+            "sine {}° at {} Hz",
+            r.amplitude_deg,
+            r.frequency_hz.unwrap_or(0.0)
+        ),
+    }
+}
+
+/// One of the paper's conclusions, tested on one joint.
+#[derive(Clone, Debug)]
+pub struct Claim {
+    /// What the paper says.
+    pub text: &'static str,
+    /// Joint.
+    pub joint: usize,
+    /// Whether our numbers agree; `None` if a run is missing or diverged.
+    pub holds: Option<bool>,
+    /// The numbers behind it.
+    pub detail: String,
+}
+
+/// The paper's claims, checked against `(joint, controller) → metrics`.
+pub fn claims(metric: &dyn Fn(usize, &str) -> Option<Metrics>) -> Vec<Claim> {
+    let mut out = vec![];
+    for j in [1usize, 2] {
+        let get = |kind: &str, key: &str| metric(j, kind).and_then(|m| m.get(key));
+        let values = |key: &str| -> Option<[f64; 3]> {
+            Some([get("sta", key)?, get("rbf-smc", key)?, get("rbf-sta", key)?])
+        };
+        let detail = |key: &str, v: Option<[f64; 3]>| match v {
+            Some([a, b, c]) => format!(
+                "{key}: STA {}, RBF-SMC {}, RBF-STA {}",
+                format_value(a),
+                format_value(b),
+                format_value(c)
+            ),
+            None => format!("{key}: a run diverged"),
+        };
+        let lowest =
+            |v: Option<[f64; 3]>, i: usize| v.map(|v| (0..3).all(|k| k == i || v[i] <= v[k]));
+        let highest =
+            |v: Option<[f64; 3]>, i: usize| v.map(|v| (0..3).all(|k| k == i || v[i] >= v[k]));
+        let c = values("chattering_amplitude");
+        out.push(Claim {
+            text: "RBF-STA has the lowest chattering amplitude",
+            joint: j,
+            holds: lowest(c, 2),
+            detail: detail("chattering_amplitude", c),
+        });
+        let e = values("control_effort");
+        out.push(Claim {
+            text: "RBF-STA needs the lowest control effort",
+            joint: j,
+            holds: lowest(e, 2),
+            detail: detail("control_effort", e),
+        });
+        out.push(Claim {
+            text: "RBF-SMC needs the highest control effort",
+            joint: j,
+            holds: highest(e, 1),
+            detail: detail("control_effort", e),
+        });
+        let s = values("mse");
+        out.push(Claim {
+            text: "RBF-STA has the lowest ISE",
+            joint: j,
+            holds: lowest(s, 2),
+            detail: detail("mse", s),
+        });
+        out.push(Claim {
+            text: "STA has the highest ISE",
+            joint: j,
+            holds: highest(s, 0),
+            detail: detail("mse", s),
+        });
+    }
+    out
+}
+
+fn verdict(h: Option<bool>) -> &'static str {
+    match h {
+        Some(true) => "agrees",
+        Some(false) => "does not agree",
+        None => "cannot tell (a run diverged)",
+    }
+}
+
+/// The report's content.
+pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
+    let s = &data.scenario;
+    let paper = is_paper_shaped(s);
+    let mut b = vec![
+        Block::Heading(1, format!("supertwist report: {}", s.name)),
+        Block::Para(format!(
+            "{} Produced by supertwist {} from `scenario.toml`, `metrics.json` and the trajectory CSVs in this directory; \
+             `supertwist report DIR` makes this report again without simulating. Units are SI unless a column says otherwise.",
+            if s.description.is_empty() { String::new() } else { format!("{}.", s.description.trim_end_matches('.')) },
+            env!("CARGO_PKG_VERSION")
+        )),
+        Block::Heading(2, "Scenario".into()),
+        Block::Para(if paper {
+            "Every parameter that produced these runs. The last column says where each comes from: the paper, \
+             SPEC.md's reading of it, or our own assumption where the paper is silent."
+                .into()
+        } else {
+            "Every parameter that produced these runs.".into()
+        }),
+        Block::Table(
+            ["scope", "key", "value", if paper { "source" } else { "" }].map(String::from).to_vec(),
+            scenario_rows(s, paper),
+        ),
+        Block::Heading(2, "Results".into()),
+        Block::Para("Tracking, from the true (not measured) error `e = r - theta` (SPEC §5): ISE `Σe²Ts` (rad²·s), MSE `ISE/duration` \
+                     (rad²), IAE (rad·s), ITAE (rad·s²), link ISE `Σ(r-phi)²Ts`, the steady-state error (mean and max |e| over the \
+                     second half of every reference segment, degrees) and sup |zeta| there (rad/s)."
+            .into()),
+        Block::Table(
+            ["joint", "controller", "ise", "mse", "iae", "itae", "link_ise", "steady_state_error_deg", "max_steady_state_error_deg", "sliding_sup"]
+                .map(String::from)
+                .to_vec(),
+            run_rows(data, &["ise", "mse", "iae", "itae", "link_ise", "steady_state_error_deg", "max_steady_state_error_deg", "sliding_sup"]),
+        ),
+        Block::Para("Effort and chattering, from the torque as applied: control effort `Σu²Ts` (N²m²s), mechanical work `Σ|u theta_dot|Ts` (J), \
+                     RMS and max |u| (N·m), total variation per second (N·m/s), and in the steady-state windows the chattering \
+                     amplitude (half the P1–P99 spread of u minus its 21-sample centered mean, N·m), its RMS, and the sign \
+                     reversals of zeta per second."
+            .into()),
+        Block::Table(
+            ["joint", "controller", "control_effort", "mechanical_work", "rms_u", "max_abs_u", "control_variation", "chattering_amplitude", "chattering_rms", "switching_rate"]
+                .map(String::from)
+                .to_vec(),
+            run_rows(data, &["control_effort", "mechanical_work", "rms_u", "max_abs_u", "control_variation", "chattering_amplitude", "chattering_rms", "switching_rate"]),
+        ),
+    ];
+    if paper {
+        b.push(Block::Heading(2, "Table 2, ours beside the paper's".into()));
+        b.push(Block::Para(
+            "The paper gives no formulas for its metrics. Its \"ISE\" values are close to our MSE (the mean of e²), so both our ISE \
+             and MSE are shown; its \"control effort (J)\" cannot be our Σu²Ts (a 40° move of joint 1 against Bm = 4.5 costs more than \
+             its whole-run figure); its chattering amplitude has no stated filter. Compare orderings and ratios (the figure below), \
+             not absolute values."
+                .into(),
+        ));
+        let mut rows = vec![];
+        for j in [1usize, 2] {
+            for (kind, label) in PAPER_KINDS {
+                let p = paper_row(kind, j);
+                let o = ours(data, kind, j);
+                let g = |k: &str| num(o.and_then(|m| m.get(k)));
+                rows.push(vec![
+                    label.to_string(),
+                    j.to_string(),
+                    num(p.map(|p| p.0)),
+                    g("control_effort"),
+                    num(p.map(|p| p.1)),
+                    g("ise"),
+                    g("mse"),
+                    num(p.map(|p| p.2)),
+                    g("chattering_amplitude"),
+                ]);
+            }
+        }
+        b.push(Block::Table(
+            [
+                "controller",
+                "joint",
+                "paper effort",
+                "control_effort",
+                "paper ISE",
+                "ise",
+                "mse",
+                "paper chattering",
+                "chattering_amplitude",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows,
+        ));
+        b.push(Block::Figure(
+            "table2".into(),
+            figs.iter()
+                .find(|f| f.name == "table2")
+                .map(|f| f.caption.clone())
+                .unwrap_or_default(),
+        ));
+        b.push(Block::Heading(2, "Steady-state error".into()));
+        b.push(Block::Para(
+            "The paper reads 0.4/0.39° (RBF-SMC), 0.4/0.38° (RBF-STA) and 0.41/0.38° (STA) for joints 1/2 off its figures. \
+             A linear model without friction settles much closer, so errors of that size on the rig more likely come from \
+             Coulomb friction and backlash than from the control laws (try `motor_coulomb`)."
+                .into(),
+        ));
+        let rows = PAPER_STEADY_ERROR
+            .iter()
+            .map(|(kind, j, p)| {
+                let o = ours(data, kind, *j);
+                vec![
+                    PAPER_KINDS
+                        .iter()
+                        .find(|k| k.0 == *kind)
+                        .map_or(*kind, |k| k.1)
+                        .to_string(),
+                    j.to_string(),
+                    format_value(*p),
+                    num(o.and_then(|m| m.get("steady_state_error_deg"))),
+                    num(o.and_then(|m| m.get("max_steady_state_error_deg"))),
+                ]
+            })
+            .collect();
+        b.push(Block::Table(
+            [
+                "controller",
+                "joint",
+                "paper (deg)",
+                "steady_state_error_deg",
+                "max_steady_state_error_deg",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows,
+        ));
+    }
+    let diag: Vec<Vec<String>> = data
+        .runs
+        .iter()
+        .filter_map(|r| {
+            r.diagnostics.map(|d| {
+                vec![
+                    r.joint.to_string(),
+                    r.label.clone(),
+                    d.width_projections.to_string(),
+                    d.first_projection_time
+                        .map_or("never".into(), |t| format!("{t} s")),
+                    format_value(d.min_width),
+                    format_value(d.max_abs_center),
+                    format_value(d.dead_fraction),
+                ]
+            })
+        })
+        .collect();
+    if !diag.is_empty() {
+        b.push(Block::Heading(2, "RBF diagnostics".into()));
+        b.push(Block::Para(
+            "What the adaptive laws did to the networks: how often the width projection b_j ≥ width_min acted (each neuron at each \
+             sample) and when it first did, the smallest width and largest |center| at the end, and the share of samples at which \
+             every activation was below 1e-6 (the network had gone silent and f_hat was frozen near zero)."
+                .into(),
+        ));
+        b.push(Block::Table(
+            [
+                "joint",
+                "controller",
+                "width_projections",
+                "first_projection_time",
+                "min_width",
+                "max_abs_center",
+                "dead_fraction",
+            ]
+            .map(String::from)
+            .to_vec(),
+            diag,
+        ));
+    }
+    if paper {
+        b.push(Block::Heading(2, "Reading".into()));
+        b.push(Block::Para(
+            "Each of the paper's conclusions, tested on these runs (generated from the numbers above; \"ISE\" is read as our MSE, \
+             which orders the same as our ISE):"
+                .into(),
+        ));
+        let cl = claims(&|j, kind| ours(data, kind, j).copied());
+        b.push(Block::List(
+            cl.iter()
+                .map(|c| {
+                    format!(
+                        "Joint {}: \"{}\": {}. {}.",
+                        c.joint,
+                        c.text,
+                        verdict(c.holds),
+                        c.detail
+                    )
+                })
+                .collect(),
+        ));
+        let holds = cl.iter().filter(|c| c.holds == Some(true)).count();
+        b.push(Block::Para(format!(
+            "{holds} of the paper's {} claims hold here. {}",
+            cl.len(),
+            diag_sentence(data)
+        )));
+    }
+    if let Some(sens) = &data.sensitivity {
+        b.push(Block::Heading(2, "What moves the conclusions".into()));
+        b.push(Block::Para(
+            "The same scenario run again with one choice changed at a time. Each table gives the main metrics of every controller; \
+             the last column of the claim table says in how many settings each of the paper's conclusions survives."
+                .into(),
+        ));
+        for sweep in &sens.sweeps {
+            b.push(Block::Heading(3, sweep.title.clone()));
+            b.push(Block::Para(sweep.why.clone()));
+            let mut rows = vec![];
+            for st in &sweep.settings {
+                for r in &st.runs {
+                    let m = r.metrics.as_ref();
+                    let g = |k: &str| num(m.and_then(|m| m.get(k)));
+                    rows.push(vec![
+                        format!(
+                            "{}{}",
+                            st.label,
+                            if st.baseline { " (this run)" } else { "" }
+                        ),
+                        r.joint.to_string(),
+                        r.label.clone(),
+                        if r.diverged_time.is_some() {
+                            format!("diverged at {} s", num(r.diverged_time))
+                        } else {
+                            g("mse")
+                        },
+                        g("chattering_amplitude"),
+                        g("control_effort"),
+                        g("steady_state_error_deg"),
+                    ]);
+                }
+            }
+            b.push(Block::Table(
+                [
+                    "setting",
+                    "joint",
+                    "controller",
+                    "mse",
+                    "chattering_amplitude",
+                    "control_effort",
+                    "steady_state_error_deg",
+                ]
+                .map(String::from)
+                .to_vec(),
+                rows,
+            ));
+            let per_setting: Vec<Vec<Claim>> = sweep
+                .settings
+                .iter()
+                .map(|st| {
+                    claims(&|j, kind| {
+                        st.runs
+                            .iter()
+                            .find(|r| r.joint == j && r.controller == kind)
+                            .and_then(|r| r.metrics)
+                    })
+                })
+                .collect();
+            let rows = (0..per_setting.first().map_or(0, Vec::len))
+                .map(|i| {
+                    let c = &per_setting[0][i];
+                    let held: Vec<&str> = sweep
+                        .settings
+                        .iter()
+                        .zip(&per_setting)
+                        .filter(|(_, cl)| cl[i].holds == Some(true))
+                        .map(|(st, _)| st.label.as_str())
+                        .collect();
+                    vec![
+                        format!("joint {}: {}", c.joint, c.text),
+                        format!("{} of {}", held.len(), sweep.settings.len()),
+                        if held.is_empty() {
+                            "none".into()
+                        } else {
+                            held.join(", ")
+                        },
+                    ]
+                })
+                .collect();
+            b.push(Block::Table(
+                ["claim", "holds in", "settings where it holds"]
+                    .map(String::from)
+                    .to_vec(),
+                rows,
+            ));
+            let name = format!("sensitivity_{}", sweep.key);
+            if let Some(f) = figs.iter().find(|f| f.name == name) {
+                b.push(Block::Figure(f.name.clone(), f.caption.clone()));
+            }
+        }
+    }
+    b.push(Block::Heading(2, "Figures".into()));
+    for f in figs
+        .iter()
+        .filter(|f| f.name != "table2" && !f.name.starts_with("sensitivity_"))
+    {
+        b.push(Block::Figure(f.name.clone(), f.caption.clone()));
+    }
+    b.push(Block::Heading(
+        2,
+        "The paper's misprints, and our choices".into(),
+    ));
+    b.push(Block::List(vec![
+        "Eq. (5.2) damps the link with the motor rate x11_dot; the corrected model uses the link rate x12_dot.".into(),
+        "Eq. (5.3) divides the spring term on x22 by J22; the corrected model divides by J21 (the motor inertia), so that the \
+         undamped joint conserves energy (a test checks both)."
+            .into(),
+        "Eq. (2.1)'s L is an acceleration; supertwist's disturbance is a torque on the motor, L/Jm the acceleration.".into(),
+        "The paper does not give the sliding slope k (10 /s assumed, swept above), the sample time (1 ms assumed), the random \
+         signal (a multisine instead), which parameters vary in which direction, or the encoder resolution: SPEC.md fixes them."
+            .into(),
+        "Beyond the paper: widths are projected to b_j ≥ width_min, because one Euler step of the width law can cross zero at a \
+         square-wave jump. Every further choice is listed in docs/choices.md of the supertwist sources."
+            .into(),
+    ]));
+    b
+}
+
+fn diag_sentence(data: &OutputData) -> String {
+    let worst = data
+        .runs
+        .iter()
+        .filter_map(|r| r.diagnostics.map(|d| (r, d)))
+        .max_by(|a, b| a.1.dead_fraction.total_cmp(&b.1.dead_fraction));
+    match worst {
+        Some((r, d)) if d.dead_fraction > 0.05 => format!(
+            "With the paper's learning rates at this sample time the center law carries centers far outside the inputs' range \
+             (largest |c| {} for {} on joint {}), and that network was silent for {:.0} % of the run: its f_hat then \
+             contributes nothing, and the switching term alone holds the joint.",
+            format_value(d.max_abs_center),
+            r.label,
+            r.joint,
+            100.0 * d.dead_fraction
+        ),
+        _ => String::new(),
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Markdown, with figures as `figures/NAME.png`.
+pub fn markdown(blocks: &[Block]) -> String {
+    let mut out = String::new();
+    for b in blocks {
+        match b {
+            Block::Heading(l, t) => {
+                let _ = writeln!(out, "{} {t}\n", "#".repeat(*l as usize));
+            }
+            Block::Para(t) => {
+                let _ = writeln!(out, "{t}\n");
+            }
+            Block::List(items) => {
+                for i in items {
+                    let _ = writeln!(out, "- {i}");
+                }
+                out.push('\n');
+            }
+            Block::Table(h, rows) => {
+                let cell = |s: &str| s.replace('|', "\\|");
+                let h: Vec<String> = h.iter().map(|c| cell(c)).collect();
+                let _ = writeln!(out, "| {} |", h.join(" | "));
+                let _ = writeln!(out, "|{}|", vec!["---"; h.len()].join("|"));
+                for r in rows {
+                    let r: Vec<String> = r.iter().map(|c| cell(c)).collect();
+                    let _ = writeln!(out, "| {} |", r.join(" | "));
+                }
+                out.push('\n');
+            }
+            Block::Figure(name, caption) => {
+                let _ = writeln!(
+                    out,
+                    "![{name}](figures/{name}.png)\n\n*{caption}* ([SVG](figures/{name}.svg))\n"
+                );
+            }
+        }
+    }
+    out
+}
+
+/// One self-contained HTML file: styles inline, every figure's SVG inline, no external
+/// references of any kind.
+pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
+    let mut out = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>supertwist report</title>\n<style>\n\
+         body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#1a1a1a;line-height:1.45}\n\
+         table{border-collapse:collapse;margin:1em 0;font-size:0.85em}\nth,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left}\n\
+         th{background:#f2f2f2}\nfigure{margin:1.5em 0}\nfigure svg{max-width:100%;height:auto}\nfigcaption{font-style:italic;font-size:0.9em}\n\
+         code{background:#f4f4f4;padding:0 0.2em}\n</style>\n</head>\n<body>\n",
+    );
+    let inline = |s: &str| {
+        // `code` spans only.
+        let mut o = String::new();
+        for (i, part) in escape(s).split('`').enumerate() {
+            if i % 2 == 1 {
+                let _ = write!(o, "<code>{part}</code>");
+            } else {
+                o.push_str(part);
+            }
+        }
+        o
+    };
+    for b in blocks {
+        match b {
+            Block::Heading(l, t) => {
+                let _ = writeln!(out, "<h{l}>{}</h{l}>", inline(t));
+            }
+            Block::Para(t) => {
+                let _ = writeln!(out, "<p>{}</p>", inline(t));
+            }
+            Block::List(items) => {
+                out.push_str("<ul>\n");
+                for i in items {
+                    let _ = writeln!(out, "<li>{}</li>", inline(i));
+                }
+                out.push_str("</ul>\n");
+            }
+            Block::Table(h, rows) => {
+                out.push_str("<table>\n<tr>");
+                for c in h {
+                    let _ = write!(out, "<th>{}</th>", inline(c));
+                }
+                out.push_str("</tr>\n");
+                for r in rows {
+                    out.push_str("<tr>");
+                    for c in r {
+                        let _ = write!(out, "<td>{}</td>", inline(c));
+                    }
+                    out.push_str("</tr>\n");
+                }
+                out.push_str("</table>\n");
+            }
+            Block::Figure(name, caption) => {
+                let body = svg(name).unwrap_or_default();
+                // Inline SVG in HTML needs no namespace declaration, and without it the page
+                // names no address at all.
+                let body = body.find("<svg").map_or(String::new(), |i| {
+                    body[i..].replace(" xmlns=\"http://www.w3.org/2000/svg\"", "")
+                });
+                let _ = writeln!(
+                    out,
+                    "<figure id=\"{name}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>",
+                    inline(caption)
+                );
+            }
+        }
+    }
+    out.push_str("</body>\n</html>\n");
+    out
+}
+
+/// Figures (SVG and PNG, rendered on up to `threads` threads) and `report.md`,
+/// `report.html` for the output directory `dir`.
+pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
+    let data = crate::outdir::load(dir)?;
+    let figs = figures(&data);
+    let fdir = dir.join("figures");
+    if fdir.exists() {
+        std::fs::remove_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+    }
+    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let errors: Vec<LabError> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads.min(figs.len()).max(1))
+            .map(|_| {
+                s.spawn(|| {
+                    let mut errs = vec![];
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(f) = figs.get(i) else { break errs };
+                        if let Err(e) = figures::render(f, &fdir) {
+                            errs.push(e);
+                        }
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().expect("a figure thread panicked"))
+            .collect()
+    });
+    if let Some(e) = errors.into_iter().next() {
+        return Err(e);
+    }
+    let blocks = document(&data, &figs);
+    let md = dir.join("report.md");
+    std::fs::write(&md, markdown(&blocks)).map_err(LabError::io(&md))?;
+    let page = html(&blocks, &|name| {
+        std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
+    });
+    let h = dir.join("report.html");
+    std::fs::write(&h, page).map_err(LabError::io(&h))?;
+    Ok(())
+}
