@@ -48,6 +48,21 @@ enum Command {
     },
     /// Lists the built-in scenarios.
     Scenarios,
+    /// Holds the simulator against sliding-mode theory: prints a table, writes a report.
+    Verify {
+        /// Output directory.
+        #[arg(long, default_value = "out/verify")]
+        out: PathBuf,
+        /// Replace the output directory even if it is not a supertwist output.
+        #[arg(long)]
+        force: bool,
+        /// Worker threads (0: every core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Shorter runs (what the tests use).
+        #[arg(long)]
+        quick: bool,
+    },
     /// Makes the figures and the report of an output directory again, without simulating.
     Report {
         /// A directory written by `paper` or `run`.
@@ -119,6 +134,32 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 spec.joints.len(),
                 jobs.len()
             );
+            Ok(())
+        }
+        Command::Verify {
+            out,
+            force,
+            jobs,
+            quick,
+        } => {
+            use supertwist_lab::verify;
+            output::check_destination(&out, force)?;
+            let effort = if quick {
+                verify::Effort::Quick
+            } else {
+                verify::Effort::Full
+            };
+            let checks = verify::run_checks(effort, jobs)?;
+            verify::write(&out, &checks, force)?;
+            print!("{}", verify::table(&checks));
+            println!("wrote {}", out.join("report.html").display());
+            let failed = checks
+                .iter()
+                .filter(|c| c.status == verify::Status::Fail)
+                .count();
+            if failed > 0 {
+                anyhow::bail!("{failed} check(s) failed");
+            }
             Ok(())
         }
         Command::Report { dir } => {

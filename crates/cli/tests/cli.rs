@@ -295,3 +295,31 @@ fn a_foreign_directory_is_refused_unless_forced() {
     assert!(dir.join("metrics.json").exists() && !dir.join("thesis.tex").exists());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn verify_writes_its_report_and_passes() {
+    let dir = scratch("verify");
+    let out = dir.join("v");
+    let o = supertwist(
+        &["verify", "--quick", "--out", out.to_str().unwrap()],
+        &repo(),
+    );
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(&o)
+    );
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("pass") && !table.contains("FAIL"), "{table}");
+    for f in [
+        "verify.json",
+        "report.md",
+        "report.html",
+        "figures/verify_sliding_accuracy.png",
+        "figures/verify_drift.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

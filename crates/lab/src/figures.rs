@@ -78,6 +78,8 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic y (the data must be positive).
     pub log_y: bool,
+    /// Logarithmic x (the data must be positive).
+    pub log_x: bool,
     /// Categorical x: labels at x = 0, 1, …
     pub categories: Option<Vec<String>>,
 }
@@ -252,6 +254,11 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
         } else {
             y
         };
+        let x = if panel.log_x {
+            x.max(1e-300).log10()
+        } else {
+            x
+        };
         if x.is_finite() && y.is_finite() {
             x0 = x0.min(x);
             x1 = x1.max(x);
@@ -265,7 +272,15 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     if let Some(c) = &panel.categories {
         (x0, x1) = (-0.5, c.len() as f64 - 0.5);
     }
-    let x = panel.x_range.unwrap_or((x0, x1));
+    let x = match panel.x_range {
+        Some((a, b)) if panel.log_x => (a.log10(), b.log10()),
+        Some(r) => r,
+        None if panel.log_x => {
+            let span = (x1 - x0).max(0.2);
+            (x0 - 0.08 * span, x1 + 0.08 * span)
+        }
+        None => (x0, x1),
+    };
     let y = match panel.y_range {
         Some((a, b)) if panel.log_y => (a.log10(), b.log10()),
         Some(r) => r,
@@ -303,6 +318,7 @@ fn draw_panel<DB: DrawingBackend>(
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
     let log = panel.log_y;
+    let log_x = panel.log_x;
     let cats = panel.categories.clone();
     let zero = 1e-9 * (y1 - y0).abs();
     let y_fmt = move |v: &f64| {
@@ -323,6 +339,7 @@ fn draw_panel<DB: DrawingBackend>(
                 String::new()
             }
         }
+        None if log_x => log_tick(*v),
         None => tick(*v),
     };
     let mut mesh = chart.configure_mesh();
@@ -338,7 +355,7 @@ fn draw_panel<DB: DrawingBackend>(
     if let Some(c) = &panel.categories {
         mesh.x_labels(c.len().max(2));
     } else {
-        mesh.x_labels(10);
+        mesh.x_labels(if log_x { 30 } else { 10 });
     }
     mesh.draw().map_err(|e| e.to_string())?;
     for s in &panel.series {
@@ -346,7 +363,12 @@ fn draw_panel<DB: DrawingBackend>(
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
-            .map(|&(x, y)| (x, if log { y.max(1e-300).log10() } else { y }))
+            .map(|&(x, y)| {
+                (
+                    if log_x { x.max(1e-300).log10() } else { x },
+                    if log { y.max(1e-300).log10() } else { y },
+                )
+            })
             .filter(|(x, y)| x.is_finite() && y.is_finite() && *x >= x0 && *x <= x1)
             .collect();
         let color = s.color;

@@ -13,6 +13,7 @@ pub mod scenario;
 pub mod seeds;
 pub mod sensitivity;
 pub mod table;
+pub mod verify;
 
 pub use build::{Draw, Job, build};
 pub use error::LabError;

@@ -12,6 +12,9 @@ use std::path::{Path, PathBuf};
 /// The file that marks a directory as a supertwist output (so it may be replaced).
 pub const MARKER: &str = "metrics.json";
 
+/// The file that marks a directory as a `supertwist verify` output.
+pub const VERIFY_MARKER: &str = "verify.json";
+
 /// Checks, before any work, that `dir` may be written: absent, empty, a previous supertwist
 /// output (replaced), or anything else only with `force`.
 pub fn check_destination(dir: &Path, force: bool) -> Result<(), LabError> {
@@ -25,7 +28,7 @@ pub fn check_destination(dir: &Path, force: bool) -> Result<(), LabError> {
         });
     }
     let mut entries = fs::read_dir(dir).map_err(LabError::io(dir))?;
-    if entries.next().is_none() || dir.join(MARKER).is_file() {
+    if entries.next().is_none() || dir.join(MARKER).is_file() || dir.join(VERIFY_MARKER).is_file() {
         return Ok(());
     }
     Err(LabError::Refused {

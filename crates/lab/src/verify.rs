@@ -1,0 +1,1137 @@
+//! `supertwist verify`: the simulator held against what sliding-mode theory proves. Each
+//! check measures something the theory predicts, compares it with the prediction, and draws
+//! one figure. The same functions are the integration tests (with [`Effort::Quick`]).
+
+use crate::build::build;
+use crate::error::LabError;
+use crate::figures::{Figure, INK, PALETTE, Panel, Series};
+use crate::report::Block;
+use crate::scenario::*;
+use crate::table::format_value;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::Serialize;
+use supertwist_core::{Levant, ModelController, NominalModel, Switching, VelocityEstimator};
+use supertwist_sim::{
+    Disturbance, FlexibleJointParams, Integrator, Law, LawState, Observer, Plant, PlantVariant,
+    Record, Reference, SecondOrderParams, Sensor, Setup, Tone, simulate,
+};
+
+/// How thorough: `Full` for `supertwist verify`, `Quick` (shorter runs) for the tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Effort {
+    /// Fewer and shorter runs.
+    Quick,
+    /// The checks as documented.
+    Full,
+}
+
+/// A check's verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Measured as predicted.
+    Pass,
+    /// Not as predicted.
+    Fail,
+    /// Reported, with no prediction to fail (what the paper's laws do, its bound).
+    Info,
+}
+
+/// One line of the verification table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Check {
+    /// Group (1–6, as in the issue and the report).
+    pub group: u8,
+    /// What is checked.
+    pub name: String,
+    /// What was measured.
+    pub measured: String,
+    /// What theory predicts.
+    pub expected: String,
+    /// Verdict.
+    pub status: Status,
+    /// A sentence on what it shows.
+    pub detail: String,
+    /// The figure's name.
+    #[serde(skip)]
+    pub figure: Option<Figure>,
+}
+
+fn within(x: f64, lo: f64, hi: f64) -> Status {
+    if (lo..=hi).contains(&x) {
+        Status::Pass
+    } else {
+        Status::Fail
+    }
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+pub fn log_slope(xs: &[f64], ys: &[f64]) -> f64 {
+    let n = xs.len() as f64;
+    let lx: Vec<f64> = xs.iter().map(|x| x.ln()).collect();
+    let ly: Vec<f64> = ys.iter().map(|y| y.ln()).collect();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    sxy / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+}
+
+/// Collects what a check needs from a run.
+#[derive(Default)]
+struct Trace {
+    t: Vec<f64>,
+    zeta: Vec<f64>,
+    v: Vec<f64>,
+    slope: f64,
+}
+
+impl Observer for Trace {
+    fn observe_init(&mut self, _s: &Setup, law: &Law) {
+        self.slope = law.slope();
+    }
+    fn observe_sample(&mut self, r: &Record, s: &LawState) {
+        self.t.push(r.t);
+        self.zeta.push(r.zeta_true(self.slope));
+        // The integral after this sample's update: v_{k+1}.
+        self.v.push(match s {
+            LawState::Model(m) => m.v,
+            _ => 0.0,
+        });
+    }
+}
+
+fn double_integrator(ts: f64, duration: f64, amplitude: f64, disturbance: Disturbance) -> Setup {
+    Setup {
+        ts,
+        samples: (duration / ts).round() as usize,
+        plant: Plant::second_order(SecondOrderParams {
+            mass: 1.0,
+            damping: 0.0,
+            stiffness: 0.0,
+        })
+        .expect("a unit mass"),
+        integrator: Integrator::rk4(20),
+        reference: Reference::Step { amplitude },
+        disturbance,
+        sensor: Sensor::Ideal,
+        torque_limit: None,
+        delay_samples: 0,
+    }
+}
+
+fn model_law(k: f64, sw: Switching, ts: f64) -> Law {
+    Law::Model(
+        ModelController::try_new(
+            k,
+            sw,
+            NominalModel::double_integrator(1.0).expect("m = 1"),
+            ts,
+        )
+        .expect("valid gains"),
+    )
+}
+
+fn trace(setup: &Setup, law: &Law) -> Trace {
+    let mut t = Trace::default();
+    simulate(setup, law, &mut t).expect("a valid setup");
+    t
+}
+
+/// Check 1, sliding accuracy (Levant 1993, 2007): sampled STA keeps |zeta| = O(Ts²),
+/// first-order SMC O(Ts).
+pub fn sliding_accuracy(_effort: Effort) -> Vec<Check> {
+    let ts = [2e-3, 1e-3, 5e-4, 2.5e-4];
+    let sin_t = || {
+        Disturbance::Multisine(vec![Tone {
+            amplitude: 1.0,
+            frequency: 1.0 / (2.0 * std::f64::consts::PI),
+            phase: 0.0,
+        }])
+    };
+    let sup = |sw: Switching, ts: f64| {
+        let tr = trace(
+            &double_integrator(ts, 4.0, 0.1, sin_t()),
+            &model_law(5.0, sw, ts),
+        );
+        tr.t.iter()
+            .zip(&tr.zeta)
+            .filter(|(t, _)| **t >= 2.0)
+            .map(|(_, z)| z.abs())
+            .fold(0.0, f64::max)
+    };
+    let sta: Vec<f64> = ts
+        .iter()
+        .map(|&t| sup(Switching::super_twisting(3.0, 4.0).expect("gains"), t))
+        .collect();
+    let smc: Vec<f64> = ts
+        .iter()
+        .map(|&t| sup(Switching::first_order(2.0).expect("gain"), t))
+        .collect();
+    let (ps, pm) = (log_slope(&ts, &sta), log_slope(&ts, &smc));
+    let fig = Figure::single(
+        "verify_sliding_accuracy",
+        "Steady-state sup |zeta| on a double integrator disturbed by sin t, against the sample time (log-log), with \
+         reference slopes 2 and 1.",
+        Panel {
+            title: "sliding accuracy against sample time".into(),
+            x_label: "sample time Ts (s)".into(),
+            y_label: "sup |zeta| for t in [2, 4] s (rad/s)".into(),
+            series: vec![
+                Series {
+                    markers: true,
+                    width: 2,
+                    ..Series::line(
+                        format!("sta, slope {ps:.2}"),
+                        ts.iter().copied().zip(sta.iter().copied()).collect(),
+                        PALETTE[0],
+                    )
+                },
+                Series {
+                    markers: true,
+                    width: 2,
+                    ..Series::line(
+                        format!("smc, slope {pm:.2}"),
+                        ts.iter().copied().zip(smc.iter().copied()).collect(),
+                        PALETTE[4],
+                    )
+                },
+                Series::line(
+                    "Ts^2",
+                    ts.iter()
+                        .map(|&t| (t, sta[0] * (t / ts[0]).powi(2)))
+                        .collect(),
+                    INK,
+                ),
+                Series::line(
+                    "Ts",
+                    ts.iter().map(|&t| (t, smc[0] * t / ts[0])).collect(),
+                    PALETTE[6],
+                ),
+            ],
+            log_x: true,
+            log_y: true,
+            ..Panel::default()
+        },
+    );
+    vec![
+        Check {
+            group: 1,
+            name: "STA sliding accuracy order".into(),
+            measured: format!("slope {ps:.3}"),
+            expected: "2 (within 1.7-2.3)".into(),
+            status: within(ps, 1.7, 2.3),
+            detail: format!(
+                "sup |zeta| at Ts = 2, 1, 0.5, 0.25 ms: {}",
+                sta.iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: Some(fig),
+        },
+        Check {
+            group: 1,
+            name: "SMC sliding accuracy order".into(),
+            measured: format!("slope {pm:.3}"),
+            expected: "1 (within 0.8-1.2)".into(),
+            status: within(pm, 0.8, 1.2),
+            detail: format!(
+                "sup |zeta| at Ts = 2, 1, 0.5, 0.25 ms: {}",
+                smc.iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: None,
+        },
+    ]
+}
+
+/// Eigenvalues of a symmetric 2×2 matrix, ascending.
+fn eig2(a: f64, b: f64, d: f64) -> (f64, f64) {
+    let m = 0.5 * (a + d);
+    let r = (0.25 * (a - d).powi(2) + b * b).sqrt();
+    (m - r, m + r)
+}
+
+/// Check 2, finite-time convergence of the unperturbed STA (Moreno and Osorio 2008/2012).
+pub fn sta_convergence(effort: Effort) -> Vec<Check> {
+    let (k1, k2) = (2.0, 1.0);
+    let ts = if effort == Effort::Full { 1e-4 } else { 2e-4 };
+    let p = [0.5 * (4.0 * k2 + k1 * k1), -0.5 * k1, 1.0];
+    let q = [0.5 * k1 * (2.0 * k2 + k1 * k1), -0.5 * k1 * k1, 0.5 * k1];
+    let (pmin, pmax) = eig2(p[0], p[1], p[2]);
+    let (qmin, _) = eig2(q[0], q[1], q[2]);
+    let gamma = pmin.sqrt() * qmin / pmax;
+    let lyap = |x1: f64, x2: f64| {
+        let xi = [x1.abs().sqrt() * x1.signum(), x2];
+        p[0] * xi[0] * xi[0] + 2.0 * p[1] * xi[0] * xi[1] + p[2] * xi[1] * xi[1]
+    };
+    // The zeta subsystem of model-based STA on a double integrator is exactly the STA with
+    // x1 = zeta, x2 = -v: start it at x1 = kappa² (r = kappa² / k), x2 = 0.
+    let k = 1.0;
+    let run = |kappa: f64| {
+        let duration = 20.0 * kappa.max(1.0);
+        let tr = trace(
+            &double_integrator(ts, duration, kappa * kappa / k, Disturbance::None),
+            &model_law(k, Switching::super_twisting(k1, k2).expect("gains"), ts),
+        );
+        // Pair zeta_k with v_k (the integral before sample k's update).
+        let v: Vec<f64> = std::iter::once(0.0)
+            .chain(tr.v.iter().copied())
+            .take(tr.zeta.len())
+            .collect();
+        let vs: Vec<f64> = tr.zeta.iter().zip(&v).map(|(&z, &v)| lyap(z, -v)).collect();
+        (tr.t, vs)
+    };
+    let (t, v) = run(1.0);
+    let n = v.len();
+    let band = v[n / 2..].iter().fold(0.0f64, |m, &x| m.max(x));
+    let worst_rise = v
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let reach = t[v.iter().position(|&x| x <= 2.0 * band).unwrap_or(n - 1)];
+    let bound = 2.0 * v[0].sqrt() / gamma;
+    let time_to = |t: &[f64], v: &[f64]| {
+        t[v.iter()
+            .position(|&x| x <= 1e-3 * v[0])
+            .unwrap_or(v.len() - 1)]
+    };
+    let t1 = time_to(&t, &v);
+    let mut ratios = vec![];
+    let mut series = vec![];
+    for (i, kappa) in [0.5, 1.0, 2.0].into_iter().enumerate() {
+        let (tk, vk) = if kappa == 1.0 {
+            (t.clone(), v.clone())
+        } else {
+            run(kappa)
+        };
+        if kappa != 1.0 {
+            ratios.push((kappa, time_to(&tk, &vk) / t1));
+        }
+        let pts: Vec<(f64, f64)> = tk
+            .iter()
+            .zip(&vk)
+            .step_by(20)
+            .map(|(&a, &b)| (a, b.max(1e-16)))
+            .collect();
+        series.push(Series {
+            width: 2,
+            ..Series::line(format!("kappa = {kappa}"), pts, PALETTE[i])
+        });
+    }
+    series.push(Series::line(
+        "sampling band",
+        vec![(0.0, band), (20.0, band)],
+        PALETTE[6],
+    ));
+    let fig = Figure::single(
+        "verify_sta_convergence",
+        format!(
+            "V = xi^T P xi along the sampled STA (k1 = {k1}, k2 = {k2}, Ts = {ts} s) from x1 = kappa², x2 = 0: it falls to \
+             the sampling band and never rises above it; the Moreno-Osorio bound 2 sqrt(V0)/gamma = {} s is conservative.",
+            format_value(bound)
+        ),
+        Panel {
+            title: "Moreno-Osorio Lyapunov function of the unperturbed STA".into(),
+            x_label: "time t (s)".into(),
+            y_label: "V".into(),
+            series,
+            log_y: true,
+            x_range: Some((0.0, 20.0)),
+            ..Panel::default()
+        },
+    );
+    let homog_err = ratios
+        .iter()
+        .map(|(k, r)| (r / k - 1.0).abs())
+        .fold(0.0, f64::max);
+    vec![
+        Check {
+            group: 2,
+            name: "V never increases (up to the sampling band)".into(),
+            measured: format!("largest rise {}", format_value(worst_rise.max(0.0))),
+            expected: format!("<= band {}", format_value(band)),
+            status: if worst_rise <= band {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("V(0) = {}, over {} samples", format_value(v[0]), n),
+            figure: Some(fig),
+        },
+        Check {
+            group: 2,
+            name: "time to reach the band within 2 sqrt(V0)/gamma".into(),
+            measured: format!("{} s", format_value(reach)),
+            expected: format!("<= {} s", format_value(bound)),
+            status: if reach <= bound {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!(
+                "gamma = sqrt(lmin P) lmin Q / lmax P = {}",
+                format_value(gamma)
+            ),
+            figure: None,
+        },
+        Check {
+            group: 2,
+            name: "homogeneity: (kappa² x1, kappa x2) scales the time by kappa".into(),
+            measured: ratios
+                .iter()
+                .map(|(k, r)| format!("T({k})/T(1) = {r:.4}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            expected: "0.5 and 2, within 3 %".into(),
+            status: if homog_err <= 0.03 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!(
+                "time for V to fall to 1e-3 V(0): {} s at kappa = 1",
+                format_value(t1)
+            ),
+            figure: None,
+        },
+    ]
+}
+
+/// Check 3, the Levant differentiator on a smooth signal, and with bounded noise.
+pub fn levant(effort: Effort) -> Vec<Check> {
+    let lipschitz = 2.0;
+    let horizon = if effort == Effort::Full { 10.0 } else { 6.0 };
+    let errors = |tau: f64, noise: f64, seed: u64| {
+        let d = Levant::try_new(lipschitz, tau).expect("valid");
+        let mut s = d.initial_state();
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let (mut e0, mut e1) = (0.0f64, 0.0f64);
+        let steps = (horizon / tau).round() as usize;
+        for k in 0..steps {
+            let t = k as f64 * tau;
+            let y = t.sin()
+                + if noise > 0.0 {
+                    noise * (2.0 * rng.random::<f64>() - 1.0)
+                } else {
+                    0.0
+                };
+            let z0 = s.z0;
+            let z1 = d.update(&mut s, y);
+            if t >= horizon / 2.0 {
+                e0 = e0.max((z0 - t.sin()).abs());
+                e1 = e1.max((z1 - t.cos()).abs());
+            }
+        }
+        (e0, e1)
+    };
+    let taus = [4e-3, 2e-3, 1e-3, 5e-4];
+    let clean: Vec<(f64, f64)> = taus.iter().map(|&t| errors(t, 0.0, 0)).collect();
+    let e0: Vec<f64> = clean.iter().map(|e| e.0).collect();
+    let e1: Vec<f64> = clean.iter().map(|e| e.1).collect();
+    let (s0, s1) = (log_slope(&taus, &e0), log_slope(&taus, &e1));
+    let eps = [1e-7, 1e-6, 1e-5, 1e-4];
+    let tau_noise = if effort == Effort::Full { 1e-5 } else { 2e-5 };
+    let noisy: Vec<f64> = eps.iter().map(|&e| errors(tau_noise, e, 7).1).collect();
+    let sn = log_slope(&eps, &noisy);
+    let fig = Figure {
+        name: "verify_levant".into(),
+        caption: format!(
+            "First-order Levant differentiator (L = {lipschitz}) on sin t: steady-state errors against the sample step, \
+             and the derivative's error against the noise bound at tau = {tau_noise} s (log-log)."
+        ),
+        panels: vec![
+            Panel {
+                title: "error against the sample step".into(),
+                x_label: "sample step tau (s)".into(),
+                y_label: "max error, second half".into(),
+                series: vec![
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line(
+                            format!("z0, slope {s0:.2}"),
+                            taus.iter().copied().zip(e0.iter().copied()).collect(),
+                            PALETTE[0],
+                        )
+                    },
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line(
+                            format!("z1, slope {s1:.2}"),
+                            taus.iter().copied().zip(e1.iter().copied()).collect(),
+                            PALETTE[1],
+                        )
+                    },
+                ],
+                log_x: true,
+                log_y: true,
+                ..Panel::default()
+            },
+            Panel {
+                title: "derivative error against noise".into(),
+                x_label: "noise bound epsilon".into(),
+                y_label: "max |z1 - cos t|".into(),
+                series: vec![
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line(
+                            format!("z1, slope {sn:.2}"),
+                            eps.iter().copied().zip(noisy.iter().copied()).collect(),
+                            PALETTE[2],
+                        )
+                    },
+                    Series::line(
+                        "epsilon^1/2",
+                        eps.iter()
+                            .map(|&e| (e, noisy[0] * (e / eps[0]).sqrt()))
+                            .collect(),
+                        INK,
+                    ),
+                ],
+                log_x: true,
+                log_y: true,
+                ..Panel::default()
+            },
+        ],
+        columns: 2,
+        panel_size: (620, 440),
+    };
+    vec![
+        Check {
+            group: 3,
+            name: "Levant z0 error order in tau".into(),
+            measured: format!("slope {s0:.3}"),
+            expected: "2 (within 1.7-2.3)".into(),
+            status: within(s0, 1.7, 2.3),
+            detail: format!(
+                "errors {}",
+                e0.iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: Some(fig),
+        },
+        Check {
+            group: 3,
+            name: "Levant z1 error order in tau".into(),
+            measured: format!("slope {s1:.3}"),
+            expected: "1 (within 0.7-1.3)".into(),
+            status: within(s1, 0.7, 1.3),
+            detail: format!(
+                "errors {}",
+                e1.iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: None,
+        },
+        Check {
+            group: 3,
+            name: "Levant z1 error order in the noise bound".into(),
+            measured: format!("slope {sn:.3}"),
+            expected: "1/2 (within 0.2-0.8)".into(),
+            status: within(sn, 0.2, 0.8),
+            detail: format!(
+                "errors {}",
+                noisy
+                    .iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: None,
+        },
+    ]
+}
+
+/// Check 4, the plant: two-mass frequency, energy, and RK4's order against `exact`.
+pub fn plant(effort: Effort) -> Vec<Check> {
+    let p = FlexibleJointParams {
+        motor_damping: 0.0,
+        link_damping: 0.0,
+        ..FlexibleJointParams::PAPER_JOINT1
+    };
+    let plant = Plant::flexible_joint(p, PlantVariant::Corrected, 0.0).expect("valid");
+    let none = Disturbance::None;
+    let d = none.signal(1e-3);
+    let advance =
+        |integrator: Integrator, ts: f64, steps: usize, x0: [f64; 4], u: &dyn Fn(usize) -> f64| {
+            let mut st = integrator.start(&plant, ts).expect("valid");
+            let mut x = x0;
+            (0..steps)
+                .map(|k| {
+                    st.advance(&plant, &mut x, k as f64 * ts, u(k), &d);
+                    x
+                })
+                .collect::<Vec<_>>()
+        };
+    let omega = (p.stiffness * (1.0 / p.motor_inertia + 1.0 / p.link_inertia)).sqrt();
+    let ts = 1e-4;
+    let free = advance(
+        Integrator::exact(1),
+        ts,
+        40_000,
+        [0.1 * p.link_inertia, 0.0, -0.1 * p.motor_inertia, 0.0],
+        &|_| 0.0,
+    );
+    let defl: Vec<f64> = free.iter().map(|x| x[0] - x[2]).collect();
+    let ups: Vec<f64> = (1..defl.len())
+        .filter(|&k| defl[k - 1] < 0.0 && defl[k] >= 0.0)
+        .map(|k| (k as f64 - defl[k] / (defl[k] - defl[k - 1])) * ts)
+        .collect();
+    let have = 2.0 * std::f64::consts::PI * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]);
+    let rel_f = (have - omega).abs() / omega;
+    let x0 = [0.2, 0.0, -0.1, 0.3];
+    let seconds = if effort == Effort::Full { 20.0 } else { 5.0 };
+    let steps = (seconds / 1e-3) as usize;
+    let traj = advance(Integrator::rk4(10), 1e-3, steps, x0, &|_| 0.0);
+    let e0 = plant.energy(&x0);
+    let drift: Vec<f64> = traj
+        .iter()
+        .map(|x| (plant.energy(x) - e0).abs() / e0)
+        .collect();
+    let worst = drift.iter().fold(0.0f64, |m, &v| m.max(v));
+    let torque = |k: usize| 0.8 * (0.37 * k as f64).sin();
+    let damped = Plant::flexible_joint(
+        FlexibleJointParams::PAPER_JOINT1,
+        PlantVariant::Corrected,
+        0.0,
+    )
+    .expect("valid");
+    let rk_err = |n: u32| {
+        let run = |integrator: Integrator| {
+            let mut st = integrator.start(&damped, 4e-3).expect("valid");
+            let mut x = [0.1, 0.0, -0.05, 0.0];
+            (0..500)
+                .map(|k| {
+                    st.advance(&damped, &mut x, k as f64 * 4e-3, torque(k), &d);
+                    x
+                })
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (run(Integrator::rk4(n)), run(Integrator::exact(1)));
+        a.iter()
+            .zip(&b)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max)
+    };
+    let ns = [1u32, 2, 4, 8];
+    let hs: Vec<f64> = ns.iter().map(|&n| 4e-3 / n as f64).collect();
+    let errs: Vec<f64> = ns.iter().map(|&n| rk_err(n)).collect();
+    let order = log_slope(&hs, &errs);
+    let fig = Figure {
+        name: "verify_plant".into(),
+        caption: format!(
+            "The flexible joint (Table 1, joint 1): relative energy drift of the undamped, unforced joint under RK4 \
+             (h = 0.1 ms), and RK4's error against the matrix exponential for a torque held per 4 ms sample (order {order:.2})."
+        ),
+        panels: vec![
+            Panel {
+                title: "energy of the undamped joint".into(),
+                x_label: "time t (s)".into(),
+                y_label: "|E - E0| / E0".into(),
+                series: vec![Series::line(
+                    "RK4, 10 substeps of 0.1 ms",
+                    traj.iter()
+                        .zip(&drift)
+                        .enumerate()
+                        .step_by(10)
+                        .map(|(k, (_, &e))| ((k + 1) as f64 * 1e-3, e.max(1e-17)))
+                        .collect(),
+                    PALETTE[0],
+                )],
+                log_y: true,
+                ..Panel::default()
+            },
+            Panel {
+                title: "RK4 against the matrix exponential".into(),
+                x_label: "step h (s)".into(),
+                y_label: "max state error".into(),
+                series: vec![
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line(
+                            format!("RK4, slope {order:.2}"),
+                            hs.iter().copied().zip(errs.iter().copied()).collect(),
+                            PALETTE[1],
+                        )
+                    },
+                    Series::line(
+                        "h^4",
+                        hs.iter()
+                            .map(|&h| (h, errs[0] * (h / hs[0]).powi(4)))
+                            .collect(),
+                        INK,
+                    ),
+                ],
+                log_x: true,
+                log_y: true,
+                ..Panel::default()
+            },
+        ],
+        columns: 2,
+        panel_size: (620, 440),
+    };
+    vec![
+        Check {
+            group: 4,
+            name: "free oscillation at omega² = Ks (1/Jm + 1/Jl)".into(),
+            measured: format!("{have:.6} rad/s"),
+            expected: format!("{omega:.6} rad/s (within 1e-6)"),
+            status: if rel_f < 1e-6 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("relative error {}", format_value(rel_f)),
+            figure: Some(fig),
+        },
+        Check {
+            group: 4,
+            name: "energy conserved without damping or input".into(),
+            measured: format!("relative drift {}", format_value(worst)),
+            expected: "< 1e-9".into(),
+            status: if worst < 1e-9 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("{seconds} s of RK4 with 10 substeps of 0.1 ms"),
+            figure: None,
+        },
+        Check {
+            group: 4,
+            name: "RK4 converges with order 4 to exact".into(),
+            measured: format!("slope {order:.3}"),
+            expected: "4 (within 3.7-4.3)".into(),
+            status: within(order, 3.7, 4.3),
+            detail: format!(
+                "errors {}",
+                errs.iter()
+                    .map(|v| format_value(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            figure: None,
+        },
+    ]
+}
+
+/// `(t, |W|, min b, max |c|)`.
+type DriftRow = (f64, f64, f64, f64);
+
+/// Samples an RBF network's size every `every` samples.
+struct Drift {
+    every: usize,
+    rows: Vec<DriftRow>,
+}
+
+impl Observer for Drift {
+    fn observe_sample(&mut self, r: &Record, s: &LawState) {
+        if r.k % self.every == 0 {
+            if let Some(net) = s.network() {
+                self.rows.push((
+                    r.t,
+                    net.weight_norm(),
+                    net.min_width(),
+                    net.max_abs_center(),
+                ));
+            }
+        }
+    }
+}
+
+/// The paper scenario with a random disturbance, RBF controllers only, for drift runs.
+fn drift_scenario(duration: f64, sigma: f64) -> Scenario {
+    let mut s = crate::builtin("paper").expect("built in");
+    s.duration = duration;
+    s.name = format!("drift-sigma-{sigma}");
+    for (j, std) in s.joints.iter_mut().zip([0.15, 0.008]) {
+        j.disturbance = DisturbanceSpec {
+            kind: DisturbanceKind::Random,
+            std: Some(std),
+            cutoff_hz: Some(2.0),
+            ..DisturbanceSpec::default()
+        };
+        j.controllers.retain(|c| c.rbf.is_some());
+        for c in &mut j.controllers {
+            if let Some(r) = &mut c.rbf {
+                r.sigma = sigma;
+            }
+        }
+    }
+    s
+}
+
+/// Check 5, parameter drift of the adaptive laws over a long run, without and with leakage.
+pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
+    let (duration, every) = if effort == Effort::Full {
+        (3600.0, 1000)
+    } else {
+        (60.0, 100)
+    };
+    let sigmas = [0.0, 1.0];
+    let mut jobs = vec![];
+    for &sigma in &sigmas {
+        for job in build(
+            &drift_scenario(duration, sigma),
+            "scenarios/paper.toml",
+            0,
+            &[],
+        )? {
+            jobs.push((sigma, job));
+        }
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    let mut traces: Vec<Option<(Vec<DriftRow>, Option<f64>)>> = vec![None; jobs.len()];
+    std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads.min(jobs.len()))
+            .map(|_| {
+                s.spawn(|| {
+                    let mut out = vec![];
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some((_, job)) = jobs.get(i) else {
+                            break out;
+                        };
+                        let mut d = Drift {
+                            every,
+                            rows: vec![],
+                        };
+                        let o = simulate(&job.setup, &job.law, &mut d).expect("validated");
+                        out.push((i, (d.rows, o.diverged)));
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            for (i, r) in w.join().expect("a drift thread panicked") {
+                traces[i] = Some(r);
+            }
+        }
+    });
+    let mut checks = vec![];
+    let mut panels: Vec<Panel> = [
+        ("weight norm |W|", "|W| (rad/s^2)"),
+        ("smallest width", "min_j b_j"),
+        ("largest center", "max |c_ij|"),
+    ]
+    .iter()
+    .map(|(title, unit)| Panel {
+        title: format!("{title} over {duration} s"),
+        x_label: "time t (s)".into(),
+        y_label: unit.to_string(),
+        log_y: true,
+        ..Panel::default()
+    })
+    .collect();
+    for (i, ((sigma, job), tr)) in jobs.iter().zip(&traces).enumerate() {
+        let (rows, diverged) = tr.clone().expect("every drift job ran");
+        let name = format!("{} joint {}, sigma {sigma}", job.label, job.joint);
+        let c = PALETTE[i % PALETTE.len()];
+        for (q, panel) in panels.iter_mut().enumerate() {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|r| (r.0, [r.1, r.2, r.3][q].max(1e-12)))
+                .collect();
+            panel.series.push(Series {
+                width: if *sigma > 0.0 { 2 } else { 1 },
+                ..Series::line(name.clone(), pts, c)
+            });
+        }
+        let half = rows.len() / 2;
+        let peak = |range: &[DriftRow], f: fn(&DriftRow) -> f64| {
+            range.iter().map(f).fold(0.0f64, f64::max)
+        };
+        let (w1, w2) = (peak(&rows[..half], |r| r.1), peak(&rows[half..], |r| r.1));
+        let (c1, c2) = (peak(&rows[..half], |r| r.3), peak(&rows[half..], |r| r.3));
+        let bounded =
+            diverged.is_none() && w2 <= 1.25 * w1.max(1e-12) && c2 <= 1.25 * c1.max(1e-12);
+        let end = rows
+            .last()
+            .copied()
+            .unwrap_or((0.0, f64::NAN, f64::NAN, f64::NAN));
+        checks.push(Check {
+            group: 5,
+            name: format!("drift of {name}"),
+            measured: match diverged {
+                Some(t) => format!("diverged at {t} s"),
+                None => format!(
+                    "max |W| {} then {}, max |c| {} then {}, min b {} at the end",
+                    format_value(w1),
+                    format_value(w2),
+                    format_value(c1),
+                    format_value(c2),
+                    format_value(end.2)
+                ),
+            },
+            expected: if *sigma > 0.0 {
+                "bounded: second half within 1.25x the first".into()
+            } else {
+                "reported (the paper's laws)".into()
+            },
+            status: match (*sigma > 0.0, bounded) {
+                (true, true) => Status::Pass,
+                (true, false) => Status::Fail,
+                (false, _) => Status::Info,
+            },
+            detail: if bounded {
+                "no growth in the second half".into()
+            } else {
+                "still growing in the second half".into()
+            },
+            figure: None,
+        });
+    }
+    if let Some(first) = checks.first_mut() {
+        first.figure = Some(Figure {
+            name: "verify_drift".into(),
+            caption: format!(
+                "The paper scenario for {duration} s with a random disturbance (std 0.15 / 0.008 N m, 2 Hz): the weight norm, \
+                 the smallest width and the largest center of each RBF controller, without leakage (thin) and with sigma = 1 \
+                 (thick)."
+            ),
+            panels,
+            columns: 1,
+            panel_size: (1000, 420),
+        });
+    }
+    Ok(checks)
+}
+
+/// Check 6, the paper's convergence-time bound (4.23) after each square-wave jump, for rbf-sta.
+pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
+    let s = crate::builtin("nominal").expect("built in");
+    let jobs: Vec<_> = build(&s, "scenarios/nominal.toml", 0, &[])?
+        .into_iter()
+        .filter(|j| j.controller == "rbf-sta")
+        .collect();
+    let mut checks = vec![];
+    let mut cats = vec![];
+    let (mut measured_pts, mut bound_pts) = (vec![], vec![]);
+    for job in &jobs {
+        let lambda1 = s.joints[job.joint - 1]
+            .controllers
+            .iter()
+            .find(|c| c.kind == ControllerKind::RbfSta)
+            .and_then(|c| c.lambda1)
+            .unwrap_or(1.0);
+        let tr = trace(&job.setup, &job.law);
+        let segs: Vec<u64> =
+            tr.t.iter()
+                .map(|&t| job.setup.reference.segment(t))
+                .collect();
+        let starts: Vec<usize> = (0..segs.len())
+            .filter(|&k| k == 0 || segs[k] != segs[k - 1])
+            .collect();
+        for (i, &start) in starts.iter().enumerate() {
+            let end = starts.get(i + 1).copied().unwrap_or(segs.len());
+            let w = start + (end - start) / 2..end;
+            let band = tr.zeta[w.clone()]
+                .iter()
+                .fold(0.0f64, |m, z| m.max(z.abs()));
+            let z0 = tr.zeta[start];
+            let v0 = 0.5 * z0 * z0;
+            let bound = 4.0 * v0.powf(0.25) / (lambda1 * 2f64.powf(0.75));
+            let entered = (start..w.end)
+                .find(|&k| tr.zeta[k].abs() <= band)
+                .unwrap_or(w.end - 1);
+            let measured = tr.t[entered] - tr.t[start];
+            let x = cats.len() as f64;
+            cats.push(format!("j{} t={:.0}", job.joint, tr.t[start]));
+            measured_pts.push((x, measured.max(1e-4)));
+            bound_pts.push((x, bound));
+            checks.push(Check {
+                group: 6,
+                name: format!("bound (4.23) after the jump at t = {} s, joint {}", tr.t[start], job.joint),
+                measured: format!("{} s to |zeta| <= {}", format_value(measured), format_value(band)),
+                expected: format!("<= {} s (V(0) = ½ zeta(0)², zeta(0) = {})", format_value(bound), format_value(z0)),
+                status: Status::Info,
+                detail: if measured <= bound {
+                    "within the bound evaluated on the known part of V".into()
+                } else {
+                    "exceeds it: the bound needs V(0)'s unknown parameter-error term N(0), which only enlarges it".into()
+                },
+                figure: None,
+            });
+        }
+    }
+    if let Some(first) = checks.first_mut() {
+        first.figure = Some(Figure::single(
+            "verify_paper_bound",
+            "rbf-sta on the nominal scenario: the time for |zeta| to enter its steady band after each square-wave jump, \
+             against the paper's bound (4.23) with V(0) = ½ zeta(0)² (log scale).",
+            Panel {
+                title: "convergence after each jump against (4.23)".into(),
+                x_label: "joint and jump time".into(),
+                y_label: "time (s)".into(),
+                series: vec![
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line("measured", measured_pts, PALETTE[2])
+                    },
+                    Series {
+                        markers: true,
+                        width: 2,
+                        ..Series::line("bound 4 V0^(1/4) / (lambda1 2^(3/4))", bound_pts, INK)
+                    },
+                ],
+                log_y: true,
+                categories: Some(cats),
+                ..Panel::default()
+            },
+        ));
+    }
+    Ok(checks)
+}
+
+/// Every check.
+pub fn run_checks(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
+    let mut all = sliding_accuracy(effort);
+    all.extend(sta_convergence(effort));
+    all.extend(levant(effort));
+    all.extend(plant(effort));
+    all.extend(drift(effort, threads)?);
+    all.extend(paper_bound(effort)?);
+    Ok(all)
+}
+
+/// The terminal table.
+pub fn table(checks: &[Check]) -> String {
+    let mut out = format!(
+        "{:<3} {:<58} {:<40} {:<34} {}\n",
+        "#", "check", "measured", "expected", "result"
+    );
+    for c in checks {
+        let status = match c.status {
+            Status::Pass => "pass",
+            Status::Fail => "FAIL",
+            Status::Info => "info",
+        };
+        let cut = |s: &str, n: usize| {
+            if s.chars().count() > n {
+                format!("{}…", s.chars().take(n - 1).collect::<String>())
+            } else {
+                s.to_string()
+            }
+        };
+        out.push_str(&format!(
+            "{:<3} {:<58} {:<40} {:<34} {status}\n",
+            c.group,
+            cut(&c.name, 58),
+            cut(&c.measured, 40),
+            cut(&c.expected, 34)
+        ));
+    }
+    out
+}
+
+const GROUPS: [(&str, &str); 6] = [
+    (
+        "Sliding accuracy",
+        "Levant (1993, 2007): sampled at Ts, super-twisting keeps the sliding variable within O(Ts²), first-order SMC only within O(Ts). A double integrator (second-order, c = s = 0) disturbed by sin t, model-based laws, the plant integrated with 20 RK4 substeps.",
+    ),
+    (
+        "Finite-time convergence of the STA",
+        "For x1' = -k1 |x1|^½ sign x1 + x2, x2' = -k2 sign x1, Moreno and Osorio's V = xi^T P xi, xi = [|x1|^½ sign x1, x2], decreases along trajectories and bounds the convergence time by 2 sqrt(V(0))/gamma; the algorithm is homogeneous, so scaling (x1, x2) by (kappa², kappa) scales time by kappa. Measured on the sampled closed loop (the zeta subsystem of model-based STA on a double integrator).",
+    ),
+    (
+        "The Levant differentiator",
+        "Levant (1998, 2003): with sampling step tau the first-order differentiator's errors are O(tau²) for z0 and O(tau) for z1; with noise bounded by epsilon the derivative's error grows as epsilon^½.",
+    ),
+    (
+        "The plant",
+        "The corrected flexible joint oscillates freely at omega² = Ks (1/Jm + 1/Jl), conserves energy without damping and input, and RK4 converges to the matrix exponential with order 4.",
+    ),
+    (
+        "Parameter drift of the adaptive laws",
+        "The paper's laws have no leakage or projection beyond our width floor; over a long run with a random disturbance their parameters can drift. With leakage sigma > 0 the weights must stay bounded.",
+    ),
+    (
+        "The paper's convergence-time bound (4.23)",
+        "T <= 4 V(0)^¼ / (lambda1 2^¾) after each jump, with V(0) = ½ zeta(0)², the part of V that is known; the parameter-error part N(0) only enlarges the bound.",
+    ),
+];
+
+/// The verification report's blocks.
+pub fn document(checks: &[Check]) -> Vec<Block> {
+    let fails = checks.iter().filter(|c| c.status == Status::Fail).count();
+    let passes = checks.iter().filter(|c| c.status == Status::Pass).count();
+    let mut b = vec![
+        Block::Heading(1, "supertwist verification".into()),
+        Block::Para(format!(
+            "The simulator held against what sliding-mode theory proves: {passes} checks pass, {fails} fail, {} are reported \
+             without a prediction to fail. `supertwist verify` made this report; the integration tests run the same checks \
+             on shorter runs.",
+            checks.len() - passes - fails
+        )),
+    ];
+    for (g, (title, text)) in GROUPS.iter().enumerate() {
+        let group: Vec<&Check> = checks
+            .iter()
+            .filter(|c| c.group as usize == g + 1)
+            .collect();
+        b.push(Block::Heading(2, format!("{}. {title}", g + 1)));
+        b.push(Block::Para(text.to_string()));
+        b.push(Block::Table(
+            ["check", "measured", "expected", "result", "note"]
+                .map(String::from)
+                .to_vec(),
+            group
+                .iter()
+                .map(|c| {
+                    vec![
+                        c.name.clone(),
+                        c.measured.clone(),
+                        c.expected.clone(),
+                        format!("{:?}", c.status).to_lowercase(),
+                        c.detail.clone(),
+                    ]
+                })
+                .collect(),
+        ));
+        for c in group {
+            if let Some(f) = &c.figure {
+                b.push(Block::Figure(f.name.clone(), f.caption.clone()));
+            }
+        }
+    }
+    b
+}
+
+/// Writes `verify.json`, the figures and `report.md`/`report.html` into `dir` (atomically).
+pub fn write(dir: &std::path::Path, checks: &[Check], force: bool) -> Result<(), LabError> {
+    crate::output::write_atomically(dir, force, |tmp| {
+        let fdir = tmp.join("figures");
+        std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+        for f in checks.iter().filter_map(|c| c.figure.as_ref()) {
+            crate::figures::render(f, &fdir)?;
+        }
+        let json = serde_json::to_string_pretty(&serde_json::json!({ "verify": checks }))
+            .expect("checks serialize");
+        let path = tmp.join(crate::output::VERIFY_MARKER);
+        std::fs::write(&path, json + "\n").map_err(LabError::io(&path))?;
+        let blocks = document(checks);
+        let md = tmp.join("report.md");
+        std::fs::write(&md, crate::report::markdown(&blocks)).map_err(LabError::io(&md))?;
+        let html = crate::report::html(&blocks, &|name| {
+            std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
+        });
+        let h = tmp.join("report.html");
+        std::fs::write(&h, html).map_err(LabError::io(&h))
+    })
+}
