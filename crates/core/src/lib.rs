@@ -19,7 +19,7 @@ pub use error::ConfigError;
 pub use estimator::{
     FilteredDifference, FilteredDifferenceState, Levant, LevantState, VelocityEstimator,
 };
-pub use math::sign;
+pub use math::{EXP_FLOOR, exp_neg, sign};
 pub use model::NominalModel;
 pub use model_based::{ModelController, ModelState, Smc, Sta};
 pub use rbf::{Network, Neurons, SILENT_ACTIVATION};

@@ -42,3 +42,82 @@ pub(crate) fn exp(x: f64) -> f64 {
 pub(crate) fn signed_sqrt(x: f64) -> f64 {
     sqrt(x.abs()) * sign(x)
 }
+
+/// Below this argument [`exp_neg`] returns 0. `e^-600 ≈ 3e-261`: an activation that small
+/// changes no result, and letting it through would let products of it underflow to
+/// subnormals, which cost two orders of magnitude more per operation.
+pub const EXP_FLOOR: f64 = -600.0;
+
+/// `e^x` for the Gaussian's argument `x <= 0`, to within 2 ulp, and exactly 0 below
+/// [`EXP_FLOOR`]. Branch-free so that the neuron loop vectorizes: `x = n ln 2 + r` with
+/// `|r| <= ln2/2`, `e^r` by its Taylor series to degree 13 (remainder below 1e-17), and
+/// `2^n` built in the exponent bits. Works the same with and without `std`.
+#[inline(always)]
+pub fn exp_neg(x: f64) -> f64 {
+    const LOG2E: f64 = core::f64::consts::LOG2_E;
+    // ln 2 split so that n * LN2_HI is exact (fdlibm's constants).
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let xc = x.max(EXP_FLOOR);
+    let t = xc * LOG2E + SHIFT;
+    let n = t - SHIFT;
+    let r = (xc - n * LN2_HI) - n * LN2_LO;
+    // 1 + r + r²/2! + … + r^13/13! by Estrin's scheme: eight dependent steps instead of
+    // Horner's 28, so the neurons' exponentials overlap in the pipeline.
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let q = |i: usize| C[i] + C[i + 1] * r;
+    let s0 = q(0) + q(2) * r2;
+    let s1 = q(4) + q(6) * r2;
+    let s2 = q(8) + q(10) * r2;
+    let s3 = q(12);
+    let p = (s0 + s1 * r4) + (s2 + s3 * r4) * r8;
+    let k = (t.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
+    let scale = f64::from_bits(((k + 1023) as u64) << 52);
+    if x < EXP_FLOOR { 0.0 } else { p * scale }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_neg_is_within_two_ulp_of_the_platform_exp() {
+        let mut worst = 0.0f64;
+        let mut x = 0.0f64;
+        while x > EXP_FLOOR {
+            let want = x.exp();
+            let rel = ((exp_neg(x) - want) / want).abs();
+            worst = worst.max(rel);
+            x -= 0.013_7;
+        }
+        for x in [0.0f64, -1e-300, -1e-12, -0.346, -0.347, -1.0, -599.9] {
+            let rel = ((exp_neg(x) - x.exp()) / x.exp()).abs();
+            worst = worst.max(rel);
+        }
+        assert!(worst <= 4.5e-16, "worst relative error {worst}");
+        assert_eq!(exp_neg(-600.5), 0.0);
+        assert_eq!(exp_neg(-1e300), 0.0);
+        assert_eq!(exp_neg(f64::NEG_INFINITY), 0.0);
+        assert_eq!(exp_neg(0.0), 1.0);
+    }
+}

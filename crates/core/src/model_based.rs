@@ -89,7 +89,7 @@ impl Controller for ModelController {
         ModelState::default()
     }
 
-    #[inline]
+    #[inline(always)]
     fn update(&self, state: &mut ModelState, s: &Sample) -> Output {
         let (e, e_dot) = s.errors();
         let zeta = e_dot + self.k * e;

@@ -1,5 +1,5 @@
 use crate::error::{ConfigError, finite, positive};
-use crate::math::exp;
+use crate::math::exp_neg;
 
 /// Below this activation a neuron counts as silent (SPEC §5 `dead_fraction`).
 pub const SILENT_ACTIVATION: f64 = 1e-6;
@@ -110,7 +110,7 @@ impl<S: Neurons> Network<S> {
     #[inline(always)]
     pub fn activation(&self, j: usize, x: [f64; 2]) -> f64 {
         let b = self.widths.as_ref()[j];
-        exp(-self.distance2(j, x) / (2.0 * b * b))
+        exp_neg(-0.5 * self.distance2(j, x) * (1.0 / (b * b)))
     }
 
     /// Writes every `phi_j(x)` into `out` (which must hold `len()` values).

@@ -1,5 +1,5 @@
 use crate::error::{ConfigError, non_negative, positive};
-use crate::math::exp;
+use crate::math::exp_neg;
 use crate::{
     Controller, Network, Neurons, NominalModel, Output, SILENT_ACTIVATION, Sample, Switching,
 };
@@ -91,6 +91,9 @@ pub struct RbfController<S> {
     initial: Network<S>,
 }
 
+/// Neurons per block of the update's passes (stack arrays; any count of neurons works).
+const BLOCK: usize = 16;
+
 /// `rbf-sta`: an [`RbfController`] with super-twisting switching.
 pub type RbfSta<S> = RbfController<S>;
 /// `rbf-smc`: an [`RbfController`] with first-order switching.
@@ -175,49 +178,68 @@ impl<S: Neurons> Controller for RbfController<S> {
         }
     }
 
-    /// One pass over the neurons: `phi_j` and `f_hat` from the current parameters, and each
-    /// neuron's parameters advanced from its own current values (the laws of neuron `j` need
-    /// only `zeta`, `x` and neuron `j`), so no scratch storage is needed.
-    #[inline]
+    /// `phi_j` and `f_hat` from the current parameters, and each neuron's parameters advanced
+    /// from its own current values (the laws of neuron `j` need only `zeta`, `x` and neuron
+    /// `j`), so the neurons are processed in blocks with stack scratch only.
+    #[inline(always)]
     fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
         let (e, e_dot) = s.errors();
         let zeta = e_dot + self.k * e;
         let net = &mut state.net;
         let [c0, c1] = &mut net.centers;
+        let (w, b) = (net.weights.as_mut(), net.widths.as_mut());
+        let (c0, c1) = (c0.as_mut(), c1.as_mut());
         let (gw, gb, gc) = (self.gain_w * zeta, self.gain_b * zeta, self.gain_c * zeta);
-        let (width_min, bound) = (self.laws.width_min, self.laws.center_bound);
+        let (width_min, bound, leak) = (self.laws.width_min, self.laws.center_bound, self.leak);
         let mut f_hat = 0.0;
         let mut max_phi = 0.0f64;
         let mut width_projections = 0;
-        let neurons = net
-            .weights
-            .as_mut()
-            .iter_mut()
-            .zip(net.widths.as_mut().iter_mut())
-            .zip(c0.as_mut().iter_mut().zip(c1.as_mut().iter_mut()));
-        for ((w, b), (c0, c1)) in neurons {
-            let (d0, d1) = (e - *c0, e_dot - *c1);
-            let d2 = d0 * d0 + d1 * d1;
-            let inv_b2 = 1.0 / (*b * *b);
-            let phi = exp(-0.5 * d2 * inv_b2);
-            let w_old = *w;
-            f_hat += w_old * phi;
-            max_phi = max_phi.max(phi);
-            // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
-            *w = w_old - gw * phi - self.leak * w_old;
-            let pull = w_old * phi * inv_b2;
-            let mut b_new = *b - gb * pull * d2 / *b;
-            if b_new < width_min {
-                b_new = width_min;
-                width_projections += 1;
+        // Blocks of neurons in three plain passes (distances, exponentials, laws): each pass is
+        // a loop of independent, branch-free lanes that the compiler vectorizes.
+        let n = w.len();
+        let mut start = 0;
+        while start < n {
+            let m = (n - start).min(BLOCK);
+            let (w, b) = (&mut w[start..start + m], &mut b[start..start + m]);
+            let (c0, c1) = (&mut c0[start..start + m], &mut c1[start..start + m]);
+            let mut d0 = [0.0; BLOCK];
+            let mut d1 = [0.0; BLOCK];
+            let mut d2 = [0.0; BLOCK];
+            let mut inv_b = [0.0; BLOCK];
+            let mut phi = [0.0; BLOCK];
+            for j in 0..m {
+                d0[j] = e - c0[j];
+                d1[j] = e_dot - c1[j];
+                d2[j] = d0[j] * d0[j] + d1[j] * d1[j];
+                inv_b[j] = 1.0 / b[j];
+                phi[j] = -0.5 * d2[j] * (inv_b[j] * inv_b[j]);
             }
-            *c0 -= gc * pull * d0;
-            *c1 -= gc * pull * d1;
-            *b = b_new;
+            for p in phi[..m].iter_mut() {
+                *p = exp_neg(*p);
+            }
+            // The sums stay in neuron order (a float reduction is never reordered), in a loop
+            // of their own so that the laws' loop below has no reduction and vectorizes.
+            for j in 0..m {
+                f_hat += w[j] * phi[j];
+                max_phi = max_phi.max(phi[j]);
+            }
+            for j in 0..m {
+                let w_old = w[j];
+                // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
+                w[j] = w_old - gw * phi[j] - leak * w_old;
+                let pull = w_old * phi[j] * (inv_b[j] * inv_b[j]);
+                let b_new = b[j] - gb * pull * d2[j] * inv_b[j];
+                width_projections += (b_new < width_min) as u32;
+                b[j] = b_new.max(width_min);
+                c0[j] -= gc * pull * d0[j];
+                c1[j] -= gc * pull * d1[j];
+            }
             if let Some(bound) = bound {
-                *c0 = c0.clamp(-bound, bound);
-                *c1 = c1.clamp(-bound, bound);
+                for c in c0.iter_mut().chain(c1.iter_mut()) {
+                    *c = c.clamp(-bound, bound);
+                }
             }
+            start += m;
         }
         let u_swi = self.switching.term(zeta, state.v);
         let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);

@@ -167,7 +167,7 @@ fn write_network(path: &Path, log: &NetworkLog) -> Result<(), LabError> {
         .map_err(err)?;
     w.write_record(NetworkLog::header(log.neurons))
         .map_err(err)?;
-    for row in &log.rows {
+    for row in log.rows() {
         w.serialize(row).map_err(err)?;
     }
     w.flush().map_err(LabError::io(path))?;

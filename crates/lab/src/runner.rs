@@ -105,11 +105,16 @@ pub struct RunResult {
 pub struct NetworkLog {
     /// Neurons `J`.
     pub neurons: usize,
-    /// The rows.
-    pub rows: Vec<Vec<f64>>,
+    /// The rows, each `1 + 4 J` values, one after another.
+    pub data: Vec<f64>,
 }
 
 impl NetworkLog {
+    /// The rows.
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> {
+        self.data.chunks_exact(1 + 4 * self.neurons.max(1))
+    }
+
     /// The CSV header for `neurons` neurons.
     pub fn header(neurons: usize) -> Vec<String> {
         let mut h = vec!["t".to_string()];
@@ -224,6 +229,16 @@ impl Observer for Recorder {
         if let Some(rows) = &mut self.rows {
             rows.reserve_exact(setup.samples);
         }
+        if let (Some(log), Law::Rbf(c)) = (&mut self.network, law) {
+            // Snapshots: every 10th sample, and every sample of 50 ms after each jump.
+            let n = c.initial_network().len();
+            let end = setup.samples as f64 * setup.ts;
+            let segments = setup.reference.segment(end) as usize + 1;
+            let per_jump = (0.05 / setup.ts).ceil() as usize + 1;
+            log.neurons = n;
+            log.data
+                .reserve_exact((setup.samples / 10 + 1 + segments * per_jump) * (1 + 4 * n));
+        }
     }
 
     #[inline]
@@ -244,14 +259,11 @@ impl Observer for Recorder {
             self.silent += r.out.silent as u64;
             if let (Some(log), Some(net)) = (&mut self.network, state.network()) {
                 if r.k % 10 == 0 || r.since_segment < 0.05 {
-                    log.neurons = net.len();
-                    let mut row = Vec::with_capacity(1 + 4 * net.len());
-                    row.push(r.t + self.ts); // the state after this sample's update
-                    row.extend_from_slice(&net.weights);
-                    row.extend_from_slice(&net.widths);
-                    row.extend_from_slice(&net.centers[0]);
-                    row.extend_from_slice(&net.centers[1]);
-                    log.rows.push(row);
+                    log.data.push(r.t + self.ts); // the state after this sample's update
+                    log.data.extend_from_slice(&net.weights);
+                    log.data.extend_from_slice(&net.widths);
+                    log.data.extend_from_slice(&net.centers[0]);
+                    log.data.extend_from_slice(&net.centers[1]);
                 }
             }
         }

@@ -75,9 +75,15 @@ impl Disturbance {
             }),
             _ => None,
         };
+        let tones = match self {
+            Disturbance::Multisine(t) => t.len(),
+            _ => 0,
+        };
         DisturbanceSignal {
             source: self,
             random,
+            ts,
+            phases: vec![(0.0, 1.0); tones],
         }
     }
 }
@@ -95,12 +101,22 @@ struct RandomState {
 pub struct DisturbanceSignal<'a> {
     source: &'a Disturbance,
     random: Option<RandomState>,
+    ts: f64,
+    /// `(sin θ_i, cos θ_i)` of every tone at the current sample, `θ_i = 2π f_i t_k + p_i`.
+    phases: Vec<(f64, f64)>,
 }
 
 impl DisturbanceSignal<'_> {
-    /// Called once at the start of sample `k` (draws the held random value).
+    /// Called once at the start of sample `k`: draws the held random value, or evaluates
+    /// every tone's phase at `t_k`.
     #[inline]
     pub fn begin_sample(&mut self, k: usize) {
+        if let Disturbance::Multisine(tones) = self.source {
+            let t = k as f64 * self.ts;
+            for (ph, tone) in self.phases.iter_mut().zip(tones) {
+                *ph = (2.0 * PI * tone.frequency * t + tone.phase).sin_cos();
+            }
+        }
         if let Some(r) = &mut self.random {
             let w: f64 = StandardNormal.sample(&mut r.rng);
             r.held = if k == 0 {
@@ -121,6 +137,29 @@ impl DisturbanceSignal<'_> {
                 .map(|x| x.amplitude * (2.0 * PI * x.frequency * t + x.phase).sin())
                 .sum(),
             Disturbance::Random { .. } => self.random.as_ref().map_or(0.0, |r| r.held),
+        }
+    }
+
+    /// `L(t_k)` at the current sample (after [`Self::begin_sample`]).
+    #[inline]
+    pub fn at_sample(&self) -> f64 {
+        match self.source {
+            Disturbance::None => 0.0,
+            Disturbance::Multisine(tones) => tones
+                .iter()
+                .zip(&self.phases)
+                .map(|(t, ph)| t.amplitude * ph.0)
+                .sum(),
+            Disturbance::Random { .. } => self.random.as_ref().map_or(0.0, |r| r.held),
+        }
+    }
+
+    /// The tones and their `(sin θ, cos θ)` at the current sample (empty unless multisine).
+    #[inline]
+    pub fn tones(&self) -> (&[Tone], &[(f64, f64)]) {
+        match self.source {
+            Disturbance::Multisine(t) => (t, &self.phases),
+            _ => (&[], &[]),
         }
     }
 

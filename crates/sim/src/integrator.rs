@@ -1,4 +1,4 @@
-use crate::disturbance::DisturbanceSignal;
+use crate::disturbance::{Disturbance, DisturbanceSignal, Tone};
 use crate::error::{SimError, positive};
 use crate::plant::Plant;
 use nalgebra::SMatrix;
@@ -58,12 +58,28 @@ impl Integrator {
 
     /// Prepares the integrator for `plant` at sample time `ts`.
     pub fn start(&self, plant: &Plant, ts: f64) -> Result<Stepper, SimError> {
+        self.start_for(plant, ts, &Disturbance::None)
+    }
+
+    /// Prepares the integrator for `plant` at sample time `ts`, precomputing what the
+    /// disturbance `d` needs. For a linear plant, RK4 with the torque held is a fixed affine
+    /// map of the state, the torque and the disturbance at the stage times: the whole sample's
+    /// map is computed once here, and a sample costs one 4×4 product (plus one sine per tone).
+    pub fn start_for(&self, plant: &Plant, ts: f64, d: &Disturbance) -> Result<Stepper, SimError> {
         if self.substeps == 0 {
             return Err(SimError::invalid("substeps", "must be a whole number >= 1"));
         }
-        let h = ts / self.substeps as f64;
+        let n = self.substeps as usize;
+        let h = ts / n as f64;
+        let tones: &[Tone] = match d {
+            Disturbance::Multisine(t) => t,
+            _ => &[],
+        };
         let method = match self.kind {
-            IntegratorKind::Rk4 => Method::Rk4,
+            IntegratorKind::Rk4 => Method::Rk4(plant.linear().map(|(a, b)| {
+                let sub = rk4_affine(&a, &b, h);
+                Affine::compose(&sub, n, h, tones)
+            })),
             IntegratorKind::Exact => {
                 let (a, b) = plant.linear().ok_or_else(|| {
                     SimError::invalid(
@@ -72,7 +88,15 @@ impl Integrator {
                     )
                 })?;
                 let (phi, gamma) = discretize(&a, &b, h);
-                Method::Exact { phi, gamma }
+                let sub = Substep {
+                    m: phi,
+                    g: [gamma, [0.0; 4], [0.0; 4]],
+                };
+                Method::Exact {
+                    phi,
+                    gamma,
+                    affine: Affine::compose(&sub, n, h, tones),
+                }
             }
             IntegratorKind::Dopri5 { rtol, atol } => Method::Dopri5 {
                 rtol: positive("rtol", rtol)?,
@@ -82,10 +106,160 @@ impl Integrator {
         };
         Ok(Stepper {
             method,
-            substeps: self.substeps as usize,
+            substeps: n,
             h,
             ts,
         })
+    }
+}
+
+/// One substep as an affine map: `x+ = m x + g[0] τ(t) + g[1] τ(t + h/2) + g[2] τ(t + h)`.
+#[derive(Clone, Copy, Debug)]
+struct Substep {
+    m: [[f64; 4]; 4],
+    g: [[f64; 4]; 3],
+}
+
+/// One classical RK4 step of `x' = A x + b τ` as an affine map, found by applying the step to
+/// the unit vectors and unit torques (exact: the step is linear in all of them).
+fn rk4_affine(a: &[[f64; 4]; 4], b: &[f64; 4], h: f64) -> Substep {
+    let f = |x: &[f64; 4], tau: f64| -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            out[i] = a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2] + a[i][3] * x[3] + b[i] * tau;
+        }
+        out
+    };
+    let step = |x: [f64; 4], t0: f64, tm: f64, t1: f64| -> [f64; 4] {
+        let k1 = f(&x, t0);
+        let k2 = f(&axpy(&x, 0.5 * h, &k1), tm);
+        let k3 = f(&axpy(&x, 0.5 * h, &k2), tm);
+        let k4 = f(&axpy(&x, h, &k3), t1);
+        let mut out = x;
+        for j in 0..4 {
+            out[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+        }
+        out
+    };
+    let mut m = [[0.0; 4]; 4];
+    for c in 0..4 {
+        let mut e = [0.0; 4];
+        e[c] = 1.0;
+        let col = step(e, 0.0, 0.0, 0.0);
+        for r in 0..4 {
+            m[r][c] = col[r];
+        }
+    }
+    let z = [0.0; 4];
+    Substep {
+        m,
+        g: [
+            step(z, 1.0, 0.0, 0.0),
+            step(z, 0.0, 1.0, 0.0),
+            step(z, 0.0, 0.0, 1.0),
+        ],
+    }
+}
+
+fn matmul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
+    let mut c = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            c[i][j] = (0..4).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    c
+}
+
+#[inline(always)]
+fn matvec(a: &[[f64; 4]; 4], x: &[f64; 4]) -> [f64; 4] {
+    [
+        a[0][0] * x[0] + a[0][1] * x[1] + a[0][2] * x[2] + a[0][3] * x[3],
+        a[1][0] * x[0] + a[1][1] * x[1] + a[1][2] * x[2] + a[1][3] * x[3],
+        a[2][0] * x[0] + a[2][1] * x[1] + a[2][2] * x[2] + a[2][3] * x[3],
+        a[3][0] * x[0] + a[3][1] * x[1] + a[3][2] * x[2] + a[3][3] * x[3],
+    ]
+}
+
+/// A whole sample of `n` substeps as one affine map: `x_{k+1} = ms x_k + bu τ` for a torque
+/// held over the sample, plus for each tone `a sin(ω t + p)` of a multisine
+/// `a (sin θ_k · c + cos θ_k · s)`, `θ_k = ω t_k + p` (the substeps' stage times folded in by
+/// `sin(θ + ω τ) = sin θ cos ωτ + cos θ sin ωτ`).
+#[derive(Clone, Debug)]
+pub struct Affine {
+    ms: [[f64; 4]; 4],
+    bu: [f64; 4],
+    /// `(frequency, c, s)` per tone.
+    tones: Vec<(f64, [f64; 4], [f64; 4])>,
+}
+
+impl Affine {
+    fn compose(sub: &Substep, n: usize, h: f64, tones: &[Tone]) -> Self {
+        // powers[i] = m^i.
+        let mut powers = vec![[[0.0; 4]; 4]; n + 1];
+        for i in 0..4 {
+            powers[0][i][i] = 1.0;
+        }
+        for i in 1..=n {
+            powers[i] = matmul(&sub.m, &powers[i - 1]);
+        }
+        let gsum = [0, 1, 2, 3].map(|r| sub.g[0][r] + sub.g[1][r] + sub.g[2][r]);
+        let mut bu = [0.0; 4];
+        for i in 0..n {
+            let p = matvec(&powers[n - 1 - i], &gsum);
+            for r in 0..4 {
+                bu[r] += p[r];
+            }
+        }
+        let tones = tones
+            .iter()
+            .map(|t| {
+                let w = 2.0 * std::f64::consts::PI * t.frequency;
+                let (mut c, mut s) = ([0.0; 4], [0.0; 4]);
+                for i in 0..n {
+                    let stage = [i as f64 * h, (i as f64 + 0.5) * h, (i as f64 + 1.0) * h];
+                    for (g, tau) in sub.g.iter().zip(stage) {
+                        let p = matvec(&powers[n - 1 - i], g);
+                        let (sn, cs) = (w * tau).sin_cos();
+                        for r in 0..4 {
+                            c[r] += p[r] * cs;
+                            s[r] += p[r] * sn;
+                        }
+                    }
+                }
+                (t.frequency, c, s)
+            })
+            .collect();
+        Affine {
+            ms: powers[n],
+            bu,
+            tones,
+        }
+    }
+
+    /// Whether this map was prepared for the disturbance's tones.
+    fn fits(&self, tones: &[Tone]) -> bool {
+        self.tones.len() == tones.len()
+            && self
+                .tones
+                .iter()
+                .zip(tones)
+                .all(|(a, t)| a.0 == t.frequency)
+    }
+
+    #[inline(always)]
+    fn advance(&self, x: &mut [f64; 4], tau: f64, tones: &[Tone], phases: &[(f64, f64)]) {
+        let mut next = matvec(&self.ms, x);
+        for r in 0..4 {
+            next[r] += self.bu[r] * tau;
+        }
+        for ((_, c, s), (tone, (sn, cs))) in self.tones.iter().zip(tones.iter().zip(phases)) {
+            let (a_s, a_c) = (tone.amplitude * sn, tone.amplitude * cs);
+            for r in 0..4 {
+                next[r] += a_s * c[r] + a_c * s[r];
+            }
+        }
+        *x = next;
     }
 }
 
@@ -111,15 +285,25 @@ pub fn discretize(a: &[[f64; 4]; 4], b: &[f64; 4], h: f64) -> ([[f64; 4]; 4], [f
     (phi, gamma)
 }
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 enum Method {
-    Rk4,
-    Exact { phi: [[f64; 4]; 4], gamma: [f64; 4] },
-    Dopri5 { rtol: f64, atol: f64, h_guess: f64 },
+    /// RK4; with the sample's affine map when the plant is linear.
+    Rk4(Option<Affine>),
+    /// The matrix exponential per substep, and the sample's affine map.
+    Exact {
+        phi: [[f64; 4]; 4],
+        gamma: [f64; 4],
+        affine: Affine,
+    },
+    Dopri5 {
+        rtol: f64,
+        atol: f64,
+        h_guess: f64,
+    },
 }
 
 /// An integrator during one run.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Stepper {
     method: Method,
     substeps: usize,
@@ -138,8 +322,9 @@ fn axpy(x: &[f64; 4], a: f64, k: &[f64; 4]) -> [f64; 4] {
 }
 
 impl Stepper {
-    /// Advances `x` from `t` to `t + Ts` with the torque `u` held and the disturbance `d`.
-    #[inline]
+    /// Advances `x` from `t` (a sample time, after `d.begin_sample`) to `t + Ts` with the
+    /// torque `u` held and the disturbance `d`.
+    #[inline(always)]
     pub fn advance(
         &mut self,
         plant: &Plant,
@@ -148,13 +333,17 @@ impl Stepper {
         u: f64,
         d: &DisturbanceSignal,
     ) {
+        let (tones, phases) = d.tones();
+        let held = if d.is_held() { u + d.at_sample() } else { u };
         match &mut self.method {
-            Method::Rk4 => {
+            Method::Rk4(Some(affine)) | Method::Exact { affine, .. } if affine.fits(tones) => {
+                affine.advance(x, held, tones, phases);
+            }
+            Method::Rk4(_) => {
                 let h = self.h;
-                let held = d.is_held().then(|| u + d.at(t));
                 for i in 0..self.substeps {
                     let t0 = t + i as f64 * h;
-                    let tau = |s: f64| held.unwrap_or_else(|| u + d.at(s));
+                    let tau = |s: f64| if d.is_held() { held } else { u + d.at(s) };
                     let (tau0, tau_mid, tau1) = (tau(t0), tau(t0 + 0.5 * h), tau(t0 + h));
                     let k1 = plant.deriv(x, tau0);
                     let k2 = plant.deriv(&axpy(x, 0.5 * h, &k1), tau_mid);
@@ -165,17 +354,18 @@ impl Stepper {
                     }
                 }
             }
-            Method::Exact { phi, gamma } => {
+            Method::Exact { phi, gamma, .. } => {
                 for i in 0..self.substeps {
-                    let tau = u + d.at(t + i as f64 * self.h);
-                    let x0 = *x;
+                    let tau = if d.is_held() {
+                        held
+                    } else {
+                        u + d.at(t + i as f64 * self.h)
+                    };
+                    let mut next = matvec(phi, x);
                     for r in 0..4 {
-                        x[r] = phi[r][0] * x0[0]
-                            + phi[r][1] * x0[1]
-                            + phi[r][2] * x0[2]
-                            + phi[r][3] * x0[3]
-                            + gamma[r] * tau;
+                        next[r] += gamma[r] * tau;
                     }
+                    *x = next;
                 }
             }
             Method::Dopri5 {

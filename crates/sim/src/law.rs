@@ -52,7 +52,7 @@ impl Law {
     }
 
     /// One sample at time `t` (see [`Controller::update`]).
-    #[inline]
+    #[inline(always)]
     pub fn update(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
         match (self, state) {
             (Law::Model(c), LawState::Model(st)) => c.update(st, s),

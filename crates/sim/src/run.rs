@@ -168,7 +168,7 @@ pub fn simulate<O: Observer>(
     setup.validate_with(law)?;
     let ts = setup.ts;
     let plant = &setup.plant;
-    let mut stepper = setup.integrator.start(plant, ts)?;
+    let mut stepper = setup.integrator.start_for(plant, ts, &setup.disturbance)?;
     let mut sensor = setup.sensor.start(ts)?;
     let mut disturbance = setup.disturbance.signal(ts);
     let mut state = law.initial_state();
@@ -216,7 +216,7 @@ pub fn simulate<O: Observer>(
             y,
             out,
             u,
-            disturbance: disturbance.at(t),
+            disturbance: disturbance.at_sample(),
         };
         observer.observe_sample(&record, &state);
         stepper.advance(plant, &mut x, t, u, &disturbance);

@@ -236,3 +236,46 @@ fn exact_integrator_refuses_coulomb_friction() {
     assert_eq!(e.parameter(), "integrator");
     assert!(Integrator::rk4(0).start(&plant, 1e-3).is_err());
 }
+
+#[test]
+fn the_precomputed_sample_map_is_rk4_up_to_rounding() {
+    use supertwist_sim::Tone;
+    // Prepared for the multisine, RK4 and exact fold every stage time into one affine map per
+    // sample; prepared without it, they step substep by substep. Both are the same method.
+    let plant = joint(FlexibleJointParams::PAPER_JOINT2);
+    let multisine = Disturbance::Multisine(vec![
+        Tone {
+            amplitude: 0.01,
+            frequency: 0.5,
+            phase: 0.3,
+        },
+        Tone {
+            amplitude: 0.005,
+            frequency: 1.7,
+            phase: 0.0,
+        },
+    ]);
+    let ts = 1e-3;
+    for integrator in [Integrator::rk4(10), Integrator::exact(10)] {
+        let mut fast = integrator.start_for(&plant, ts, &multisine).unwrap();
+        let mut plain = integrator.start(&plant, ts).unwrap();
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        let mut d = multisine.signal(ts);
+        let mut worst = 0.0f64;
+        for k in 0..5000 {
+            d.begin_sample(k);
+            let t = k as f64 * ts;
+            fast.advance(&plant, &mut a, t, torque(k) * 0.05, &d);
+            plain.advance(&plant, &mut b, t, torque(k) * 0.05, &d);
+            let scale = b.iter().fold(1e-3f64, |m, v| m.max(v.abs()));
+            worst = worst.max(
+                a.iter()
+                    .zip(&b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max)
+                    / scale,
+            );
+        }
+        assert!(worst < 1e-11, "{integrator:?}: relative difference {worst}");
+    }
+}

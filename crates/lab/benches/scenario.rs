@@ -1,0 +1,36 @@
+//! The whole `nominal` scenario (2 joints × 3 controllers, 20 s at 1 kHz, 10 RK4 substeps:
+//! 1.2 million plant substeps and 120 000 controller updates), metrics and no files, on one
+//! thread and on two, with RK4 and with `exact`; and `paper` (encoder, disturbance).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use supertwist_lab::scenario::IntegratorKind;
+use supertwist_lab::{build, builtin, run_all};
+
+fn scenario(c: &mut Criterion) {
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(20);
+    for (name, kind, threads) in [
+        ("nominal rk4, 1 thread", IntegratorKind::Rk4, 1),
+        ("nominal rk4, 2 threads", IntegratorKind::Rk4, 2),
+        ("nominal exact, 2 threads", IntegratorKind::Exact, 2),
+    ] {
+        let mut s = builtin("nominal").unwrap();
+        s.integrator.kind = kind;
+        if kind == IntegratorKind::Exact {
+            s.integrator.substeps = 1;
+        }
+        let jobs = build(&s, "nominal", 0, &[]).unwrap();
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(run_all(&jobs, false, threads)))
+        });
+    }
+    let jobs = build(&builtin("paper").unwrap(), "paper", 0, &[]).unwrap();
+    g.bench_function("paper rk4, 2 threads", |b| {
+        b.iter(|| black_box(run_all(&jobs, false, 2)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, scenario);
+criterion_main!(benches);
