@@ -48,6 +48,50 @@ enum Command {
     },
     /// Lists the built-in scenarios.
     Scenarios,
+    /// Runs a robustness study: many randomized runs of a scenario's `[study]`.
+    Study {
+        /// The scenario (TOML), or a built-in name such as `paper-robustness`.
+        file: PathBuf,
+        /// Number of runs (default: the file's `study.runs`).
+        #[arg(long)]
+        runs: Option<u64>,
+        /// Seed (default: the file's `study.seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (0: every core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Run only shard I of K (runs I, I+K, I+2K, …), e.g. `--shard 0/4`.
+        #[arg(long, value_name = "I/K")]
+        shard: Option<String>,
+        /// The 32 corners of the variation box instead of random draws.
+        #[arg(long)]
+        vertices: bool,
+        /// Continue a stopped study in --out without redoing its finished runs.
+        #[arg(long)]
+        resume: bool,
+        /// Output directory (default: out/<scenario>-study).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace the output directory even if it is not a supertwist output.
+        #[arg(long)]
+        force: bool,
+        /// Overrides one value by its key path.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Joins the shard directories of one study into the result of the unsplit study.
+    Merge {
+        /// The shard directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out/merged")]
+        out: PathBuf,
+        /// Replace the output directory even if it is not a supertwist output.
+        #[arg(long)]
+        force: bool,
+    },
     /// Holds the simulator against sliding-mode theory: prints a table, writes a report.
     Verify {
         /// Output directory.
@@ -167,6 +211,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("wrote {}", dir.join("report.html").display());
             Ok(())
         }
+        Command::Study {
+            file,
+            runs,
+            seed,
+            jobs,
+            shard,
+            vertices,
+            resume,
+            out,
+            force,
+            sets,
+        } => study(
+            file, runs, seed, jobs, shard, vertices, resume, out, force, sets,
+        ),
+        Command::Merge { dirs, out, force } => {
+            let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+            let (meta, rows) = supertwist_lab::study::merge(&dirs)?;
+            output::check_destination(&out, force)?;
+            let n = meta.completed.len();
+            supertwist_lab::study::write(&out, meta, &rows, force)?;
+            println!(
+                "merged {} shard(s), {n} runs: wrote {}",
+                dirs.len(),
+                out.join("summary.md").display()
+            );
+            Ok(())
+        }
         Command::Scenarios => {
             for b in BUILTINS {
                 let spec = parse_scenario(b.toml, b.name)?;
@@ -250,5 +321,131 @@ fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
     } else {
         println!("wrote {}", out.join(output::MARKER).display());
     }
+    Ok(())
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64), LabError> {
+    let bad = |m: &str| LabError::Invalid {
+        origin: "--shard".into(),
+        path: s.to_string(),
+        message: m.to_string(),
+    };
+    let (i, k) = s
+        .split_once('/')
+        .ok_or_else(|| bad("expected I/K, e.g. 0/4"))?;
+    let (i, k): (u64, u64) = (
+        i.trim()
+            .parse()
+            .map_err(|_| bad("I must be a whole number"))?,
+        k.trim()
+            .parse()
+            .map_err(|_| bad("K must be a whole number"))?,
+    );
+    if k == 0 || i >= k {
+        return Err(bad("needs 0 <= I < K"));
+    }
+    Ok((i, k))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn study(
+    file: PathBuf,
+    runs: Option<u64>,
+    seed: Option<u64>,
+    jobs: usize,
+    shard: Option<String>,
+    vertices: bool,
+    resume: bool,
+    out: Option<PathBuf>,
+    force: bool,
+    sets: Vec<String>,
+) -> anyhow::Result<()> {
+    use supertwist_lab::study::{self, Study, StudyMeta};
+    let shard = shard.as_deref().map(parse_shard).transpose()?;
+    let (text, origin) = match BUILTINS
+        .iter()
+        .find(|b| !file.exists() && b.name == file.to_string_lossy())
+    {
+        Some(b) => (b.toml.to_string(), format!("scenarios/{}.toml", b.name)),
+        None => (read(&file)?, file.display().to_string()),
+    };
+    let shown = origin_of(&origin, &sets);
+    let text = apply_overrides(&text, &shown, &sets)?;
+    let spec = parse_scenario(&text, &shown)?;
+    let st = Study::new(&spec, &origin, runs, seed, vertices)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-study", spec.name)));
+    output::check_destination(&out, force || resume)?;
+    let (mut rows, todo) = if resume {
+        study::pending(&out, &st, shard)?
+    } else {
+        (vec![], study::shard_runs(st.runs, shard))
+    };
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while stopping is ignored: the finished runs are being written.
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
+    }
+    let bar = progress(todo.len());
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let new = st.execute(&todo, jobs, &|| bar.inc(1), &|| {
+        stop.load(std::sync::atomic::Ordering::SeqCst)
+    });
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let mut ran: Vec<u64> = new.iter().map(|r| r.run).collect();
+    ran.dedup();
+    let ran = ran.len();
+    rows.extend(new);
+    rows.sort_by_key(|r| r.run);
+    let mut completed: Vec<u64> = rows.iter().map(|r| r.run).collect();
+    completed.dedup();
+    let finished_now = completed.len();
+    let meta = StudyMeta {
+        scenario: spec.name.clone(),
+        fingerprint: st.fingerprint.clone(),
+        seed: st.seed,
+        runs: st.runs,
+        vertices,
+        shard,
+        completed,
+        ranges: st.ranges,
+    };
+    let summary = study::write(&out, meta, &rows, true)?;
+    for g in &summary.groups {
+        let mse = g
+            .metrics
+            .iter()
+            .find(|(k, _)| k == "mse")
+            .and_then(|(_, s)| s.clone());
+        println!(
+            "joint {} {:<18} runs {:>6}  diverged {:>4}  mse mean {}  median {}",
+            g.joint,
+            g.label,
+            g.runs,
+            g.diverged.len(),
+            mse.as_ref()
+                .map_or("—".into(), |s| table::format_value(s.mean)),
+            mse.as_ref()
+                .map_or("—".into(), |s| table::format_value(s.median)),
+        );
+    }
+    let expected = study::shard_runs(st.runs, shard).len();
+    if finished_now < expected {
+        println!(
+            "stopped after {finished_now} of {expected} runs; `--resume --out {}` continues",
+            out.display()
+        );
+    }
+    println!(
+        "{ran} runs in {elapsed:.2} s ({:.0} runs/s): wrote {}",
+        ran as f64 / elapsed.max(1e-9),
+        out.join("summary.md").display()
+    );
     Ok(())
 }

@@ -323,3 +323,78 @@ fn verify_writes_its_report_and_passes() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn study_shards_merge_and_bad_settings() {
+    let repo = repo();
+    let dir = scratch("study");
+    let d = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let short = ["--set", "duration=0.5", "--runs", "6"];
+    for (extra, word) in [
+        (vec!["--shard", "3/3"], "0 <= I < K"),
+        (vec!["--shard", "x"], "I/K"),
+        (vec!["--runs", "0"], "at least 1"),
+        (
+            vec!["--set", "study.variation.stiffness=1.0"],
+            "study.variation.stiffness",
+        ),
+        (
+            vec!["--set", "study.variation.link_inertia=-0.5"],
+            "study.variation.link_inertia",
+        ),
+    ] {
+        let mut args = vec![
+            "study",
+            "paper-robustness",
+            "--set",
+            "duration=0.5",
+            "--out",
+        ];
+        let out = d("bad");
+        args.push(&out);
+        args.extend(extra.iter().copied());
+        let o = supertwist(&args, &repo);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(word), "{extra:?}: {}", stderr(&o));
+        assert!(!dir.join("bad").exists());
+    }
+    let mut whole = vec!["study", "paper-robustness", "--out"];
+    let w = d("whole");
+    whole.push(&w);
+    whole.extend(short);
+    assert!(supertwist(&whole, &repo).status.success());
+    for i in 0..2 {
+        let out = d(&format!("s{i}"));
+        let shard = format!("{i}/2");
+        let mut args = vec![
+            "study",
+            "paper-robustness",
+            "--out",
+            &out,
+            "--shard",
+            &shard,
+            "--jobs",
+            "1",
+        ];
+        args.extend(short);
+        let o = supertwist(&args, &repo);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (s0, s1, m) = (d("s0"), d("s1"), d("merged"));
+    let o = supertwist(&["merge", &s0, &s1, "--out", &m], &repo);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = |p: &str| std::fs::read_to_string(Path::new(p).join("runs.csv")).unwrap();
+    assert_eq!(csv(&m), csv(&w), "merged shards equal the unsplit study");
+    let o = supertwist(&["merge", &s0, "--out", &d("half")], &repo);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("miss"));
+    for f in [
+        "summary.json",
+        "summary.md",
+        "report.html",
+        "figures/study_mse.png",
+    ] {
+        assert!(Path::new(&m).join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -46,6 +46,8 @@ pub struct Series {
     pub width: u32,
     /// Draw a marker at every point (categorical charts).
     pub markers: bool,
+    /// Markers only, no line (scatter plots).
+    pub scatter: bool,
 }
 
 impl Series {
@@ -57,6 +59,7 @@ impl Series {
             color,
             width: 1,
             markers: false,
+            scatter: false,
         }
     }
 }
@@ -82,6 +85,19 @@ pub struct Panel {
     pub log_x: bool,
     /// Categorical x: labels at x = 0, 1, …
     pub categories: Option<Vec<String>>,
+    /// Box plots (whiskers P5–P95, box P25–P75, median line) at categorical positions.
+    pub boxes: Vec<BoxStat>,
+}
+
+/// One box of a box plot.
+#[derive(Clone, Copy, Debug)]
+pub struct BoxStat {
+    /// Position (a category index).
+    pub x: f64,
+    /// `[P5, P25, median, P75, P95]`.
+    pub q: [f64; 5],
+    /// Colour.
+    pub color: RGBColor,
 }
 
 /// A figure: panels in a grid, saved as `NAME.svg` and `NAME.png`.
@@ -241,7 +257,16 @@ fn clip(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>> {
 }
 
 fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
-    let pts = panel.series.iter().flat_map(|s| s.points.iter());
+    let box_pts: Vec<(f64, f64)> = panel
+        .boxes
+        .iter()
+        .flat_map(|b| [(b.x, b.q[0]), (b.x, b.q[4])])
+        .collect();
+    let pts = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .chain(box_pts.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -358,6 +383,26 @@ fn draw_panel<DB: DrawingBackend>(
         mesh.x_labels(if log_x { 30 } else { 10 });
     }
     mesh.draw().map_err(|e| e.to_string())?;
+    for b in &panel.boxes {
+        let q = b.q.map(|v| if log { v.max(1e-300).log10() } else { v });
+        let (l, r) = (b.x - 0.25, b.x + 0.25);
+        let style = ShapeStyle::from(&b.color).stroke_width(px(2.0) as u32);
+        let lines = [
+            vec![(b.x, q[0]), (b.x, q[1])],
+            vec![(b.x, q[3]), (b.x, q[4])],
+            vec![(l, q[1]), (r, q[1]), (r, q[3]), (l, q[3]), (l, q[1])],
+            vec![(l, q[2]), (r, q[2])],
+            vec![(b.x - 0.1, q[0]), (b.x + 0.1, q[0])],
+            vec![(b.x - 0.1, q[4]), (b.x + 0.1, q[4])],
+        ];
+        for line in lines {
+            for piece in clip(&line, y0, y1) {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(piece, style)))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+    }
     for s in &panel.series {
         let style = ShapeStyle::from(&s.color).stroke_width(px(s.width as f64).max(1) as u32);
         let pts: Vec<(f64, f64)> = s
@@ -373,7 +418,11 @@ fn draw_panel<DB: DrawingBackend>(
             .collect();
         let color = s.color;
         let width = px(s.width as f64).max(1) as u32;
-        let pieces = clip(&pts, y0, y1);
+        let pieces = if s.scatter {
+            vec![vec![]]
+        } else {
+            clip(&pts, y0, y1)
+        };
         for (i, piece) in pieces.iter().enumerate() {
             // The bitmap backend joins thick polylines with unbounded mitres, which shoot
             // spikes at sharp reversals (chattering): there, draw segment by segment.
@@ -387,7 +436,7 @@ fn draw_panel<DB: DrawingBackend>(
                 chart.draw_series(LineSeries::new(piece.clone(), style))
             }
             .map_err(|e| e.to_string())?;
-            if i == 0 && !s.name.is_empty() {
+            if i == 0 && !s.name.is_empty() && !s.scatter {
                 drawn.label(s.name.as_str()).legend(move |(x, y)| {
                     PathElement::new(
                         vec![(x, y), (x + 22, y)],
@@ -397,7 +446,16 @@ fn draw_panel<DB: DrawingBackend>(
             }
         }
         let pts: Vec<(f64, f64)> = pts.into_iter().filter(|p| p.1 >= y0 && p.1 <= y1).collect();
-        if s.markers {
+        if s.scatter && !s.name.is_empty() {
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(|e| e.to_string())?
+                .label(s.name.as_str())
+                .legend(move |(x, y)| {
+                    Circle::new((x + 11, y), 4, ShapeStyle::from(&color).filled())
+                });
+        }
+        if s.markers || s.scatter {
             chart
                 .draw_series(
                     pts.iter()

@@ -12,6 +12,7 @@ pub mod runner;
 pub mod scenario;
 pub mod seeds;
 pub mod sensitivity;
+pub mod study;
 pub mod table;
 pub mod verify;
 
@@ -33,7 +34,7 @@ pub struct Builtin {
 
 /// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
 /// are SPEC §6's; the others are examples to learn from.
-pub const BUILTINS: [Builtin; 9] = [
+pub const BUILTINS: [Builtin; 10] = [
     Builtin {
         name: "paper",
         toml: include_str!("../../../scenarios/paper.toml"),
@@ -65,6 +66,10 @@ pub const BUILTINS: [Builtin; 9] = [
     Builtin {
         name: "open-loop-chirp",
         toml: include_str!("../../../scenarios/open-loop-chirp.toml"),
+    },
+    Builtin {
+        name: "paper-robustness",
+        toml: include_str!("../../../scenarios/paper-robustness.toml"),
     },
     Builtin {
         name: "open-loop-csv",

@@ -169,8 +169,30 @@ impl Recorder {
         }
     }
 
+    /// Empties the recorder for the next run, keeping its buffers (a worker that runs many
+    /// jobs then allocates nothing after its first).
+    pub fn reuse(&mut self, keep_rows: bool) {
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+            &mut self.since,
+        ] {
+            v.clear();
+        }
+        self.segment.clear();
+        self.projections = 0;
+        self.first_projection = None;
+        self.silent = 0;
+        self.end_network = None;
+        self.rows = keep_rows.then(Vec::new);
+        self.network = keep_rows.then(NetworkLog::default);
+    }
+
     /// Metrics and diagnostics of the finished run (metrics `None` if it diverged).
-    pub fn finish(self, outcome: &Outcome) -> Finished {
+    pub fn finish(&mut self, outcome: &Outcome) -> Finished {
         let n = self.e.len();
         let metrics = (outcome.diverged.is_none() && n > 0).then(|| {
             metrics::compute(&Signals {
@@ -204,8 +226,8 @@ impl Recorder {
         Finished {
             metrics,
             diagnostics,
-            rows: self.rows,
-            network: if self.rbf { self.network } else { None },
+            rows: self.rows.take(),
+            network: if self.rbf { self.network.take() } else { None },
         }
     }
 }
@@ -297,9 +319,14 @@ impl Observer for Recorder {
 
 /// Runs one job.
 pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
-    let mut rec = Recorder::new(keep_trajectory);
+    run_job_with(job, keep_trajectory, &mut Recorder::new(keep_trajectory))
+}
+
+/// Runs one job with a recorder whose buffers are reused.
+pub fn run_job_with(job: &Job, keep_trajectory: bool, rec: &mut Recorder) -> RunResult {
+    rec.reuse(keep_trajectory);
     let outcome =
-        simulate(&job.setup, &job.law, &mut rec).expect("jobs are validated when they are built");
+        simulate(&job.setup, &job.law, rec).expect("jobs are validated when they are built");
     let Finished {
         metrics,
         diagnostics,
@@ -346,12 +373,13 @@ pub fn run_all_with(
             .map(|_| {
                 scope.spawn(|| {
                     let mut finished = Vec::new();
+                    let mut rec = Recorder::new(keep_trajectories);
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         if i >= jobs.len() {
                             break finished;
                         }
-                        finished.push((i, run_job(&jobs[i], keep_trajectories)));
+                        finished.push((i, run_job_with(&jobs[i], keep_trajectories, &mut rec)));
                         done();
                     }
                 })

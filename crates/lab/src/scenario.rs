@@ -31,6 +31,47 @@ pub struct Scenario {
     pub reference: ReferenceSpec,
     /// The joints, each an independent plant with its own controllers.
     pub joints: Vec<JointSpec>,
+    /// A robustness study over this scenario (`supertwist study`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<StudySpec>,
+}
+
+/// `[study]`: many runs of the scenario, each with its own drawn plant, disturbance and
+/// initial weights (SPEC §6 Monte Carlo); every controller of a run meets the same draws.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// Number of runs (`--runs` overrides).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs: Option<u64>,
+    /// Seed of the study (`--seed` overrides); run `i` draws from `(seed, i)` alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Half-range `r` per parameter: each run draws `v ~ U(-r, r)`, `0 <= r < 1`.
+    #[serde(default)]
+    pub variation: VariationSpec,
+    /// A random disturbance per run and joint, replacing the scenario's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<StudyDisturbance>,
+    /// Initial weights `scale * U(0,1)` per run and joint (paper: 0.1), replacing the lists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_weights: Option<f64>,
+    /// The controllers that take part, by kind or label (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controllers: Option<Vec<String>>,
+    /// The joints that take part, by number (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<Vec<usize>>,
+}
+
+/// `[study.disturbance]`: the random disturbance of SPEC §2.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyDisturbance {
+    /// Standard deviation (N·m), one per joint or one for all.
+    pub std: Vec<f64>,
+    /// Corner (Hz).
+    pub cutoff_hz: f64,
 }
 
 /// `[integrator]`.

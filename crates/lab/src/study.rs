@@ -1,0 +1,966 @@
+//! Robustness studies: many runs of one scenario, each with its own drawn plant, random
+//! disturbance and initial weights, every controller of a run meeting the same draws (common
+//! random numbers). Run `i` draws from generators seeded by `(seed, i)` alone, so the results
+//! are the same for any thread count and any split into shards, which `merge` joins.
+
+use crate::build::{Draw, Job, build};
+use crate::error::LabError;
+use crate::figures::{BoxStat, Figure, PALETTE, Panel, Series};
+use crate::metrics::{Metrics, percentile};
+use crate::report::Block;
+use crate::runner::{Recorder, run_job_with};
+use crate::scenario::*;
+use crate::seeds::{Purpose, stream};
+use crate::table::format_value;
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use supertwist_sim::Variation;
+
+/// The five varied parameters, in Table 1's order.
+pub const PARAMETERS: [&str; 5] = [
+    "motor_inertia",
+    "motor_damping",
+    "link_inertia",
+    "link_damping",
+    "stiffness",
+];
+
+/// What a study is: the scenario with the study's replacements, and how to draw run `i`.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// The scenario as each run builds it (before the per-run variation).
+    pub scenario: Scenario,
+    /// Where it came from.
+    pub origin: String,
+    /// Half-ranges per parameter.
+    pub ranges: [f64; 5],
+    /// Runs in the whole study.
+    pub runs: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Corners of the variation box instead of random draws.
+    pub vertices: bool,
+    /// Original number of each participating joint.
+    pub joint_numbers: Vec<usize>,
+    /// Fingerprint of the scenario and settings (shards of one study share it).
+    pub fingerprint: String,
+}
+
+/// One controller on one joint in one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StudyRow {
+    /// Run index.
+    pub run: u64,
+    /// Study seed.
+    pub seed: u64,
+    /// Joint number.
+    pub joint: usize,
+    /// Controller kind.
+    pub controller: String,
+    /// Label.
+    pub label: String,
+    /// The drawn relative variations, Table 1's order.
+    pub variation: [f64; 5],
+    /// `None` if the run diverged.
+    pub metrics: Option<Metrics>,
+    /// When it diverged.
+    pub diverged_time: Option<f64>,
+}
+
+/// FNV-1a, 64 bits: a fingerprint that is the same on every platform and release.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn invalid(origin: &str, path: &str, message: impl Into<String>) -> LabError {
+    LabError::Invalid {
+        origin: origin.to_string(),
+        path: path.to_string(),
+        message: message.into(),
+    }
+}
+
+impl Study {
+    /// Prepares the study of `scenario`'s `[study]` section, with command-line overrides.
+    pub fn new(
+        scenario: &Scenario,
+        origin: &str,
+        runs: Option<u64>,
+        seed: Option<u64>,
+        vertices: bool,
+    ) -> Result<Self, LabError> {
+        let spec = scenario
+            .study
+            .clone()
+            .ok_or_else(|| invalid(origin, "study", "the scenario has no [study] section"))?;
+        let v = &spec.variation;
+        let ranges = [
+            v.motor_inertia,
+            v.motor_damping,
+            v.link_inertia,
+            v.link_damping,
+            v.stiffness,
+        ]
+        .map(|r| r.unwrap_or(0.0));
+        for (name, r) in PARAMETERS.iter().zip(ranges) {
+            if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+                return Err(invalid(
+                    origin,
+                    &format!("study.variation.{name}"),
+                    format!("must be in [0, 1), got {r}"),
+                ));
+            }
+        }
+        if v.mass.is_some() || v.damping.is_some() {
+            return Err(invalid(
+                origin,
+                "study.variation",
+                "studies vary the five flexible-joint parameters only",
+            ));
+        }
+        let runs = if vertices {
+            32
+        } else {
+            runs.or(spec.runs).unwrap_or(100)
+        };
+        if runs == 0 {
+            return Err(invalid(origin, "--runs", "must be at least 1"));
+        }
+        let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
+        let mut s = scenario.clone();
+        s.seed = seed;
+        let wanted_joints = spec
+            .joints
+            .clone()
+            .unwrap_or_else(|| (1..=s.joints.len()).collect());
+        for &j in &wanted_joints {
+            if j == 0 || j > s.joints.len() {
+                return Err(invalid(
+                    origin,
+                    "study.joints",
+                    format!("joint {j} does not exist (1 to {})", s.joints.len()),
+                ));
+            }
+        }
+        let mut joint_numbers = vec![];
+        let mut joints = vec![];
+        for (i, mut j) in std::mem::take(&mut s.joints).into_iter().enumerate() {
+            if !wanted_joints.contains(&(i + 1)) {
+                continue;
+            }
+            if let Some(names) = &spec.controllers {
+                j.controllers
+                    .retain(|c| names.iter().any(|n| n == c.kind.name() || *n == c.label()));
+            }
+            if j.controllers.is_empty() {
+                continue;
+            }
+            if let Some(scale) = spec.random_weights {
+                for c in &mut j.controllers {
+                    if let Some(r) = &mut c.rbf {
+                        r.weights = WeightsSpec::Random(scale);
+                    }
+                }
+            }
+            if let Some(d) = &spec.disturbance {
+                let k = joints.len();
+                let std = match d.std.len() {
+                    1 => d.std[0],
+                    n if n == wanted_joints.len() => d.std[k],
+                    n => {
+                        return Err(invalid(
+                            origin,
+                            "study.disturbance.std",
+                            format!(
+                                "needs one value, or one per joint taking part ({}), got {n}",
+                                wanted_joints.len()
+                            ),
+                        ));
+                    }
+                };
+                j.disturbance = DisturbanceSpec {
+                    kind: DisturbanceKind::Random,
+                    std: Some(std),
+                    cutoff_hz: Some(d.cutoff_hz),
+                    ..DisturbanceSpec::default()
+                };
+            }
+            if !matches!(j.plant.kind, PlantKind::FlexibleJoint) {
+                return Err(invalid(
+                    origin,
+                    &format!("joints[{i}].plant.kind"),
+                    "studies vary flexible-joint plants only",
+                ));
+            }
+            joint_numbers.push(i + 1);
+            joints.push(j);
+        }
+        if joints.is_empty() {
+            return Err(invalid(
+                origin,
+                "study.controllers",
+                "no controller of the scenario takes part",
+            ));
+        }
+        s.joints = joints;
+        s.study = None;
+        // Validate once: a bad value is an error before any run.
+        build(&s, origin, 0, &[])?;
+        let text = toml::to_string(&s).expect("a scenario serializes");
+        let fingerprint = format!(
+            "{:016x}",
+            fnv1a(format!("{text}|{ranges:?}|{seed}|{runs}|{vertices}").as_bytes())
+        );
+        Ok(Study {
+            scenario: s,
+            origin: origin.to_string(),
+            ranges,
+            runs,
+            seed,
+            vertices,
+            joint_numbers,
+            fingerprint,
+        })
+    }
+
+    /// The variation of run `run` on participating joint `k`.
+    pub fn variation(&self, run: u64, k: usize) -> [f64; 5] {
+        if self.vertices {
+            return std::array::from_fn(|p| {
+                if run >> p & 1 == 1 {
+                    self.ranges[p]
+                } else {
+                    -self.ranges[p]
+                }
+            });
+        }
+        let mut rng = stream(self.seed, run, k, Purpose::Variation);
+        self.ranges.map(|r| r * (2.0 * rng.random::<f64>() - 1.0))
+    }
+
+    /// The jobs of run `run`.
+    pub fn jobs(&self, run: u64) -> Result<Vec<Job>, LabError> {
+        let draws: Vec<Draw> = (0..self.scenario.joints.len())
+            .map(|k| Draw {
+                variation: Some(Variation::from_array(self.variation(run, k))),
+            })
+            .collect();
+        build(&self.scenario, &self.origin, run, &draws)
+    }
+
+    /// Runs the given run indices on `threads` threads (0: all cores); rows in run order,
+    /// then the scenario's order of joints and controllers. `stop` ends the study early:
+    /// the runs finished by then are returned, complete.
+    pub fn execute(
+        &self,
+        runs: &[u64],
+        threads: usize,
+        done: &(dyn Fn() + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Vec<StudyRow> {
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            threads
+        };
+        let next = AtomicUsize::new(0);
+        let mut out: Vec<(usize, Vec<StudyRow>)> = std::thread::scope(|s| {
+            let workers: Vec<_> = (0..threads.min(runs.len()).max(1))
+                .map(|_| {
+                    s.spawn(|| {
+                        let mut mine = vec![];
+                        let mut rec = Recorder::new(false);
+                        loop {
+                            if stop() {
+                                break mine;
+                            }
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            let Some(&run) = runs.get(i) else { break mine };
+                            let jobs = self.jobs(run).expect("validated when the study was made");
+                            let rows = jobs
+                                .iter()
+                                .map(|job| {
+                                    let r = run_job_with(job, false, &mut rec);
+                                    let k = job.joint - 1;
+                                    StudyRow {
+                                        run,
+                                        seed: self.seed,
+                                        joint: self.joint_numbers[k],
+                                        controller: job.controller.to_string(),
+                                        label: job.label.clone(),
+                                        variation: self.variation(run, k),
+                                        metrics: r.metrics,
+                                        diverged_time: r.outcome.diverged,
+                                    }
+                                })
+                                .collect();
+                            mine.push((i, rows));
+                            done();
+                        }
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().expect("a study thread panicked"))
+                .collect()
+        });
+        out.sort_by_key(|(i, _)| *i);
+        out.into_iter().flat_map(|(_, rows)| rows).collect()
+    }
+}
+
+/// Which runs shard `i` of `k` makes: every `k`-th run from `i`.
+pub fn shard_runs(runs: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
+    match shard {
+        Some((i, k)) => (i..runs).step_by(k as usize).collect(),
+        None => (0..runs).collect(),
+    }
+}
+
+/// The `runs.csv` header.
+pub fn csv_header() -> Vec<String> {
+    let mut h: Vec<String> = ["run", "seed", "joint", "controller", "label"]
+        .map(String::from)
+        .to_vec();
+    h.extend(PARAMETERS.iter().map(|p| format!("v_{p}")));
+    h.extend(Metrics::KEYS.iter().map(|k| k.to_string()));
+    h.extend(["diverged", "diverged_time"].map(String::from));
+    h
+}
+
+fn write_csv(path: &Path, rows: &[StudyRow]) -> Result<(), LabError> {
+    let err = |source| LabError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
+    w.write_record(csv_header()).map_err(err)?;
+    for r in rows {
+        let mut rec = vec![
+            r.run.to_string(),
+            r.seed.to_string(),
+            r.joint.to_string(),
+            r.controller.clone(),
+            r.label.clone(),
+        ];
+        rec.extend(r.variation.iter().map(|v| v.to_string()));
+        match &r.metrics {
+            Some(m) => rec.extend(m.entries().iter().map(|(_, v)| v.to_string())),
+            None => rec.extend(Metrics::KEYS.iter().map(|_| String::new())),
+        }
+        rec.push(r.diverged_time.is_some().to_string());
+        rec.push(r.diverged_time.map_or(String::new(), |t| t.to_string()));
+        w.write_record(rec).map_err(err)?;
+    }
+    w.flush().map_err(LabError::io(path))
+}
+
+fn read_csv(path: &Path) -> Result<Vec<StudyRow>, LabError> {
+    let err = |source| LabError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut r = csv::Reader::from_path(path).map_err(err)?;
+    let mut rows = vec![];
+    for rec in r.records() {
+        let rec = rec.map_err(err)?;
+        let f = |i: usize| rec.get(i).unwrap_or("").parse::<f64>().unwrap_or(f64::NAN);
+        let metrics = (rec.get(10).is_some_and(|s| !s.is_empty())).then(|| {
+            let v: Vec<f64> = (10..26).map(f).collect();
+            serde_json::from_value(serde_json::Value::Object(
+                Metrics::KEYS
+                    .iter()
+                    .zip(&v)
+                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+                    .collect(),
+            ))
+            .expect("metric keys")
+        });
+        rows.push(StudyRow {
+            run: rec.get(0).unwrap_or("0").parse().unwrap_or(0),
+            seed: rec.get(1).unwrap_or("0").parse().unwrap_or(0),
+            joint: rec.get(2).unwrap_or("0").parse().unwrap_or(0),
+            controller: rec.get(3).unwrap_or("").to_string(),
+            label: rec.get(4).unwrap_or("").to_string(),
+            variation: std::array::from_fn(|p| f(5 + p)),
+            metrics,
+            diverged_time: rec.get(27).and_then(|s| s.parse().ok()),
+        });
+    }
+    Ok(rows)
+}
+
+/// What a study directory says about itself (`study.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StudyMeta {
+    /// Scenario name.
+    pub scenario: String,
+    /// Fingerprint of scenario and settings.
+    pub fingerprint: String,
+    /// Seed.
+    pub seed: u64,
+    /// Runs of the whole study.
+    pub runs: u64,
+    /// Vertex study.
+    pub vertices: bool,
+    /// `(i, k)` if this is a shard.
+    pub shard: Option<(u64, u64)>,
+    /// The run indices this directory holds.
+    pub completed: Vec<u64>,
+    /// Half-ranges.
+    pub ranges: [f64; 5],
+}
+
+/// Statistics of one metric over the runs that did not diverge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Runs counted.
+    pub n: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation (n − 1).
+    pub std: f64,
+    /// Minimum.
+    pub min: f64,
+    /// 5th percentile.
+    pub p5: f64,
+    /// 25th.
+    pub p25: f64,
+    /// Median.
+    pub median: f64,
+    /// 75th.
+    pub p75: f64,
+    /// 95th.
+    pub p95: f64,
+    /// Maximum.
+    pub max: f64,
+    /// 95 % confidence interval of the mean (normal approximation).
+    pub ci95: [f64; 2],
+}
+
+/// `None` for an empty sample.
+pub fn stats(values: &[f64]) -> Option<Stats> {
+    if values.is_empty() {
+        return None;
+    }
+    let n = values.len();
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    let mut s = values.to_vec();
+    s.sort_by(f64::total_cmp);
+    let half = 1.96 * std / (n as f64).sqrt();
+    Some(Stats {
+        n,
+        mean,
+        std,
+        min: s[0],
+        p5: percentile(&s, 5.0),
+        p25: percentile(&s, 25.0),
+        median: percentile(&s, 50.0),
+        p75: percentile(&s, 75.0),
+        p95: percentile(&s, 95.0),
+        max: s[n - 1],
+        ci95: [mean - half, mean + half],
+    })
+}
+
+/// The summary of one controller on one joint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Group {
+    /// Joint.
+    pub joint: usize,
+    /// Label.
+    pub label: String,
+    /// Controller kind.
+    pub controller: String,
+    /// Runs.
+    pub runs: usize,
+    /// Runs that diverged (not averaged in).
+    pub diverged: Vec<u64>,
+    /// Per metric.
+    pub metrics: Vec<(String, Option<Stats>)>,
+    /// Vertex studies: the worst corner per metric, `(run index, value)`.
+    pub worst_corner: Vec<(String, u64, f64)>,
+}
+
+/// A paired difference `a - b` over the runs where both finished.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Paired {
+    /// Joint.
+    pub joint: usize,
+    /// First controller.
+    pub a: String,
+    /// Second.
+    pub b: String,
+    /// Metric.
+    pub metric: String,
+    /// Statistics of `a - b`.
+    pub difference: Option<Stats>,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// About the study.
+    pub study: StudyMeta,
+    /// Per controller and joint.
+    pub groups: Vec<Group>,
+    /// Per pair of controllers on a joint.
+    pub paired: Vec<Paired>,
+}
+
+/// Summarizes rows.
+pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
+    let mut keys: Vec<(usize, String, String)> = vec![];
+    for r in rows {
+        let k = (r.joint, r.label.clone(), r.controller.clone());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let groups: Vec<Group> = keys
+        .iter()
+        .map(|(j, label, controller)| {
+            let mine: Vec<&StudyRow> = rows
+                .iter()
+                .filter(|r| r.joint == *j && r.label == *label)
+                .collect();
+            let diverged = mine
+                .iter()
+                .filter(|r| r.metrics.is_none())
+                .map(|r| r.run)
+                .collect();
+            let metrics = Metrics::KEYS
+                .iter()
+                .map(|k| {
+                    let v: Vec<f64> = mine
+                        .iter()
+                        .filter_map(|r| r.metrics.and_then(|m| m.get(k)))
+                        .collect();
+                    (k.to_string(), stats(&v))
+                })
+                .collect();
+            let worst_corner = if meta.vertices {
+                Metrics::KEYS
+                    .iter()
+                    .filter_map(|k| {
+                        mine.iter()
+                            .map(|r| {
+                                (
+                                    r.run,
+                                    r.metrics.and_then(|m| m.get(k)).unwrap_or(f64::INFINITY),
+                                )
+                            })
+                            .max_by(|a, b| a.1.total_cmp(&b.1))
+                            .map(|(run, v)| (k.to_string(), run, v))
+                    })
+                    .collect()
+            } else {
+                vec![]
+            };
+            Group {
+                joint: *j,
+                label: label.clone(),
+                controller: controller.clone(),
+                runs: mine.len(),
+                diverged,
+                metrics,
+                worst_corner,
+            }
+        })
+        .collect();
+    let mut paired = vec![];
+    for (i, a) in keys.iter().enumerate() {
+        for b in keys.iter().skip(i + 1).filter(|b| b.0 == a.0) {
+            for k in Metrics::KEYS {
+                let va: std::collections::BTreeMap<u64, f64> = rows
+                    .iter()
+                    .filter(|r| r.joint == a.0 && r.label == a.1)
+                    .filter_map(|r| r.metrics.and_then(|m| m.get(k)).map(|v| (r.run, v)))
+                    .collect();
+                let d: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| r.joint == b.0 && r.label == b.1)
+                    .filter_map(|r| Some(va.get(&r.run)? - r.metrics.and_then(|m| m.get(k))?))
+                    .collect();
+                paired.push(Paired {
+                    joint: a.0,
+                    a: a.1.clone(),
+                    b: b.1.clone(),
+                    metric: k.to_string(),
+                    difference: stats(&d),
+                });
+            }
+        }
+    }
+    Summary {
+        study: meta,
+        groups,
+        paired,
+    }
+}
+
+/// Metrics shown in `summary.md` and the figures.
+pub const MAIN_METRICS: [&str; 6] = [
+    "mse",
+    "control_effort",
+    "chattering_amplitude",
+    "steady_state_error_deg",
+    "max_abs_u",
+    "sliding_sup",
+];
+
+fn document(summary: &Summary) -> Vec<Block> {
+    let m = &summary.study;
+    let mut b = vec![
+        Block::Heading(1, format!("supertwist study: {}", m.scenario)),
+        Block::Para(format!(
+            "{} runs{} of seed {}, each with its own {} variation of the five plant parameters (half-ranges {}), its own random \
+             disturbance and initial weights; every controller of a run meets the same draws. Statistics are over the runs that \
+             did not diverge; diverged runs are counted and listed, never averaged in. Intervals are 95 % (mean ± 1.96 s/√n).",
+            m.completed.len(),
+            match m.shard {
+                Some((i, k)) => format!(" (shard {i} of {k})"),
+                None => String::new(),
+            },
+            m.seed,
+            if m.vertices {
+                "corner of the box as its"
+            } else {
+                "uniformly drawn"
+            },
+            PARAMETERS
+                .iter()
+                .zip(m.ranges)
+                .map(|(p, r)| format!("{p} {r}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    ];
+    for key in MAIN_METRICS {
+        b.push(Block::Heading(2, key.to_string()));
+        let rows = summary
+            .groups
+            .iter()
+            .map(|g| {
+                let s = g
+                    .metrics
+                    .iter()
+                    .find(|(k, _)| k == key)
+                    .and_then(|(_, s)| s.clone());
+                let f = |v: Option<f64>| v.map_or("—".into(), format_value);
+                vec![
+                    g.joint.to_string(),
+                    g.label.clone(),
+                    s.as_ref().map_or("0".into(), |s| s.n.to_string()),
+                    g.diverged.len().to_string(),
+                    f(s.as_ref().map(|s| s.mean)),
+                    s.as_ref().map_or("—".into(), |s| {
+                        format!("[{}, {}]", format_value(s.ci95[0]), format_value(s.ci95[1]))
+                    }),
+                    f(s.as_ref().map(|s| s.std)),
+                    f(s.as_ref().map(|s| s.min)),
+                    f(s.as_ref().map(|s| s.p5)),
+                    f(s.as_ref().map(|s| s.median)),
+                    f(s.as_ref().map(|s| s.p95)),
+                    f(s.as_ref().map(|s| s.max)),
+                    g.worst_corner
+                        .iter()
+                        .find(|w| w.0 == key)
+                        .map_or(String::new(), |w| format!("corner {}", w.1)),
+                ]
+            })
+            .collect();
+        b.push(Block::Table(
+            [
+                "joint",
+                "controller",
+                "n",
+                "diverged",
+                "mean",
+                "95% CI",
+                "std",
+                "min",
+                "P5",
+                "median",
+                "P95",
+                "max",
+                "worst",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows,
+        ));
+        let pairs: Vec<Vec<String>> = summary
+            .paired
+            .iter()
+            .filter(|p| p.metric == key)
+            .map(|p| {
+                let d = p.difference.as_ref();
+                vec![
+                    p.joint.to_string(),
+                    format!("{} − {}", p.a, p.b),
+                    d.map_or("0".into(), |d| d.n.to_string()),
+                    d.map_or("—".into(), |d| format_value(d.mean)),
+                    d.map_or("—".into(), |d| {
+                        format!("[{}, {}]", format_value(d.ci95[0]), format_value(d.ci95[1]))
+                    }),
+                    d.map_or("—".into(), |d| {
+                        if d.ci95[1] < 0.0 {
+                            format!("{} lower", p.a)
+                        } else if d.ci95[0] > 0.0 {
+                            format!("{} lower", p.b)
+                        } else {
+                            "no difference shown".into()
+                        }
+                    }),
+                ]
+            })
+            .collect();
+        if !pairs.is_empty() {
+            b.push(Block::Table(
+                [
+                    "joint",
+                    "paired difference",
+                    "n",
+                    "mean",
+                    "95% CI",
+                    "reading",
+                ]
+                .map(String::from)
+                .to_vec(),
+                pairs,
+            ));
+        }
+        b.push(Block::Figure(format!("study_{key}"), format!("{key}: distribution per controller and joint (whiskers P5–P95, box P25–P75, median).")));
+    }
+    b.push(Block::Figure(
+        "study_scatter".into(),
+        "mse of each run against its drawn stiffness variation.".into(),
+    ));
+    let diverged: Vec<String> = summary
+        .groups
+        .iter()
+        .filter(|g| !g.diverged.is_empty())
+        .map(|g| format!("joint {} {}: runs {:?}", g.joint, g.label, g.diverged))
+        .collect();
+    if !diverged.is_empty() {
+        b.push(Block::Heading(2, "Diverged runs".into()));
+        b.push(Block::List(diverged));
+    }
+    b
+}
+
+fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
+    let mut figs: Vec<Figure> = MAIN_METRICS
+        .iter()
+        .map(|key| {
+            let cats: Vec<String> = summary
+                .groups
+                .iter()
+                .map(|g| format!("{} j{}", g.label, g.joint))
+                .collect();
+            let boxes = summary
+                .groups
+                .iter()
+                .enumerate()
+                .filter_map(|(i, g)| {
+                    let s = g.metrics.iter().find(|(k, _)| k == key)?.1.clone()?;
+                    let positive = s.p5 > 0.0;
+                    positive.then_some(BoxStat {
+                        x: i as f64,
+                        q: [s.p5, s.p25, s.median, s.p75, s.p95],
+                        color: PALETTE[i % 3],
+                    })
+                })
+                .collect();
+            Figure::single(
+                format!("study_{key}"),
+                format!("{key} per controller and joint"),
+                Panel {
+                    title: format!("{key} over the study's runs"),
+                    x_label: "controller and joint".into(),
+                    y_label: key.replace('_', " "),
+                    boxes,
+                    log_y: true,
+                    categories: Some(cats),
+                    ..Panel::default()
+                },
+            )
+        })
+        .collect();
+    let series = summary
+        .groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| Series {
+            scatter: true,
+            ..Series::line(
+                format!("{} j{}", g.label, g.joint),
+                rows.iter()
+                    .filter(|r| r.joint == g.joint && r.label == g.label)
+                    .filter_map(|r| Some((r.variation[4], r.metrics?.mse)))
+                    .collect(),
+                PALETTE[i % PALETTE.len()],
+            )
+        })
+        .collect();
+    figs.push(Figure::single(
+        "study_scatter",
+        "mse against the drawn stiffness variation",
+        Panel {
+            title: "mse of each run against its stiffness variation".into(),
+            x_label: "relative variation of Ks".into(),
+            y_label: "mse (rad^2)".into(),
+            series,
+            log_y: true,
+            ..Panel::default()
+        },
+    ));
+    figs
+}
+
+/// Writes a study directory: `runs.csv`, `study.json`, `summary.json`, `summary.md`,
+/// `report.html` and the figures.
+pub fn write(
+    dir: &Path,
+    meta: StudyMeta,
+    rows: &[StudyRow],
+    force: bool,
+) -> Result<Summary, LabError> {
+    let summary = summarize(meta, rows);
+    crate::output::write_atomically(dir, force, |tmp| {
+        write_csv(&tmp.join("runs.csv"), rows)?;
+        let put = |name: &str, text: String| {
+            let p = tmp.join(name);
+            std::fs::write(&p, text).map_err(LabError::io(&p))
+        };
+        put(
+            "study.json",
+            serde_json::to_string_pretty(&summary.study).expect("serializes") + "\n",
+        )?;
+        put(
+            "summary.json",
+            serde_json::to_string_pretty(&summary).expect("serializes") + "\n",
+        )?;
+        let fdir = tmp.join("figures");
+        std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+        for f in figures(&summary, rows) {
+            crate::figures::render(&f, &fdir)?;
+        }
+        let blocks = document(&summary);
+        put("summary.md", crate::report::markdown(&blocks))?;
+        put(
+            "report.html",
+            crate::report::html(&blocks, &|n| {
+                std::fs::read_to_string(fdir.join(format!("{n}.svg"))).ok()
+            }),
+        )
+    })?;
+    Ok(summary)
+}
+
+/// Reads a study directory back (`study.json` and `runs.csv`).
+pub fn read(dir: &Path) -> Result<(StudyMeta, Vec<StudyRow>), LabError> {
+    let p = dir.join("study.json");
+    let text = std::fs::read_to_string(&p).map_err(LabError::io(&p))?;
+    let meta: StudyMeta = serde_json::from_str(&text).map_err(|e| LabError::Refused {
+        path: p.clone(),
+        message: format!("is not a study description: {e}"),
+    })?;
+    Ok((meta, read_csv(&dir.join("runs.csv"))?))
+}
+
+/// Joins shard directories into the result of the unsplit study. Refuses shards of
+/// different studies, overlapping shards and missing runs.
+pub fn merge(dirs: &[&Path]) -> Result<(StudyMeta, Vec<StudyRow>), LabError> {
+    let refuse = |p: &Path, m: String| LabError::Refused {
+        path: p.to_path_buf(),
+        message: m,
+    };
+    let mut parts = vec![];
+    for d in dirs {
+        parts.push((d, read(d)?));
+    }
+    let Some((first_dir, (first, _))) = parts.first() else {
+        return Err(LabError::Invalid {
+            origin: "merge".into(),
+            path: "DIR".into(),
+            message: "needs at least one study directory".into(),
+        });
+    };
+    let mut seen = std::collections::BTreeSet::new();
+    let mut rows = vec![];
+    for (d, (m, r)) in &parts {
+        if m.fingerprint != first.fingerprint || m.seed != first.seed || m.runs != first.runs {
+            return Err(refuse(
+                d,
+                format!(
+                    "is a shard of another study (scenario or settings differ from {})",
+                    first_dir.display()
+                ),
+            ));
+        }
+        for run in &m.completed {
+            if !seen.insert(*run) {
+                return Err(refuse(
+                    d,
+                    format!("overlaps another shard: run {run} is in both"),
+                ));
+            }
+        }
+        rows.extend(r.iter().cloned());
+    }
+    let missing: Vec<u64> = (0..first.runs).filter(|r| !seen.contains(r)).collect();
+    if !missing.is_empty() {
+        return Err(refuse(
+            first_dir,
+            format!(
+                "the shards miss {} of {} runs (first missing: {})",
+                missing.len(),
+                first.runs,
+                missing[0]
+            ),
+        ));
+    }
+    rows.sort_by_key(|r| r.run);
+    // Within a run, keep the scenario's order of joints and controllers (stable sort).
+    let meta = StudyMeta {
+        shard: None,
+        completed: (0..first.runs).collect(),
+        ..first.clone()
+    };
+    Ok((meta, rows))
+}
+
+/// What is left of a study in `dir`: the rows it already holds and the runs still to do.
+/// Refuses a directory that holds another study (or another shard of this one).
+pub fn pending(
+    dir: &Path,
+    study: &Study,
+    shard: Option<(u64, u64)>,
+) -> Result<(Vec<StudyRow>, Vec<u64>), LabError> {
+    let mut todo = shard_runs(study.runs, shard);
+    if !dir.join("study.json").is_file() {
+        return Ok((vec![], todo));
+    }
+    let (meta, rows) = read(dir)?;
+    if meta.fingerprint != study.fingerprint || meta.shard != shard {
+        return Err(LabError::Refused {
+            path: dir.to_path_buf(),
+            message: "holds another study (scenario, settings or shard differ): cannot resume it"
+                .into(),
+        });
+    }
+    todo.retain(|r| !meta.completed.contains(r));
+    Ok((rows, todo))
+}

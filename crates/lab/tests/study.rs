@@ -1,0 +1,193 @@
+//! Studies: the same numbers for any thread count, any split into shards, and after a resume;
+//! vertex studies name their worst corner.
+
+use supertwist_lab::study::{self, Study, StudyMeta, StudyRow};
+use supertwist_lab::{apply_overrides, builtin, parse_scenario};
+
+fn short_study(runs: u64, vertices: bool) -> Study {
+    let text = supertwist_lab::BUILTINS
+        .iter()
+        .find(|b| b.name == "paper-robustness")
+        .unwrap()
+        .toml;
+    let text = apply_overrides(text, "t", &["duration=1.0".into()]).unwrap();
+    let s = parse_scenario(&text, "t").unwrap();
+    Study::new(
+        &s,
+        "scenarios/paper-robustness.toml",
+        Some(runs),
+        None,
+        vertices,
+    )
+    .unwrap()
+}
+
+fn meta(st: &Study, rows: &[StudyRow], shard: Option<(u64, u64)>) -> StudyMeta {
+    let mut completed: Vec<u64> = rows.iter().map(|r| r.run).collect();
+    completed.dedup();
+    StudyMeta {
+        scenario: "paper-robustness".into(),
+        fingerprint: st.fingerprint.clone(),
+        seed: st.seed,
+        runs: st.runs,
+        vertices: st.vertices,
+        shard,
+        completed,
+        ranges: st.ranges,
+    }
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("supertwist-study-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn results_do_not_depend_on_threads_or_shards() {
+    let st = short_study(9, false);
+    let all: Vec<u64> = (0..9).collect();
+    let one = st.execute(&all, 1, &|| {}, &|| false);
+    let two = st.execute(&all, 2, &|| {}, &|| false);
+    assert_eq!(one, two);
+    assert_eq!(one.len(), 9 * 6);
+    // Common random numbers: every controller of a run met the same plant.
+    for run in one.chunks(6) {
+        assert!(run[..3].iter().all(|r| r.variation == run[0].variation));
+        assert!(run[3..].iter().all(|r| r.variation == run[3].variation));
+        assert_ne!(
+            run[0].variation, run[3].variation,
+            "each joint draws its own plant"
+        );
+    }
+    let dirs: Vec<_> = (0..3).map(|i| tmp(&format!("shard{i}"))).collect();
+    for (i, d) in dirs.iter().enumerate() {
+        let runs = study::shard_runs(9, Some((i as u64, 3)));
+        let rows = st.execute(&runs, 2, &|| {}, &|| false);
+        study::write(d, meta(&st, &rows, Some((i as u64, 3))), &rows, false).unwrap();
+    }
+    let paths: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
+    let (m, merged) = study::merge(&paths).unwrap();
+    assert_eq!(merged.len(), one.len());
+    // Metrics go through runs.csv: the same to the last digit (shortest round-trip).
+    for (a, b) in merged.iter().zip(&one) {
+        assert_eq!((a.run, a.joint, &a.label), (b.run, b.joint, &b.label));
+        assert_eq!(a.metrics, b.metrics);
+        assert_eq!(a.variation, b.variation);
+    }
+    assert_eq!(m.completed, (0..9).collect::<Vec<_>>());
+    // Two shards alone miss runs; a shard twice overlaps.
+    assert!(
+        study::merge(&paths[..2])
+            .unwrap_err()
+            .to_string()
+            .contains("miss")
+    );
+    assert!(
+        study::merge(&[paths[0], paths[0], paths[1], paths[2]])
+            .unwrap_err()
+            .to_string()
+            .contains("overlaps")
+    );
+    // A shard of another study is refused.
+    let other = tmp("other");
+    let st2 = Study::new(&st.scenario.clone(), "x", Some(9), Some(99), false);
+    assert!(st2.is_err(), "the built scenario has no [study] left");
+    let s3 = short_study(9, false);
+    let rows = s3.execute(&[0, 3, 6], 1, &|| {}, &|| false);
+    let mut m3 = meta(&s3, &rows, Some((0, 3)));
+    m3.fingerprint = "different".into();
+    study::write(&other, m3, &rows, false).unwrap();
+    assert!(
+        study::merge(&[other.as_path(), paths[1], paths[2]])
+            .unwrap_err()
+            .to_string()
+            .contains("another study")
+    );
+    for d in dirs.iter().chain([&other]) {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn a_resumed_study_equals_an_uninterrupted_one() {
+    let st = short_study(8, false);
+    let full = st.execute(&(0..8).collect::<Vec<_>>(), 2, &|| {}, &|| false);
+    let dir = tmp("resume");
+    // Stop after a few runs, as Ctrl-C would.
+    let count = std::sync::atomic::AtomicUsize::new(0);
+    let partial = st.execute(
+        &(0..8).collect::<Vec<_>>(),
+        1,
+        &|| {
+            count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        },
+        &|| count.load(std::sync::atomic::Ordering::SeqCst) >= 3,
+    );
+    assert!(partial.len() < full.len() && !partial.is_empty());
+    study::write(&dir, meta(&st, &partial, None), &partial, false).unwrap();
+    let (mut rows, todo) = study::pending(&dir, &st, None).unwrap();
+    assert_eq!(todo.len() + partial.len() / 6, 8);
+    rows.extend(st.execute(&todo, 2, &|| {}, &|| false));
+    rows.sort_by_key(|r| r.run);
+    assert_eq!(rows.len(), full.len());
+    for (a, b) in rows.iter().zip(&full) {
+        assert_eq!((a.run, &a.label, a.metrics), (b.run, &b.label, b.metrics));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn vertex_studies_run_the_32_corners_and_name_the_worst() {
+    let st = short_study(5, true);
+    assert_eq!(st.runs, 32);
+    let rows = st.execute(&(0..32).collect::<Vec<_>>(), 2, &|| {}, &|| false);
+    let corners: std::collections::BTreeSet<String> =
+        rows.iter().map(|r| format!("{:?}", r.variation)).collect();
+    assert_eq!(corners.len(), 32 * 2 / 2, "32 distinct corners");
+    assert!(
+        rows.iter()
+            .all(|r| r.variation.iter().all(|v| v.abs() == 0.2))
+    );
+    let summary = study::summarize(meta(&st, &rows, None), &rows);
+    for g in &summary.groups {
+        assert_eq!(g.worst_corner.len(), 16, "a worst corner per metric");
+    }
+}
+
+#[test]
+fn bad_study_settings_are_refused_with_their_key() {
+    let base = builtin("paper-robustness").unwrap();
+    let mut s = base.clone();
+    s.study.as_mut().unwrap().variation.stiffness = Some(1.0);
+    let e = Study::new(&s, "f.toml", None, None, false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("study.variation.stiffness") && e.contains("[0, 1)"),
+        "{e}"
+    );
+    let mut s = base.clone();
+    s.study.as_mut().unwrap().variation.motor_damping = Some(-0.1);
+    assert!(Study::new(&s, "f.toml", None, None, false).is_err());
+    let e = Study::new(&base, "f.toml", Some(0), None, false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--runs"), "{e}");
+    assert!(
+        Study::new(&builtin("paper").unwrap(), "f.toml", None, None, false)
+            .unwrap_err()
+            .to_string()
+            .contains("[study]")
+    );
+}
+
+#[test]
+fn statistics_of_a_known_sample() {
+    let s = study::stats(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+    assert_eq!((s.mean, s.median, s.min, s.max), (3.0, 3.0, 1.0, 5.0));
+    assert!((s.std - 2.5f64.sqrt()).abs() < 1e-15);
+    assert!((s.p5 - 1.2).abs() < 1e-12 && (s.p95 - 4.8).abs() < 1e-12);
+    let half = 1.96 * s.std / 5f64.sqrt();
+    assert!((s.ci95[0] - (3.0 - half)).abs() < 1e-12);
+}
