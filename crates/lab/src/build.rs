@@ -889,8 +889,15 @@ pub fn build(
     }
     let samples = samples as usize;
     let integ = &scenario.integrator;
-    if integ.substeps == 0 {
-        return Err(ctx.invalid("integrator.substeps", "must be a whole number >= 1"));
+    if integ.substeps == 0 || integ.substeps > supertwist_sim::MAX_SUBSTEPS {
+        return Err(ctx.invalid(
+            "integrator.substeps",
+            format!(
+                "must be a whole number >= 1 and at most {}, got {}",
+                supertwist_sim::MAX_SUBSTEPS,
+                integ.substeps
+            ),
+        ));
     }
     let integrator = match integ.kind {
         IntegratorKind::Rk4 => Integrator::rk4(integ.substeps),

@@ -22,6 +22,9 @@ pub enum IntegratorKind {
     },
 }
 
+/// The most substeps per sample.
+pub const MAX_SUBSTEPS: u32 = 100_000;
+
 /// An integrator choice with its substep count.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Integrator {
@@ -66,8 +69,14 @@ impl Integrator {
     /// map of the state, the torque and the disturbance at the stage times: the whole sample's
     /// map is computed once here, and a sample costs one 4×4 product (plus one sine per tone).
     pub fn start_for(&self, plant: &Plant, ts: f64, d: &Disturbance) -> Result<Stepper, SimError> {
-        if self.substeps == 0 {
-            return Err(SimError::invalid("substeps", "must be a whole number >= 1"));
+        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
+            return Err(SimError::invalid(
+                "substeps",
+                format!(
+                    "must be a whole number from 1 to {MAX_SUBSTEPS}, got {}",
+                    self.substeps
+                ),
+            ));
         }
         let n = self.substeps as usize;
         let h = ts / n as f64;
@@ -195,21 +204,23 @@ pub struct Affine {
 
 impl Affine {
     fn compose(sub: &Substep, n: usize, h: f64, tones: &[Tone]) -> Self {
-        // powers[i] = m^i.
-        let mut powers = vec![[[0.0; 4]; 4]; n + 1];
-        for i in 0..4 {
-            powers[0][i][i] = 1.0;
-        }
-        for i in 1..=n {
-            powers[i] = matmul(&sub.m, &powers[i - 1]);
-        }
-        let gsum = [0, 1, 2, 3].map(|r| sub.g[0][r] + sub.g[1][r] + sub.g[2][r]);
-        let mut bu = [0.0; 4];
-        for i in 0..n {
-            let p = matvec(&powers[n - 1 - i], &gsum);
+        // Horner over the substeps: after substep i, acc = m acc + (what substep i adds),
+        // so no power of m is stored and start-up is O(n) in time and O(1) in memory.
+        let add = |acc: &mut [f64; 4], v: &[f64; 4], w: f64| {
             for r in 0..4 {
-                bu[r] += p[r];
+                acc[r] += v[r] * w;
             }
+        };
+        let gsum = [0, 1, 2, 3].map(|r| sub.g[0][r] + sub.g[1][r] + sub.g[2][r]);
+        let mut ms = [[0.0; 4]; 4];
+        for i in 0..4 {
+            ms[i][i] = 1.0;
+        }
+        let mut bu = [0.0; 4];
+        for _ in 0..n {
+            ms = matmul(&sub.m, &ms);
+            bu = matvec(&sub.m, &bu);
+            add(&mut bu, &gsum, 1.0);
         }
         let tones = tones
             .iter()
@@ -217,24 +228,19 @@ impl Affine {
                 let w = 2.0 * std::f64::consts::PI * t.frequency;
                 let (mut c, mut s) = ([0.0; 4], [0.0; 4]);
                 for i in 0..n {
+                    c = matvec(&sub.m, &c);
+                    s = matvec(&sub.m, &s);
                     let stage = [i as f64 * h, (i as f64 + 0.5) * h, (i as f64 + 1.0) * h];
                     for (g, tau) in sub.g.iter().zip(stage) {
-                        let p = matvec(&powers[n - 1 - i], g);
                         let (sn, cs) = (w * tau).sin_cos();
-                        for r in 0..4 {
-                            c[r] += p[r] * cs;
-                            s[r] += p[r] * sn;
-                        }
+                        add(&mut c, g, cs);
+                        add(&mut s, g, sn);
                     }
                 }
                 (t.frequency, c, s)
             })
             .collect();
-        Affine {
-            ms: powers[n],
-            bu,
-            tones,
-        }
+        Affine { ms, bu, tones }
     }
 
     /// Whether this map was prepared for the disturbance's tones.

@@ -12,7 +12,7 @@ mod signal;
 
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
-pub use integrator::{Integrator, IntegratorKind};
+pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};
 pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
 pub use reference::Reference;
