@@ -732,10 +732,17 @@ type DriftRow = (f64, f64, f64, f64);
 struct Drift {
     every: usize,
     rows: Vec<DriftRow>,
+    /// Largest |zeta| the controller saw, and largest |W| at any sample.
+    sup_zeta: f64,
+    max_w: f64,
 }
 
 impl Observer for Drift {
     fn observe_sample(&mut self, r: &Record, s: &LawState) {
+        self.sup_zeta = self.sup_zeta.max(r.out.zeta.abs());
+        if let Some(net) = s.network() {
+            self.max_w = self.max_w.max(net.weight_norm());
+        }
         if r.k % self.every == 0 {
             if let Some(net) = s.network() {
                 self.rows.push((
@@ -796,7 +803,8 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
     } else {
         threads
     };
-    let mut traces: Vec<Option<(Vec<DriftRow>, Option<f64>)>> = vec![None; jobs.len()];
+    type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
+    let mut traces: Vec<Option<Trace>> = vec![None; jobs.len()];
     std::thread::scope(|s| {
         let workers: Vec<_> = (0..threads.min(jobs.len()))
             .map(|_| {
@@ -810,9 +818,11 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
                         let mut d = Drift {
                             every,
                             rows: vec![],
+                            sup_zeta: 0.0,
+                            max_w: 0.0,
                         };
                         let o = simulate(&job.setup, &job.law, &mut d).expect("validated");
-                        out.push((i, (d.rows, o.diverged)));
+                        out.push((i, (d.rows, o.diverged, d.sup_zeta, d.max_w)));
                     }
                 })
             })
@@ -839,7 +849,23 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
     })
     .collect();
     for (i, ((sigma, job), tr)) in jobs.iter().zip(&traces).enumerate() {
-        let (rows, diverged) = tr.clone().expect("every drift job ran");
+        let (rows, diverged, sup_zeta, max_w) = tr.clone().expect("every drift job ran");
+        // With leakage the Euler weight law is a contraction plus a bounded input:
+        // |W_k+1| <= (1 - Ts sigma)|W_k| + (Ts/eta_w) |zeta| sqrt(J), so
+        // |W| <= max(|W_0|, sqrt(J) sup|zeta| / (eta_w sigma)) for the whole run.
+        let (w0, eta_w, neurons) = match &job.law {
+            supertwist_sim::Law::Rbf(c) => (
+                c.initial_network().weight_norm(),
+                c.laws().eta_w.unwrap_or(f64::INFINITY),
+                c.initial_network().len() as f64,
+            ),
+            _ => (0.0, f64::INFINITY, 1.0),
+        };
+        let w_bound = if *sigma > 0.0 {
+            w0.max(neurons.sqrt() * sup_zeta / (eta_w * sigma))
+        } else {
+            f64::INFINITY
+        };
         let name = format!("{} joint {}, sigma {sigma}", job.label, job.joint);
         let c = PALETTE[i % PALETTE.len()];
         for (q, panel) in panels.iter_mut().enumerate() {
@@ -858,8 +884,8 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         };
         let (w1, w2) = (peak(&rows[..half], |r| r.1), peak(&rows[half..], |r| r.1));
         let (c1, c2) = (peak(&rows[..half], |r| r.3), peak(&rows[half..], |r| r.3));
-        let bounded =
-            diverged.is_none() && w2 <= 1.25 * w1.max(1e-12) && c2 <= 1.25 * c1.max(1e-12);
+        let no_growth = w2 <= 1.25 * w1.max(1e-12) && c2 <= 1.25 * c1.max(1e-12);
+        let bounded = diverged.is_none() && max_w <= w_bound;
         let end = rows
             .last()
             .copied()
@@ -870,7 +896,8 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             measured: match diverged {
                 Some(t) => format!("diverged at {t} s"),
                 None => format!(
-                    "max |W| {} then {}, max |c| {} then {}, min b {} at the end",
+                    "max |W| {}; halves: |W| {} then {}, |c| {} then {}, min b {} at the end",
+                    format_value(max_w),
                     format_value(w1),
                     format_value(w2),
                     format_value(c1),
@@ -879,7 +906,10 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
                 ),
             },
             expected: if *sigma > 0.0 {
-                "bounded: second half within 1.25x the first".into()
+                format!(
+                    "|W| <= sqrt(J) sup|zeta|/(eta_w sigma) = {}",
+                    format_value(w_bound)
+                )
             } else {
                 "reported (the paper's laws)".into()
             },
@@ -888,11 +918,14 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
                 (true, false) => Status::Fail,
                 (false, _) => Status::Info,
             },
-            detail: if bounded {
-                "no growth in the second half".into()
-            } else {
-                "still growing in the second half".into()
-            },
+            detail: format!(
+                "{}; widths and centers have no leakage",
+                if no_growth {
+                    "no growth from the first half to the second"
+                } else {
+                    "still growing in the second half"
+                }
+            ),
             figure: None,
         });
     }
@@ -1059,7 +1092,7 @@ const GROUPS: [(&str, &str); 6] = [
     ),
     (
         "Parameter drift of the adaptive laws",
-        "The paper's laws have no leakage or projection beyond our width floor; over a long run with a random disturbance their parameters can drift. With leakage sigma > 0 the weights must stay bounded.",
+        "The paper's laws have no leakage or projection beyond our width floor; over a long run with a random disturbance their parameters can drift. With leakage sigma > 0 the Euler weight law contracts, so |W| can never exceed max(|W(0)|, sqrt(J) sup|zeta| / (eta_w sigma)): checked over every sample.",
     ),
     (
         "The paper's convergence-time bound (4.23)",
