@@ -86,6 +86,19 @@ fn windows_of(reference: &[f64]) -> Vec<std::ops::Range<usize>> {
     steady_state_windows(&segments)
 }
 
+/// A trajectory column by name; `e_true` is the true error `reference - theta`.
+fn column(tr: &crate::outdir::Columns, col: &str) -> Vec<f64> {
+    if col == "e_true" {
+        tr.get("reference")
+            .iter()
+            .zip(tr.get("theta"))
+            .map(|(r, th)| r - th)
+            .collect()
+    } else {
+        tr.get(col).to_vec()
+    }
+}
+
 fn points(t: &[f64], y: &[f64], scale: f64) -> Vec<(f64, f64)> {
     envelope(
         &t.iter()
@@ -230,15 +243,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
             runs.iter()
                 .map(|&(i, r)| {
                     let tr = r.trajectory.as_ref().expect("filtered");
-                    let y: Vec<f64> = if col == "e_true" {
-                        tr.get("reference")
-                            .iter()
-                            .zip(tr.get("theta"))
-                            .map(|(r, th)| r - th)
-                            .collect()
-                    } else {
-                        tr.get(col).to_vec()
-                    };
+                    let y: Vec<f64> = column(tr, col);
                     Series::line(
                         r.label.clone(),
                         points(tr.get("t"), &y, scale),
@@ -253,15 +258,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
             runs.iter()
                 .map(|(_, r)| {
                     let tr = r.trajectory.as_ref().expect("filtered");
-                    if col == "e_true" {
-                        tr.get("reference")
-                            .iter()
-                            .zip(tr.get("theta"))
-                            .map(|(r, th)| r - th)
-                            .collect()
-                    } else {
-                        tr.get(col).to_vec()
-                    }
+                    column(tr, col)
                 })
                 .collect()
         };
@@ -317,15 +314,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
                     runs.iter()
                         .map(|&(i, r)| {
                             let tr = r.trajectory.as_ref().expect("filtered");
-                            let y: Vec<f64> = if col == "e_true" {
-                                tr.get("reference")
-                                    .iter()
-                                    .zip(tr.get("theta"))
-                                    .map(|(r, th)| r - th)
-                                    .collect()
-                            } else {
-                                tr.get(col).to_vec()
-                            };
+                            let y: Vec<f64> = column(tr, col);
                             let pts = tr
                                 .get("t")
                                 .iter()
