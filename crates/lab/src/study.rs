@@ -369,9 +369,13 @@ fn read_csv(path: &Path) -> Result<Vec<StudyRow>, LabError> {
     let mut rows = vec![];
     for rec in r.records() {
         let rec = rec.map_err(err)?;
+        // Columns as `csv_header` lays them out.
+        let first_metric = 5 + PARAMETERS.len();
+        let metric_cols = first_metric..first_metric + Metrics::KEYS.len();
+        let diverged_time = metric_cols.end + 1;
         let f = |i: usize| rec.get(i).unwrap_or("").parse::<f64>().unwrap_or(f64::NAN);
-        let metrics = (rec.get(10).is_some_and(|s| !s.is_empty())).then(|| {
-            let v: Vec<f64> = (10..26).map(f).collect();
+        let metrics = (rec.get(first_metric).is_some_and(|s| !s.is_empty())).then(|| {
+            let v: Vec<f64> = metric_cols.clone().map(f).collect();
             serde_json::from_value(serde_json::Value::Object(
                 Metrics::KEYS
                     .iter()
@@ -389,7 +393,7 @@ fn read_csv(path: &Path) -> Result<Vec<StudyRow>, LabError> {
             label: rec.get(4).unwrap_or("").to_string(),
             variation: std::array::from_fn(|p| f(5 + p)),
             metrics,
-            diverged_time: rec.get(27).and_then(|s| s.parse().ok()),
+            diverged_time: rec.get(diverged_time).and_then(|s| s.parse().ok()),
         });
     }
     Ok(rows)

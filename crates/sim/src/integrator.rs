@@ -59,6 +59,35 @@ impl Integrator {
         }
     }
 
+    /// Checks that this integrator can run `plant`, without preparing anything.
+    pub fn check(&self, plant: &Plant) -> Result<(), SimError> {
+        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
+            return Err(SimError::invalid(
+                "substeps",
+                format!(
+                    "must be a whole number from 1 to {MAX_SUBSTEPS}, got {}",
+                    self.substeps
+                ),
+            ));
+        }
+        match self.kind {
+            IntegratorKind::Rk4 => {}
+            IntegratorKind::Exact => {
+                if plant.linear().is_none() {
+                    return Err(SimError::invalid(
+                        "integrator",
+                        "'exact' needs a linear plant: set motor_coulomb = 0 or use rk4",
+                    ));
+                }
+            }
+            IntegratorKind::Dopri5 { rtol, atol } => {
+                positive("rtol", rtol)?;
+                positive("atol", atol)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Prepares the integrator for `plant` at sample time `ts`.
     pub fn start(&self, plant: &Plant, ts: f64) -> Result<Stepper, SimError> {
         self.start_for(plant, ts, &Disturbance::None)
@@ -69,15 +98,7 @@ impl Integrator {
     /// map of the state, the torque and the disturbance at the stage times: the whole sample's
     /// map is computed once here, and a sample costs one 4×4 product (plus one sine per tone).
     pub fn start_for(&self, plant: &Plant, ts: f64, d: &Disturbance) -> Result<Stepper, SimError> {
-        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
-            return Err(SimError::invalid(
-                "substeps",
-                format!(
-                    "must be a whole number from 1 to {MAX_SUBSTEPS}, got {}",
-                    self.substeps
-                ),
-            ));
-        }
+        self.check(plant)?;
         let n = self.substeps as usize;
         let h = ts / n as f64;
         let tones: &[Tone] = match d {
@@ -90,12 +111,7 @@ impl Integrator {
                 Affine::compose(&sub, n, h, tones)
             })),
             IntegratorKind::Exact => {
-                let (a, b) = plant.linear().ok_or_else(|| {
-                    SimError::invalid(
-                        "integrator",
-                        "'exact' needs a linear plant: set motor_coulomb = 0 or use rk4",
-                    )
-                })?;
+                let (a, b) = plant.linear().expect("checked: the plant is linear");
                 let (phi, gamma) = discretize(&a, &b, h);
                 let sub = Substep {
                     m: phi,
@@ -108,8 +124,8 @@ impl Integrator {
                 }
             }
             IntegratorKind::Dopri5 { rtol, atol } => Method::Dopri5 {
-                rtol: positive("rtol", rtol)?,
-                atol: positive("atol", atol)?,
+                rtol,
+                atol,
                 h_guess: ts,
             },
         };

@@ -49,8 +49,7 @@ impl Setup {
             positive("torque_limit", limit)?;
         }
         self.sensor.start(self.ts)?;
-        self.integrator.start(&self.plant, self.ts)?;
-        Ok(())
+        self.integrator.check(&self.plant)
     }
 
     /// Checks the setup and a law for it together.
