@@ -80,6 +80,23 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
+    /// Tunes the gains named in a scenario's `[tune]` section (CMA-ES, same budget for each).
+    Tune {
+        /// The scenario (TOML), or a built-in name such as `paper-fair`.
+        file: PathBuf,
+        #[command(flatten)]
+        args: TuneArgs,
+    },
+    /// Tunes every controller of a scenario, then studies tuned against given gains.
+    Compare {
+        /// The scenario (TOML), or a built-in name such as `paper-fair`.
+        file: PathBuf,
+        /// Runs of the study (default: the file's `study.runs`).
+        #[arg(long)]
+        runs: Option<u64>,
+        #[command(flatten)]
+        args: TuneArgs,
+    },
     /// Joins the shard directories of one study into the result of the unsplit study.
     Merge {
         /// The shard directories.
@@ -112,6 +129,29 @@ enum Command {
         /// A directory written by `paper` or `run`.
         dir: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+struct TuneArgs {
+    /// Evaluations per tuned controller and joint (default: the file's `tune.budget`, or 200;
+    /// 1 evaluates the file's own values only).
+    #[arg(long)]
+    budget: Option<u64>,
+    /// Seed of the optimizer and the tuning plants (default: the file's `tune.seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (0: every core); the result does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Output directory (default: out/<scenario>-tune or out/<scenario>-compare).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the output directory even if it is not a supertwist output.
+    #[arg(long)]
+    force: bool,
+    /// Overrides one value by its key path.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 #[derive(Args, Debug)]
@@ -225,6 +265,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => study(
             file, runs, seed, jobs, shard, vertices, resume, out, force, sets,
         ),
+        Command::Tune { file, args } => tune(file, args),
+        Command::Compare { file, runs, args } => compare(file, args, runs),
         Command::Merge { dirs, out, force } => {
             let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
             let (meta, rows) = supertwist_lab::study::merge(&dirs)?;
@@ -347,6 +389,163 @@ fn parse_shard(s: &str) -> Result<(u64, u64), LabError> {
     Ok((i, k))
 }
 
+/// A scenario file, or a built-in scenario by name when no such file exists: its text (with
+/// the overrides), how errors name it, and the scenario.
+fn source(file: &Path, sets: &[String]) -> Result<(String, String, Scenario), LabError> {
+    let (text, origin) = match BUILTINS
+        .iter()
+        .find(|b| !file.exists() && b.name == file.to_string_lossy())
+    {
+        Some(b) => (b.toml.to_string(), format!("scenarios/{}.toml", b.name)),
+        None => (read(file)?, file.display().to_string()),
+    };
+    let shown = origin_of(&origin, sets);
+    let text = apply_overrides(&text, &shown, sets)?;
+    let spec = parse_scenario(&text, &shown)?;
+    Ok((text, origin, spec))
+}
+
+/// The progress bar of runs or evaluations with rate and ETA.
+fn rate_bar(len: usize, what: &str) -> ProgressBar {
+    let bar = progress(len);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {{msg:<10}} [{{bar:40}}] {{pos}}/{{len}} {what}, {{per_sec}}, ETA {{eta}}"
+        ))
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn tune(file: PathBuf, args: TuneArgs) -> anyhow::Result<()> {
+    use supertwist_lab::tune::{self, Tune};
+    let (text, origin, spec) = source(&file, &args.sets)?;
+    let t = Tune::new(&spec, &origin, args.budget, args.seed)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-tune", spec.name)));
+    output::check_destination(&out, args.force)?;
+    let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
+    bar.set_message("tuning");
+    let started = std::time::Instant::now();
+    let result = t.run(args.jobs, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    tune::write(&out, args.force, &spec, &text, &origin, &result)?;
+    print_tune(&result);
+    let evaluations: usize = result.targets.iter().map(|t| t.history.len()).sum();
+    println!(
+        "{evaluations} evaluations of {} plant(s) in {elapsed:.1} s: wrote {}",
+        result.plants,
+        out.join("best.toml").display()
+    );
+    Ok(())
+}
+
+fn print_tune(result: &supertwist_lab::tune::TuneResult) {
+    for t in &result.targets {
+        let params: Vec<String> = t
+            .target
+            .params
+            .iter()
+            .zip(&t.best().values)
+            .map(|(p, v)| format!("{} {}", p.key, table::format_value(*v)))
+            .collect();
+        println!(
+            "joint {} {:<10} cost {} -> {}  ({})",
+            t.target.joint,
+            t.target.label,
+            table::format_value(t.start().cost),
+            table::format_value(t.best().cost),
+            params.join(", ")
+        );
+    }
+}
+
+fn compare(file: PathBuf, args: TuneArgs, runs: Option<u64>) -> anyhow::Result<()> {
+    use supertwist_lab::{compare, study, tune, tune::Tune};
+    let (text, origin, spec) = source(&file, &args.sets)?;
+    let t = Tune::new(&spec, &origin, args.budget, args.seed)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-compare", spec.name)));
+    output::check_destination(&out, args.force)?;
+    let baseline = spec
+        .tune
+        .as_ref()
+        .and_then(|t| t.baseline.clone())
+        .unwrap_or_else(|| "given".into());
+    // Check the study before spending the tune's time.
+    let probe = compare::study_of(&spec, &origin, runs, None)?;
+    let started = std::time::Instant::now();
+    let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
+    bar.set_message("tuning");
+    let result = t.run(args.jobs, &|| bar.inc(1));
+    bar.finish_and_clear();
+    print_tune(&result);
+    let tuned_text = tune::tuned_scenario(&text, &origin, &result)?;
+    let tuned = parse_scenario(&tuned_text, &format!("{origin} (tuned)"))?;
+    let both = compare::combined(&spec, &tuned, &result, &baseline);
+    let st = compare::study_of(&both, &origin, Some(probe.runs), None)?;
+    let bar = rate_bar(st.runs as usize, "runs");
+    bar.set_message("study");
+    let all = study::shard_runs(st.runs, None);
+    let rows = st.execute(&all, args.jobs, &|| bar.inc(1), &|| false);
+    bar.finish_and_clear();
+    let meta = st.meta(all, None);
+    let summary = study::summarize(meta.clone(), &rows);
+    let comparison = compare::compare(&result, &spec, &baseline, &meta, &rows);
+    let jobs = build(&tuned, &origin, 0, &[])?;
+    let results = run_all_with(&jobs, true, args.jobs, &|| {});
+    output::write_atomically(&out, args.force, |tmp| {
+        let dir = tmp.join("tune");
+        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        tune::write_into(&dir, &spec, &text, &origin, &result)?;
+        study::write(&tmp.join("study"), meta, &rows, true)?;
+        let dir = tmp.join("tuned-run");
+        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        output::write_results(&dir, &tuned, &results)?;
+        supertwist_lab::report::write_report(&dir, args.jobs)?;
+        compare::write_into(tmp, &comparison, &result, &summary, &rows)
+    })?;
+    for v in comparison.verdicts.iter().filter(|v| v.metric == "cost") {
+        let shown: Vec<&str> = v
+            .against
+            .iter()
+            .filter(|a| a.3)
+            .map(|a| a.0.as_str())
+            .collect();
+        println!(
+            "joint {}: lowest mean cost, tuned {}{}",
+            v.joint,
+            v.lowest,
+            if shown.is_empty() {
+                String::from(" (not told apart from the others)")
+            } else {
+                format!(" (lower than {} at 95 %)", shown.join(", "))
+            }
+        );
+    }
+    println!(
+        "{} runs of {} versions in {:.1} s in all: wrote {}",
+        st.runs,
+        both.joints
+            .iter()
+            .map(|j| j.controllers.len())
+            .sum::<usize>(),
+        started.elapsed().as_secs_f64(),
+        out.join("report.html").display()
+    );
+    Ok(())
+}
+
 #[allow(clippy::too_many_arguments)]
 fn study(
     file: PathBuf,
@@ -360,18 +559,9 @@ fn study(
     force: bool,
     sets: Vec<String>,
 ) -> anyhow::Result<()> {
-    use supertwist_lab::study::{self, Study, StudyMeta};
+    use supertwist_lab::study::{self, Study};
     let shard = shard.as_deref().map(parse_shard).transpose()?;
-    let (text, origin) = match BUILTINS
-        .iter()
-        .find(|b| !file.exists() && b.name == file.to_string_lossy())
-    {
-        Some(b) => (b.toml.to_string(), format!("scenarios/{}.toml", b.name)),
-        None => (read(&file)?, file.display().to_string()),
-    };
-    let shown = origin_of(&origin, &sets);
-    let text = apply_overrides(&text, &shown, &sets)?;
-    let spec = parse_scenario(&text, &shown)?;
+    let (_, origin, spec) = source(&file, &sets)?;
     let st = Study::new(&spec, &origin, runs, seed, vertices)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-study", spec.name)));
     output::check_destination(&out, force || resume)?;
@@ -406,16 +596,7 @@ fn study(
     let mut completed: Vec<u64> = rows.iter().map(|r| r.run).collect();
     completed.dedup();
     let finished_now = completed.len();
-    let meta = StudyMeta {
-        scenario: spec.name.clone(),
-        fingerprint: st.fingerprint.clone(),
-        seed: st.seed,
-        runs: st.runs,
-        vertices,
-        shard,
-        completed,
-        ranges: st.ranges,
-    };
+    let meta = st.meta(completed, shard);
     let summary = study::write(&out, meta, &rows, true)?;
     for g in &summary.groups {
         let mse = g

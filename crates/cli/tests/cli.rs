@@ -398,3 +398,88 @@ fn study_shards_merge_and_bad_settings() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn tune_and_compare_from_the_command_line() {
+    let repo = repo();
+    let dir = scratch("tune");
+    let d = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let small = [
+        "--set",
+        "duration=1.0",
+        "--set",
+        "tune.plants=2",
+        "--budget",
+        "5",
+    ];
+    for (extra, word) in [
+        (vec!["--budget", "0"], "tune.budget"),
+        (vec!["--set", "tune.cost=\"ise + chatter\""], "tune.cost"),
+        (
+            vec!["--set", "tune.params.sta.k.scale=\"cubic\""],
+            "unknown variant",
+        ),
+    ] {
+        let out = d("bad");
+        let mut args = vec!["tune", "paper-fair", "--out", &out];
+        args.extend(extra.iter().copied());
+        let o = supertwist(&args, &repo);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(word), "{extra:?}: {}", stderr(&o));
+        assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
+        assert!(!dir.join("bad").exists());
+    }
+    let t = d("t");
+    let mut args = vec!["tune", "paper-fair", "--out", &t];
+    args.extend(small);
+    let o = supertwist(&args, &repo);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "tune.json",
+        "history.csv",
+        "best.toml",
+        "tuned.toml",
+        "summary.md",
+        "figures/tune_convergence.svg",
+        "figures/tune_convergence.png",
+    ] {
+        assert!(Path::new(&t).join(f).is_file(), "{f}");
+    }
+    // 6 controllers × 5 evaluations, and a header.
+    let history = std::fs::read_to_string(Path::new(&t).join("history.csv")).unwrap();
+    assert_eq!(history.lines().count(), 31);
+    // The tuned file is a scenario that checks, and runs again into the same place.
+    let tuned = Path::new(&t).join("tuned.toml");
+    let o = supertwist(&["check", tuned.to_str().unwrap()], &repo);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = supertwist(&args, &repo);
+    assert!(
+        o.status.success(),
+        "a tune output is replaced: {}",
+        stderr(&o)
+    );
+
+    let c = d("c");
+    let mut args = vec!["compare", "paper-fair", "--out", &c, "--runs", "3"];
+    args.extend(small);
+    let o = supertwist(&args, &repo);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("lowest mean cost"), "{stdout}");
+    for f in [
+        "compare.json",
+        "report.md",
+        "report.html",
+        "figures/tune_convergence.svg",
+        "figures/study_mse.svg",
+        "tune/best.toml",
+        "study/summary.md",
+        "tuned-run/report.html",
+        "tuned-run/metrics.json",
+    ] {
+        assert!(Path::new(&c).join(f).is_file(), "{f}");
+    }
+    let report = std::fs::read_to_string(Path::new(&c).join("report.md")).unwrap();
+    assert!(report.contains("## Who wins") && report.contains("STA (paper)"));
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 
 pub mod build;
+pub mod cmaes;
+pub mod compare;
 mod error;
 pub mod figures;
 pub mod load;
@@ -14,6 +16,7 @@ pub mod seeds;
 pub mod sensitivity;
 pub mod study;
 pub mod table;
+pub mod tune;
 pub mod verify;
 
 pub use build::{Draw, Job, build};
@@ -34,7 +37,7 @@ pub struct Builtin {
 
 /// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
 /// are SPEC §6's; the others are examples to learn from.
-pub const BUILTINS: [Builtin; 10] = [
+pub const BUILTINS: [Builtin; 11] = [
     Builtin {
         name: "paper",
         toml: include_str!("../../../scenarios/paper.toml"),
@@ -70,6 +73,10 @@ pub const BUILTINS: [Builtin; 10] = [
     Builtin {
         name: "paper-robustness",
         toml: include_str!("../../../scenarios/paper-robustness.toml"),
+    },
+    Builtin {
+        name: "paper-fair",
+        toml: include_str!("../../../scenarios/paper-fair.toml"),
     },
     Builtin {
         name: "open-loop-csv",

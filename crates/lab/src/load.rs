@@ -49,7 +49,12 @@ fn suggestion(message: &str) -> Option<String> {
         .find_map(|p| message.strip_prefix(p))?;
     let (given, rest) = unknown.split_once('`')?;
     let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
-    expected
+    nearest(given, &expected)
+}
+
+/// The name of `names` closest to `given` (a prefix, or within a few edits), if any.
+pub fn nearest(given: &str, names: &[&str]) -> Option<String> {
+    names
         .iter()
         .map(|name| {
             let prefix = name.starts_with(given) || given.starts_with(name);

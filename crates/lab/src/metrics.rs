@@ -115,6 +115,42 @@ impl Metrics {
             .map(|(_, v)| v)
     }
 
+    /// The metrics of `values`, in the order of [`Metrics::KEYS`].
+    pub fn from_values(v: [f64; 16]) -> Metrics {
+        Metrics {
+            ise: v[0],
+            mse: v[1],
+            iae: v[2],
+            itae: v[3],
+            control_effort: v[4],
+            mechanical_work: v[5],
+            link_ise: v[6],
+            rms_u: v[7],
+            max_abs_u: v[8],
+            control_variation: v[9],
+            chattering_amplitude: v[10],
+            chattering_rms: v[11],
+            switching_rate: v[12],
+            steady_state_error_deg: v[13],
+            max_steady_state_error_deg: v[14],
+            sliding_sup: v[15],
+        }
+    }
+
+    /// The mean of each metric over `runs`; `None` if there are none.
+    pub fn mean(runs: &[Metrics]) -> Option<Metrics> {
+        if runs.is_empty() {
+            return None;
+        }
+        let mut sum = [0.0; 16];
+        for m in runs {
+            for (s, (_, v)) in sum.iter_mut().zip(m.entries()) {
+                *s += v;
+            }
+        }
+        Some(Metrics::from_values(sum.map(|s| s / runs.len() as f64)))
+    }
+
     /// All values finite.
     pub fn is_finite(&self) -> bool {
         self.entries().iter().all(|(_, v)| v.is_finite())

@@ -15,6 +15,16 @@ pub const MARKER: &str = "metrics.json";
 /// The file that marks a directory as a `supertwist verify` output.
 pub const VERIFY_MARKER: &str = "verify.json";
 
+/// The files, one per command, that mark a directory as a supertwist output: `paper`/`run`,
+/// `verify`, `study`, `tune`, `compare`.
+pub const MARKERS: [&str; 5] = [
+    MARKER,
+    VERIFY_MARKER,
+    "study.json",
+    crate::tune::TUNE_MARKER,
+    crate::compare::COMPARE_MARKER,
+];
+
 /// Checks, before any work, that `dir` may be written: absent, empty, a previous supertwist
 /// output (replaced), or anything else only with `force`.
 pub fn check_destination(dir: &Path, force: bool) -> Result<(), LabError> {
@@ -28,7 +38,7 @@ pub fn check_destination(dir: &Path, force: bool) -> Result<(), LabError> {
         });
     }
     let mut entries = fs::read_dir(dir).map_err(LabError::io(dir))?;
-    if entries.next().is_none() || dir.join(MARKER).is_file() || dir.join(VERIFY_MARKER).is_file() {
+    if entries.next().is_none() || MARKERS.iter().any(|m| dir.join(m).is_file()) {
         return Ok(());
     }
     Err(LabError::Refused {

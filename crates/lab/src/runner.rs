@@ -396,3 +396,43 @@ pub fn run_all_with(
         .map(|r| r.expect("every job ran"))
         .collect()
 }
+
+/// `f(i, recorder)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread
+/// with its own reused [`Recorder`]; results in index order, whatever the thread count.
+pub fn parallel_map<T: Send>(
+    n: usize,
+    threads: usize,
+    f: &(dyn Fn(usize, &mut Recorder) -> T + Sync),
+) -> Vec<T> {
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+    .min(n)
+    .max(1);
+    let next = AtomicUsize::new(0);
+    let mut out: Vec<(usize, T)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    let mut rec = Recorder::new(false);
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= n {
+                            break mine;
+                        }
+                        mine.push((i, f(i, &mut rec)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().expect("a worker thread panicked"))
+            .collect()
+    });
+    out.sort_by_key(|(i, _)| *i);
+    out.into_iter().map(|(_, t)| t).collect()
+}

@@ -34,6 +34,78 @@ pub struct Scenario {
     /// A robustness study over this scenario (`supertwist study`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub study: Option<StudySpec>,
+    /// Tuning of the controllers' gains (`supertwist tune`, `supertwist compare`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tune: Option<TuneSpec>,
+}
+
+/// `[tune]`: which gains to tune, within which bounds, against which cost.
+///
+/// Every tuned controller on every tuned joint is its own problem, with the same budget,
+/// cost and drawn plants (those of `[study]`, if the scenario has one).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneSpec {
+    /// Cost evaluations per tuned controller and joint (`--budget` overrides).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<u64>,
+    /// Seed of the optimizer and of the drawn plants (`--seed` overrides).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Plants a candidate's cost is averaged over, drawn as `[study]` draws them (needs a
+    /// `[study]` section unless 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plants: Option<u64>,
+    /// A weighted sum of metrics, e.g. `"ise + 0.001*control_effort"`.
+    pub cost: String,
+    /// What one diverged run costs.
+    #[serde(default = "default_penalty")]
+    pub diverged_penalty: f64,
+    /// Candidates per CMA-ES generation (default `4 + floor(3 ln n)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// Initial step size, as a share of each parameter's (scaled) range.
+    #[serde(default = "default_initial_step")]
+    pub initial_step: f64,
+    /// What `supertwist compare` calls the file's own gains (default `given`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<String>,
+    /// The joints tuned, by number (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<Vec<usize>>,
+    /// Per controller (by label or kind): each tuned key with its bounds.
+    pub params: std::collections::BTreeMap<String, std::collections::BTreeMap<String, ParamRange>>,
+}
+
+fn default_penalty() -> f64 {
+    1e6
+}
+fn default_initial_step() -> f64 {
+    0.3
+}
+
+/// The bounds of one tuned parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamRange {
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// `linear` or `log` (searched in `ln p`; needs `min > 0`).
+    #[serde(default)]
+    pub scale: Scale,
+}
+
+/// How a parameter is searched.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scale {
+    /// Uniformly in `p`.
+    #[default]
+    Linear,
+    /// Uniformly in `ln p`.
+    Log,
 }
 
 /// `[study]`: many runs of the scenario, each with its own drawn plant, disturbance and

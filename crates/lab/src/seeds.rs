@@ -16,6 +16,8 @@ pub enum Purpose {
     Weights = 2,
     /// Parameter variations of a study.
     Variation = 3,
+    /// The optimizer's samples in a tune.
+    Tune = 4,
 }
 
 /// SplitMix64's finalizer: a bijective mix of 64 bits.

@@ -242,14 +242,32 @@ impl Study {
         self.ranges.map(|r| r * (2.0 * rng.random::<f64>() - 1.0))
     }
 
-    /// The jobs of run `run`.
-    pub fn jobs(&self, run: u64) -> Result<Vec<Job>, LabError> {
-        let draws: Vec<Draw> = (0..self.scenario.joints.len())
+    /// What a directory holding `completed` runs of this study (or of its shard) says.
+    pub fn meta(&self, completed: Vec<u64>, shard: Option<(u64, u64)>) -> StudyMeta {
+        StudyMeta {
+            scenario: self.scenario.name.clone(),
+            fingerprint: self.fingerprint.clone(),
+            seed: self.seed,
+            runs: self.runs,
+            vertices: self.vertices,
+            shard,
+            completed,
+            ranges: self.ranges,
+        }
+    }
+
+    /// What run `run` draws, per participating joint.
+    pub fn draws(&self, run: u64) -> Vec<Draw> {
+        (0..self.scenario.joints.len())
             .map(|k| Draw {
                 variation: Some(Variation::from_array(self.variation(run, k))),
             })
-            .collect();
-        build(&self.scenario, &self.origin, run, &draws)
+            .collect()
+    }
+
+    /// The jobs of run `run`.
+    pub fn jobs(&self, run: u64) -> Result<Vec<Job>, LabError> {
+        build(&self.scenario, &self.origin, run, &self.draws(run))
     }
 
     /// Runs the given run indices on `threads` threads (0: all cores); rows in run order,
@@ -764,7 +782,8 @@ fn document(summary: &Summary) -> Vec<Block> {
     b
 }
 
-fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
+/// The study's figures: per main metric a box plot per controller and joint, and a scatter.
+pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
     let mut figs: Vec<Figure> = MAIN_METRICS
         .iter()
         .map(|key| {

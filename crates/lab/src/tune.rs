@@ -1,0 +1,1219 @@
+//! `supertwist tune`: each tuned controller on each tuned joint is its own bounded problem,
+//! minimized by CMA-ES ([`crate::cmaes`]) under the same budget and cost. A candidate's cost
+//! is the mean, over `M` plants drawn as the scenario's `[study]` draws them, of a weighted
+//! sum of metrics; a diverged run costs a large finite penalty. The plants are fixed for the
+//! whole tune (runs `2^62 + m` of the tune's seed, so no study run of any seed below 2^62
+//! meets them: a study of the tuned gains is out of sample).
+
+use crate::build::{Draw, build};
+use crate::cmaes::{self, Settings};
+use crate::error::LabError;
+use crate::figures::{Figure, PALETTE, Panel, Series};
+use crate::load::apply_overrides;
+use crate::metrics::Metrics;
+use crate::report::Block;
+use crate::runner::{parallel_map, run_job_with};
+use crate::scenario::*;
+use crate::seeds::{Purpose, stream};
+use crate::study::Study;
+use crate::table::format_value;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The first study run index of a tune's plants.
+pub const TUNE_RUN_BASE: u64 = 1 << 62;
+
+/// The file that marks a directory as a `supertwist tune` output.
+pub const TUNE_MARKER: &str = "tune.json";
+
+/// The default budget per tuned controller and joint.
+pub const DEFAULT_BUDGET: u64 = 200;
+
+/// The largest budget one tune accepts per controller.
+pub const MAX_BUDGET: u64 = 1_000_000;
+
+fn invalid(origin: &str, path: &str, message: impl Into<String>) -> LabError {
+    LabError::Invalid {
+        origin: origin.to_string(),
+        path: path.to_string(),
+        message: message.into(),
+    }
+}
+
+/// A weighted sum of metrics: `ise + 0.001*control_effort + 10*chattering_amplitude`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cost {
+    /// As written.
+    pub text: String,
+    /// `(weight, metric)` pairs.
+    pub terms: Vec<(f64, &'static str)>,
+}
+
+impl Cost {
+    /// Parses `text`: terms joined by `+` or `-`, each a metric name times any numbers
+    /// (`2*ise`, `ise*2`, `1e-3 * control_effort`). Errors name `path` in `origin`.
+    pub fn parse(text: &str, origin: &str, path: &str) -> Result<Cost, LabError> {
+        let bad = |m: String| invalid(origin, path, m);
+        let mut terms: Vec<(f64, &'static str)> = vec![];
+        let mut rest = text.trim();
+        let mut sign = 1.0;
+        if rest.is_empty() {
+            return Err(bad(
+                "is empty: write a weighted sum of metrics, e.g. \"ise + 0.001*control_effort\""
+                    .into(),
+            ));
+        }
+        loop {
+            // One term: factors joined by '*'.
+            let mut weight = sign;
+            let mut metric: Option<&'static str> = None;
+            loop {
+                rest = rest.trim_start();
+                let end = rest
+                    .char_indices()
+                    .find(|&(i, ch)| {
+                        !(ch.is_ascii_alphanumeric()
+                            || ch == '_'
+                            || ch == '.'
+                            // An exponent's sign belongs to the number.
+                            || ((ch == '-' || ch == '+')
+                                && i > 0
+                                && rest[..i].ends_with(['e', 'E'])
+                                && rest.as_bytes()[0].is_ascii_digit()))
+                    })
+                    .map_or(rest.len(), |(i, _)| i);
+                let token = &rest[..end];
+                if token.is_empty() {
+                    return Err(bad(format!(
+                        "expected a metric or a number at '{rest}' in \"{text}\""
+                    )));
+                }
+                if token.as_bytes()[0].is_ascii_digit() || token.starts_with('.') {
+                    let v: f64 = token
+                        .parse()
+                        .map_err(|_| bad(format!("'{token}' is not a number")))?;
+                    if !v.is_finite() {
+                        return Err(bad(format!("'{token}' is not a finite number")));
+                    }
+                    weight *= v;
+                } else {
+                    let Some(&key) = Metrics::KEYS.iter().find(|k| **k == token) else {
+                        let hint = crate::load::nearest(token, &Metrics::KEYS)
+                            .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
+                        return Err(bad(format!(
+                            "'{token}' is not a metric{hint}; metrics: {}",
+                            Metrics::KEYS.join(", ")
+                        )));
+                    };
+                    if metric.replace(key).is_some() {
+                        return Err(bad(format!(
+                            "a term multiplies two metrics at '{token}': a cost is a weighted sum"
+                        )));
+                    }
+                }
+                rest = rest[end..].trim_start();
+                match rest.strip_prefix('*') {
+                    Some(r) => rest = r,
+                    None => break,
+                }
+            }
+            let Some(metric) = metric else {
+                return Err(bad(format!("a term of \"{text}\" names no metric")));
+            };
+            terms.push((weight, metric));
+            if rest.is_empty() {
+                break;
+            }
+            sign = match rest.as_bytes()[0] {
+                b'+' => 1.0,
+                b'-' => -1.0,
+                _ => return Err(bad(format!("expected '+', '-' or '*' at '{rest}'"))),
+            };
+            rest = &rest[1..];
+        }
+        Ok(Cost {
+            text: text.to_string(),
+            terms,
+        })
+    }
+
+    /// The cost of one run's metrics.
+    pub fn of(&self, m: &Metrics) -> f64 {
+        self.terms
+            .iter()
+            .map(|(w, k)| w * m.get(k).expect("parsed metric names exist"))
+            .sum()
+    }
+}
+
+/// The keys a tune may set, where they live in a controller table, and which kinds have them.
+const KEYS: [(&str, &str, &[ControllerKind]); 12] = {
+    use ControllerKind::*;
+    const CLOSED: &[ControllerKind] = &[Sta, Smc, RbfSta, RbfSmc];
+    const TWISTING: &[ControllerKind] = &[Sta, RbfSta];
+    const FIRST: &[ControllerKind] = &[Smc, RbfSmc];
+    const RBF: &[ControllerKind] = &[RbfSta, RbfSmc];
+    [
+        ("k", "k", CLOSED),
+        ("lambda1", "lambda1", TWISTING),
+        ("lambda2", "lambda2", TWISTING),
+        ("K", "K", FIRST),
+        ("eta_w", "rbf.eta_w", RBF),
+        ("eta_b", "rbf.eta_b", RBF),
+        ("eta_c", "rbf.eta_c", RBF),
+        ("sigma", "rbf.sigma", RBF),
+        ("width", "rbf.width", RBF),
+        ("center_span", "rbf.center_span", RBF),
+        ("width_min", "rbf.width_min", RBF),
+        ("center_bound", "rbf.center_bound", RBF),
+    ]
+};
+
+/// The names a tune may set.
+pub fn tunable_keys() -> Vec<&'static str> {
+    KEYS.iter().map(|k| k.0).collect()
+}
+
+/// The current value of `key` in `c` (with the builder's defaults), `None` if unset and
+/// without a default.
+fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
+    let rbf = c.rbf.as_ref();
+    match key {
+        "k" => Some(c.k.unwrap_or(10.0)),
+        "lambda1" => c.lambda1,
+        "lambda2" => c.lambda2,
+        "K" => c.gain,
+        "eta_w" => rbf.map(|r| r.eta_w),
+        "eta_b" => rbf.map(|r| r.eta_b),
+        "eta_c" => rbf.map(|r| r.eta_c),
+        "sigma" => rbf.map(|r| r.sigma),
+        "width" => rbf.map(|r| r.width.unwrap_or(5.0)),
+        "center_span" => rbf.map(|r| r.center_span.unwrap_or(0.4)),
+        "width_min" => rbf.map(|r| r.width_min),
+        "center_bound" => rbf.and_then(|r| r.center_bound),
+        _ => None,
+    }
+}
+
+fn set(c: &mut ControllerSpec, key: &str, v: f64) {
+    match key {
+        "k" => c.k = Some(v),
+        "lambda1" => c.lambda1 = Some(v),
+        "lambda2" => c.lambda2 = Some(v),
+        "K" => c.gain = Some(v),
+        _ => {
+            let r = c.rbf.as_mut().expect("checked: an RBF controller");
+            match key {
+                "eta_w" => r.eta_w = v,
+                "eta_b" => r.eta_b = v,
+                "eta_c" => r.eta_c = v,
+                "sigma" => r.sigma = v,
+                "width" => r.width = Some(v),
+                "center_span" => r.center_span = Some(v),
+                "width_min" => r.width_min = v,
+                "center_bound" => r.center_bound = Some(v),
+                _ => unreachable!("checked against KEYS"),
+            }
+        }
+    }
+}
+
+/// One tuned parameter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Param {
+    /// Its name (`lambda1`).
+    pub key: String,
+    /// Its path inside the controller table (`rbf.eta_w`).
+    pub path: String,
+    /// Bounds and scale.
+    pub range: ParamRange,
+    /// The scenario's own value, projected into the bounds.
+    pub start: f64,
+}
+
+impl Param {
+    fn scaled(&self, v: f64) -> f64 {
+        match self.range.scale {
+            Scale::Linear => v,
+            Scale::Log => v.ln(),
+        }
+    }
+
+    /// The unit-cube coordinate of `v`.
+    pub fn to_unit(&self, v: f64) -> f64 {
+        let (a, b) = (self.scaled(self.range.min), self.scaled(self.range.max));
+        ((self.scaled(v) - a) / (b - a)).clamp(0.0, 1.0)
+    }
+
+    /// The value at unit-cube coordinate `u` (the bounds exactly at 0 and 1).
+    pub fn from_unit(&self, u: f64) -> f64 {
+        let (lo, hi) = (self.range.min, self.range.max);
+        if u <= 0.0 {
+            return lo;
+        }
+        if u >= 1.0 {
+            return hi;
+        }
+        let v = match self.range.scale {
+            Scale::Linear => lo + u * (hi - lo),
+            Scale::Log => (lo.ln() + u * (hi.ln() - lo.ln())).exp(),
+        };
+        v.clamp(lo, hi)
+    }
+}
+
+/// One controller on one joint, and what of it is tuned.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// Joint number (1-based).
+    pub joint: usize,
+    /// Index of the controller in the joint's list.
+    pub controller_index: usize,
+    /// Kind.
+    pub controller: String,
+    /// Label.
+    pub label: String,
+    /// Its entry in `[tune.params]` (its label or its kind).
+    pub entry: String,
+    /// The tuned parameters, in the order of [`tunable_keys`].
+    pub params: Vec<Param>,
+}
+
+impl Target {
+    /// The controller's key path in the scenario (`joints[0].controllers[2]`).
+    pub fn path(&self) -> String {
+        format!(
+            "joints[{}].controllers[{}]",
+            self.joint - 1,
+            self.controller_index
+        )
+    }
+}
+
+/// One evaluated candidate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Order of evaluation (0: the scenario's own values).
+    pub index: usize,
+    /// CMA-ES generation (0: the start).
+    pub generation: usize,
+    /// Restart.
+    pub restart: usize,
+    /// Parameter values, as [`Target::params`].
+    pub values: Vec<f64>,
+    /// Mean cost over the plants.
+    pub cost: f64,
+    /// How many of the plants diverged (each costing the penalty).
+    pub diverged: usize,
+    /// Mean metrics over the plants that did not diverge.
+    pub metrics: Option<Metrics>,
+}
+
+/// A prepared tune: what is tuned, and the plants candidates meet.
+#[derive(Clone, Debug)]
+pub struct Tune {
+    /// The scenario runs are built from (the study's, when drawing plants).
+    base: Scenario,
+    /// Where it came from.
+    pub origin: String,
+    /// What each plant draws: `(run, draws)`.
+    plants: Vec<(u64, Vec<Draw>)>,
+    /// The problems.
+    pub targets: Vec<Target>,
+    /// The cost.
+    pub cost: Cost,
+    /// Evaluations per target.
+    pub budget: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Penalty of a diverged run.
+    pub penalty: f64,
+    /// CMA-ES settings (budget included).
+    settings: Settings,
+}
+
+/// A finished tune of one target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetResult {
+    /// What was tuned.
+    pub target: Target,
+    /// Every evaluation, in order.
+    pub history: Vec<Evaluation>,
+    /// The index of the best evaluation (the first of equal costs).
+    pub best: usize,
+}
+
+impl TargetResult {
+    /// The best evaluation.
+    pub fn best(&self) -> &Evaluation {
+        &self.history[self.best]
+    }
+
+    /// The start (the scenario's own values).
+    pub fn start(&self) -> &Evaluation {
+        &self.history[0]
+    }
+}
+
+/// A finished tune.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TuneResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// The cost as written.
+    pub cost: String,
+    /// Evaluations per target.
+    pub budget: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Plants per candidate.
+    pub plants: u64,
+    /// Penalty of a diverged run.
+    pub diverged_penalty: f64,
+    /// Per target.
+    pub targets: Vec<TargetResult>,
+}
+
+impl Tune {
+    /// Prepares the tune of `scenario`'s `[tune]` section, with command-line overrides.
+    pub fn new(
+        scenario: &Scenario,
+        origin: &str,
+        budget: Option<u64>,
+        seed: Option<u64>,
+    ) -> Result<Tune, LabError> {
+        let spec = scenario
+            .tune
+            .clone()
+            .ok_or_else(|| invalid(origin, "tune", "the scenario has no [tune] section"))?;
+        let cost = Cost::parse(&spec.cost, origin, "tune.cost")?;
+        let budget = budget.or(spec.budget).unwrap_or(DEFAULT_BUDGET);
+        if !(1..=MAX_BUDGET).contains(&budget) {
+            return Err(invalid(
+                origin,
+                "tune.budget",
+                format!("must be a whole number from 1 to {MAX_BUDGET}, got {budget}"),
+            ));
+        }
+        let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
+        if !(spec.diverged_penalty.is_finite() && spec.diverged_penalty > 0.0) {
+            return Err(invalid(
+                origin,
+                "tune.diverged_penalty",
+                format!("must be a finite number > 0, got {}", spec.diverged_penalty),
+            ));
+        }
+        if !(spec.initial_step.is_finite() && spec.initial_step > 0.0 && spec.initial_step <= 1.0) {
+            return Err(invalid(
+                origin,
+                "tune.initial_step",
+                format!("must be in (0, 1], got {}", spec.initial_step),
+            ));
+        }
+        if let Some(p) = spec.population
+            && !(2..=10_000).contains(&p)
+        {
+            return Err(invalid(
+                origin,
+                "tune.population",
+                format!("must be from 2 to 10000, got {p}"),
+            ));
+        }
+        let plants = spec
+            .plants
+            .unwrap_or(if scenario.study.is_some() { 4 } else { 1 });
+        if !(1..=100_000).contains(&plants) {
+            return Err(invalid(
+                origin,
+                "tune.plants",
+                format!("must be from 1 to 100000, got {plants}"),
+            ));
+        }
+        let targets = targets(scenario, origin, &spec)?;
+        let (base, plants) = match &scenario.study {
+            Some(study) => {
+                // Every joint and controller, so indices are the scenario's.
+                let mut s = scenario.clone();
+                s.study = Some(StudySpec {
+                    controllers: None,
+                    joints: None,
+                    ..study.clone()
+                });
+                let st = Study::new(&s, origin, Some(plants), Some(seed), false)?;
+                let plants = (0..plants)
+                    .map(|m| {
+                        let run = TUNE_RUN_BASE + m;
+                        (run, st.draws(run))
+                    })
+                    .collect();
+                (st.scenario, plants)
+            }
+            None if plants > 1 => {
+                return Err(invalid(
+                    origin,
+                    "tune.plants",
+                    format!("drawing {plants} plants needs a [study] section saying how they vary"),
+                ));
+            }
+            None => {
+                build(scenario, origin, 0, &[])?;
+                (scenario.clone(), vec![(0, vec![])])
+            }
+        };
+        let tune = Tune {
+            base,
+            origin: origin.to_string(),
+            plants,
+            targets,
+            cost,
+            budget,
+            seed,
+            penalty: spec.diverged_penalty,
+            settings: Settings {
+                budget: budget as usize,
+                population: spec.population,
+                initial_step: spec.initial_step,
+                ..Settings::default()
+            },
+        };
+        // Every bound must build: a bad range is an error before any run.
+        for t in &tune.targets {
+            for (i, p) in t.params.iter().enumerate() {
+                for v in [p.range.min, p.range.max] {
+                    let mut values: Vec<f64> = t.params.iter().map(|p| p.start).collect();
+                    values[i] = v;
+                    let s = tune.scenario_with(t, &values);
+                    let (run, draws) = &tune.plants[0];
+                    build(&s, origin, *run, draws).map_err(|e| {
+                        let why = match e {
+                            LabError::Invalid { path, message, .. } => format!("{path}: {message}"),
+                            e => e.to_string(),
+                        };
+                        invalid(
+                            origin,
+                            &format!("tune.params.{}.{}", t.entry, p.key),
+                            format!("the bound {v} does not make a valid controller ({why})"),
+                        )
+                    })?;
+                }
+            }
+        }
+        Ok(tune)
+    }
+
+    /// Plants per candidate.
+    pub fn plants(&self) -> usize {
+        self.plants.len()
+    }
+
+    /// The base scenario with `values` set on target `t`.
+    fn scenario_with(&self, t: &Target, values: &[f64]) -> Scenario {
+        let mut s = self.base.clone();
+        let c = &mut s.joints[t.joint - 1].controllers[t.controller_index];
+        for (p, v) in t.params.iter().zip(values) {
+            set(c, &p.key, *v);
+        }
+        s
+    }
+
+    /// Runs target `t` with `values` on plant `m`: its metrics (`None`: diverged or not
+    /// buildable) and cost.
+    fn run_one(
+        &self,
+        t: &Target,
+        values: &[f64],
+        m: usize,
+        rec: &mut crate::runner::Recorder,
+    ) -> (Option<Metrics>, f64) {
+        let s = self.scenario_with(t, values);
+        let (run, draws) = &self.plants[m];
+        let Ok(jobs) = build(&s, &self.origin, *run, draws) else {
+            return (None, self.penalty);
+        };
+        let offset: usize = s.joints[..t.joint - 1]
+            .iter()
+            .map(|j| j.controllers.len())
+            .sum();
+        let r = run_job_with(&jobs[offset + t.controller_index], false, rec);
+        match r.metrics {
+            Some(m) if r.outcome.diverged.is_none() => {
+                let c = self.cost.of(&m);
+                if c.is_finite() {
+                    (Some(m), c)
+                } else {
+                    (None, self.penalty)
+                }
+            }
+            _ => (None, self.penalty),
+        }
+    }
+
+    /// Evaluates candidates of target `t` on every plant, on `threads` threads.
+    fn evaluate(
+        &self,
+        t: &Target,
+        candidates: &[Vec<f64>],
+        threads: usize,
+    ) -> Vec<(f64, usize, Option<Metrics>)> {
+        let m = self.plants.len();
+        let runs = parallel_map(candidates.len() * m, threads, &|i, rec| {
+            self.run_one(t, &candidates[i / m], i % m, rec)
+        });
+        runs.chunks(m)
+            .map(|plants| {
+                let cost = plants.iter().map(|p| p.1).sum::<f64>() / m as f64;
+                let finished: Vec<Metrics> = plants.iter().filter_map(|p| p.0).collect();
+                (cost, m - finished.len(), Metrics::mean(&finished))
+            })
+            .collect()
+    }
+
+    /// Tunes every target in turn, each generation's candidates and plants on `threads`
+    /// threads (0: all cores); `done` is called after each evaluation. The result does not
+    /// depend on `threads`.
+    pub fn run(&self, threads: usize, done: &(dyn Fn() + Sync)) -> TuneResult {
+        let targets = self
+            .targets
+            .iter()
+            .enumerate()
+            .map(|(ti, t)| {
+                let mut rng = stream(self.seed, ti as u64, 0, Purpose::Tune);
+                let start: Vec<f64> = t.params.iter().map(|p| p.to_unit(p.start)).collect();
+                let mut history: Vec<Evaluation> = vec![];
+                let trials = cmaes::minimize(&start, &self.settings, &mut rng, &mut |xs| {
+                    let values: Vec<Vec<f64>> = if history.is_empty() {
+                        // The scenario's own values exactly, not through the unit cube.
+                        vec![t.params.iter().map(|p| p.start).collect()]
+                    } else {
+                        xs.iter()
+                            .map(|x| {
+                                t.params
+                                    .iter()
+                                    .zip(x)
+                                    .map(|(p, u)| p.from_unit(*u))
+                                    .collect()
+                            })
+                            .collect()
+                    };
+                    let results = self.evaluate(t, &values, threads);
+                    let mut costs = vec![];
+                    for (v, (cost, diverged, metrics)) in values.into_iter().zip(results) {
+                        history.push(Evaluation {
+                            index: history.len(),
+                            generation: 0,
+                            restart: 0,
+                            values: v,
+                            cost,
+                            diverged,
+                            metrics,
+                        });
+                        costs.push(cost);
+                        done();
+                    }
+                    costs
+                });
+                for (e, trial) in history.iter_mut().zip(&trials) {
+                    e.generation = trial.generation;
+                    e.restart = trial.restart;
+                }
+                let best = history
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
+                    .map_or(0, |(i, _)| i);
+                TargetResult {
+                    target: t.clone(),
+                    history,
+                    best,
+                }
+            })
+            .collect();
+        TuneResult {
+            scenario: self.base.name.clone(),
+            cost: self.cost.text.clone(),
+            budget: self.budget,
+            seed: self.seed,
+            plants: self.plants.len() as u64,
+            diverged_penalty: self.penalty,
+            targets,
+        }
+    }
+}
+
+/// The tuned controllers of `scenario`, with their parameters, checked.
+fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Target>, LabError> {
+    if let Some(js) = &spec.joints {
+        for &j in js {
+            if j == 0 || j > scenario.joints.len() {
+                return Err(invalid(
+                    origin,
+                    "tune.joints",
+                    format!("joint {j} does not exist (1 to {})", scenario.joints.len()),
+                ));
+            }
+        }
+    }
+    let mut used = std::collections::BTreeSet::new();
+    let mut out = vec![];
+    for (ji, joint) in scenario.joints.iter().enumerate() {
+        if spec
+            .joints
+            .as_ref()
+            .is_some_and(|js| !js.contains(&(ji + 1)))
+        {
+            continue;
+        }
+        for (ci, c) in joint.controllers.iter().enumerate() {
+            let label = c.label();
+            let Some((name, keys)) = spec
+                .params
+                .get_key_value(&label)
+                .or_else(|| spec.params.get_key_value(c.kind.name()))
+            else {
+                continue;
+            };
+            used.insert(name.clone());
+            let mut params = vec![];
+            for (key, path, kinds) in KEYS {
+                let Some(range) = keys.get(key) else { continue };
+                let at = format!("tune.params.{name}.{key}");
+                if !kinds.contains(&c.kind) {
+                    return Err(invalid(
+                        origin,
+                        &at,
+                        format!("a {} controller has no '{key}'", c.kind.name()),
+                    ));
+                }
+                let (lo, hi) = (range.min, range.max);
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(invalid(
+                        origin,
+                        &at,
+                        format!("needs finite bounds with min < max, got min {lo}, max {hi}"),
+                    ));
+                }
+                if range.scale == Scale::Log && lo <= 0.0 {
+                    return Err(invalid(
+                        origin,
+                        &format!("{at}.min"),
+                        format!("a log scale needs min > 0, got {lo}"),
+                    ));
+                }
+                let rbf = c.rbf.as_ref();
+                if key == "width" && rbf.is_some_and(|r| r.widths.is_some()) {
+                    return Err(invalid(
+                        origin,
+                        &at,
+                        format!(
+                            "joints[{ji}].controllers[{ci}].rbf gives a list of widths; tuning 'width' needs one width for all"
+                        ),
+                    ));
+                }
+                if key == "center_span" && rbf.is_some_and(|r| r.centers.is_some()) {
+                    return Err(invalid(
+                        origin,
+                        &at,
+                        format!(
+                            "joints[{ji}].controllers[{ci}].rbf gives explicit centers; tuning 'center_span' needs a grid"
+                        ),
+                    ));
+                }
+                let mid = match range.scale {
+                    Scale::Linear => 0.5 * (lo + hi),
+                    Scale::Log => (lo * hi).sqrt(),
+                };
+                let start = get(c, key).unwrap_or(mid).clamp(lo, hi);
+                params.push(Param {
+                    key: key.to_string(),
+                    path: path.to_string(),
+                    range: *range,
+                    start,
+                });
+            }
+            for key in keys.keys() {
+                if !KEYS.iter().any(|k| k.0 == key) {
+                    let hint = crate::load::nearest(key, &tunable_keys())
+                        .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
+                    return Err(invalid(
+                        origin,
+                        &format!("tune.params.{name}.{key}"),
+                        format!(
+                            "is not a tunable parameter{hint}; allowed: {}",
+                            tunable_keys().join(", ")
+                        ),
+                    ));
+                }
+            }
+            if params.is_empty() {
+                return Err(invalid(
+                    origin,
+                    &format!("tune.params.{name}"),
+                    "names no parameter to tune",
+                ));
+            }
+            out.push(Target {
+                joint: ji + 1,
+                controller_index: ci,
+                controller: c.kind.name().to_string(),
+                label,
+                entry: name.clone(),
+                params,
+            });
+        }
+    }
+    for name in spec.params.keys() {
+        if !used.contains(name) {
+            let names: std::collections::BTreeSet<String> = scenario
+                .joints
+                .iter()
+                .flat_map(|j| j.controllers.iter())
+                .flat_map(|c| [c.label(), c.kind.name().to_string()])
+                .collect();
+            return Err(invalid(
+                origin,
+                &format!("tune.params.{name}"),
+                format!(
+                    "matches no controller of the tuned joints (labels and kinds: {})",
+                    names.into_iter().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+    }
+    if out.is_empty() {
+        return Err(invalid(origin, "tune.params", "tunes no controller"));
+    }
+    Ok(out)
+}
+
+/// A value as TOML writes it (shortest round trip).
+fn toml_number(v: f64) -> String {
+    toml::Value::Float(v).to_string()
+}
+
+/// The `--set` lines that give the best values of every target.
+pub fn best_sets(result: &TuneResult) -> Vec<String> {
+    result
+        .targets
+        .iter()
+        .flat_map(|t| {
+            let b = t.best();
+            t.target
+                .params
+                .iter()
+                .zip(&b.values)
+                .map(|(p, v)| format!("{}.{}={}", t.target.path(), p.path, toml_number(*v)))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// The tuned scenario: `text` (the scenario as tuned) with every target's best values.
+pub fn tuned_scenario(text: &str, origin: &str, result: &TuneResult) -> Result<String, LabError> {
+    let body = apply_overrides(text, origin, &best_sets(result))?;
+    let mut head = format!(
+        "# Tuned by `supertwist tune` from {origin}: budget {} per controller, seed {}, {} plant(s)\n\
+         # per candidate, cost \"{}\". Every other value is the original's.\n",
+        result.budget, result.seed, result.plants, result.cost
+    );
+    for t in &result.targets {
+        head += &format!(
+            "#   joint {} {}: cost {} -> {}\n",
+            t.target.joint,
+            t.target.label,
+            format_value(t.start().cost),
+            format_value(t.best().cost)
+        );
+    }
+    Ok(head + "\n" + &body)
+}
+
+/// `best.toml`: each tuned controller's table as it stands tuned, ready to paste over the
+/// original, with the same values as `--set` lines.
+pub fn best_snippet(scenario: &Scenario, result: &TuneResult) -> String {
+    let mut out = format!(
+        "# Best parameters found by `supertwist tune` (cost \"{}\", mean over {} plant(s)).\n",
+        result.cost, result.plants
+    );
+    for t in &result.targets {
+        let tt = &t.target;
+        let mut c = scenario.joints[tt.joint - 1].controllers[tt.controller_index].clone();
+        for (p, v) in tt.params.iter().zip(&t.best().values) {
+            set(&mut c, &p.key, *v);
+        }
+        let body = toml::to_string(&c).expect("a controller serializes");
+        out += &format!(
+            "\n# joint {} {} ({}): cost {} (the file's own values: {})\n",
+            tt.joint,
+            tt.label,
+            tt.path(),
+            format_value(t.best().cost),
+            format_value(t.start().cost)
+        );
+        for (p, v) in tt.params.iter().zip(&t.best().values) {
+            out += &format!("#   --set {}.{}={}\n", tt.path(), p.path, toml_number(*v));
+        }
+        out += "[[joints.controllers]]\n";
+        for line in body.lines() {
+            match line.strip_prefix('[') {
+                Some(rest) if !line.starts_with("[[") && line.ends_with(']') => {
+                    out += &format!("[joints.controllers.{rest}\n");
+                }
+                _ => {
+                    out += line;
+                    out.push('\n');
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The `history.csv` header.
+fn history_header(result: &TuneResult) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "joint",
+        "controller",
+        "label",
+        "evaluation",
+        "generation",
+        "restart",
+    ]
+    .map(String::from)
+    .to_vec();
+    h.extend(param_columns(result).iter().map(|k| k.to_string()));
+    h.extend(["cost", "best_cost", "diverged"].map(String::from));
+    h.extend(Metrics::KEYS.iter().map(|k| k.to_string()));
+    h
+}
+
+/// Every tuned key of any target, in [`tunable_keys`] order.
+fn param_columns(result: &TuneResult) -> Vec<&'static str> {
+    KEYS.iter()
+        .map(|k| k.0)
+        .filter(|k| {
+            result
+                .targets
+                .iter()
+                .any(|t| t.target.params.iter().any(|p| p.key == *k))
+        })
+        .collect()
+}
+
+fn write_history(path: &Path, result: &TuneResult) -> Result<(), LabError> {
+    let err = |source| LabError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
+    w.write_record(history_header(result)).map_err(err)?;
+    let columns = param_columns(result);
+    for t in &result.targets {
+        let mut best = f64::INFINITY;
+        for e in &t.history {
+            best = best.min(e.cost);
+            let mut rec = vec![
+                t.target.joint.to_string(),
+                t.target.controller.clone(),
+                t.target.label.clone(),
+                e.index.to_string(),
+                e.generation.to_string(),
+                e.restart.to_string(),
+            ];
+            for k in &columns {
+                rec.push(
+                    t.target
+                        .params
+                        .iter()
+                        .position(|p| p.key == *k)
+                        .map_or(String::new(), |i| e.values[i].to_string()),
+                );
+            }
+            rec.extend([e.cost.to_string(), best.to_string(), e.diverged.to_string()]);
+            match &e.metrics {
+                Some(m) => rec.extend(m.entries().iter().map(|(_, v)| v.to_string())),
+                None => rec.extend(Metrics::KEYS.iter().map(|_| String::new())),
+            }
+            w.write_record(rec).map_err(err)?;
+        }
+    }
+    w.flush().map_err(LabError::io(path))
+}
+
+/// The convergence figure: best cost so far against evaluations, a panel per joint.
+pub fn convergence_figure(result: &TuneResult) -> Figure {
+    let mut joints: Vec<usize> = result.targets.iter().map(|t| t.target.joint).collect();
+    joints.dedup();
+    let panels: Vec<Panel> = joints
+        .iter()
+        .map(|&j| {
+            let mine: Vec<&TargetResult> = result
+                .targets
+                .iter()
+                .filter(|t| t.target.joint == j)
+                .collect();
+            let positive = mine.iter().all(|t| t.history.iter().all(|e| e.cost > 0.0));
+            let series = mine
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let mut best = f64::INFINITY;
+                    let points = t
+                        .history
+                        .iter()
+                        .map(|e| {
+                            best = best.min(e.cost);
+                            ((e.index + 1) as f64, best)
+                        })
+                        .collect();
+                    Series::line(t.target.label.clone(), points, PALETTE[i % PALETTE.len()])
+                })
+                .collect();
+            Panel {
+                title: format!("joint {j}: best cost so far"),
+                x_label: "evaluations".into(),
+                y_label: "cost".into(),
+                series,
+                log_y: positive,
+                ..Panel::default()
+            }
+        })
+        .collect();
+    Figure {
+        name: "tune_convergence".into(),
+        caption: format!(
+            "Best cost so far against evaluations (cost \"{}\", mean over {} plant(s)); evaluation 1 is the file's own values.",
+            result.cost, result.plants
+        ),
+        columns: panels.len().min(2),
+        panels,
+        ..Figure::single("tune_convergence", "", Panel::default())
+    }
+}
+
+/// The summary of a tune, as report blocks.
+pub fn document(result: &TuneResult) -> Vec<Block> {
+    let mut b = vec![
+        Block::Heading(1, format!("supertwist tune: {}", result.scenario)),
+        Block::Para(format!(
+            "CMA-ES with IPOP restarts, {} evaluations per controller (the first is the file's own values), seed {}. A candidate's \
+             cost is `{}` averaged over {} plant(s); a diverged run costs {}.",
+            result.budget,
+            result.seed,
+            result.cost,
+            result.plants,
+            format_value(result.diverged_penalty)
+        )),
+    ];
+    let rows = result
+        .targets
+        .iter()
+        .map(|t| {
+            let (s, e) = (t.start(), t.best());
+            vec![
+                t.target.joint.to_string(),
+                t.target.label.clone(),
+                format_value(s.cost),
+                format_value(e.cost),
+                if s.cost > 0.0 {
+                    format!("{:.1} %", 100.0 * (1.0 - e.cost / s.cost))
+                } else {
+                    "—".into()
+                },
+                format!("{} of {}", e.index + 1, t.history.len()),
+                t.history
+                    .iter()
+                    .filter(|e| e.diverged > 0)
+                    .count()
+                    .to_string(),
+                t.target
+                    .params
+                    .iter()
+                    .zip(&s.values)
+                    .zip(&e.values)
+                    .map(|((p, a), b)| {
+                        format!("{} {} → {}", p.key, format_value(*a), format_value(*b))
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ]
+        })
+        .collect();
+    b.push(Block::Table(
+        [
+            "joint",
+            "controller",
+            "cost, file's values",
+            "best cost",
+            "lower by",
+            "best found at",
+            "candidates with a diverged plant",
+            "parameters (file → tuned)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    ));
+    b.push(Block::Figure(
+        "tune_convergence".into(),
+        "Best cost so far against evaluations.".into(),
+    ));
+    b
+}
+
+/// Writes a tune directory: `tune.json`, `history.csv`, `best.toml`, `tuned.toml`,
+/// `summary.md`, `report.html` and the convergence figure. `text` is the scenario as tuned.
+pub fn write_into(
+    dir: &Path,
+    scenario: &Scenario,
+    text: &str,
+    origin: &str,
+    result: &TuneResult,
+) -> Result<(), LabError> {
+    let put = |name: &str, body: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, body).map_err(LabError::io(&p))
+    };
+    #[derive(Serialize)]
+    struct Brief<'a> {
+        scenario: &'a str,
+        cost: &'a str,
+        budget: u64,
+        seed: u64,
+        plants: u64,
+        diverged_penalty: f64,
+        targets: Vec<serde_json::Value>,
+    }
+    let targets = result
+        .targets
+        .iter()
+        .map(|t| {
+            serde_json::json!({
+                "joint": t.target.joint,
+                "controller": t.target.controller,
+                "label": t.target.label,
+                "path": t.target.path(),
+                "params": t.target.params,
+                "evaluations": t.history.len(),
+                "start": t.start(),
+                "best": t.best(),
+            })
+        })
+        .collect();
+    let brief = Brief {
+        scenario: &result.scenario,
+        cost: &result.cost,
+        budget: result.budget,
+        seed: result.seed,
+        plants: result.plants,
+        diverged_penalty: result.diverged_penalty,
+        targets,
+    };
+    put(
+        TUNE_MARKER,
+        serde_json::to_string_pretty(&brief).expect("serializes") + "\n",
+    )?;
+    write_history(&dir.join("history.csv"), result)?;
+    put("best.toml", best_snippet(scenario, result))?;
+    put("tuned.toml", tuned_scenario(text, origin, result)?)?;
+    let fdir = dir.join("figures");
+    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+    crate::figures::render(&convergence_figure(result), &fdir)?;
+    let blocks = document(result);
+    put("summary.md", crate::report::markdown(&blocks))?;
+    put(
+        "report.html",
+        crate::report::html(&blocks, &|n| {
+            std::fs::read_to_string(fdir.join(format!("{n}.svg"))).ok()
+        }),
+    )
+}
+
+/// [`write_into`] a fresh directory, atomically.
+pub fn write(
+    dir: &Path,
+    force: bool,
+    scenario: &Scenario,
+    text: &str,
+    origin: &str,
+    result: &TuneResult,
+) -> Result<(), LabError> {
+    crate::output::write_atomically(dir, force, |tmp| {
+        write_into(tmp, scenario, text, origin, result)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_weighted_sums() {
+        let c = Cost::parse(
+            "ise + 0.001*control_effort + 10 * chattering_amplitude - 2e-3*max_abs_u*0.5",
+            "f",
+            "tune.cost",
+        )
+        .unwrap();
+        assert_eq!(
+            c.terms,
+            vec![
+                (1.0, "ise"),
+                (0.001, "control_effort"),
+                (10.0, "chattering_amplitude"),
+                (-1e-3, "max_abs_u"),
+            ]
+        );
+        let m = Metrics {
+            ise: 2.0,
+            control_effort: 1000.0,
+            chattering_amplitude: 0.1,
+            max_abs_u: 4.0,
+            ..Metrics::default()
+        };
+        assert!((c.of(&m) - (2.0 + 1.0 + 1.0 - 0.004)).abs() < 1e-12);
+        assert_eq!(
+            Cost::parse("ise*1e+2", "f", "p").unwrap().terms,
+            vec![(100.0, "ise")]
+        );
+    }
+
+    #[test]
+    fn refuses_what_is_not_a_weighted_sum() {
+        for (text, needle) in [
+            ("", "is empty"),
+            ("ies", "did you mean 'ise'"),
+            ("ise * mse", "two metrics"),
+            ("ise + 3", "names no metric"),
+            ("ise / 2", "expected '+', '-' or '*'"),
+            ("ise +", "expected a metric"),
+        ] {
+            let e = Cost::parse(text, "f.toml", "tune.cost")
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("f.toml: tune.cost: "), "{e}");
+            assert!(e.contains(needle), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn unit_maps_hit_the_bounds_exactly_and_invert() {
+        for scale in [Scale::Linear, Scale::Log] {
+            let p = Param {
+                key: "k".into(),
+                path: "k".into(),
+                range: ParamRange {
+                    min: 0.3,
+                    max: 70.0,
+                    scale,
+                },
+                start: 1.0,
+            };
+            assert_eq!(p.from_unit(0.0), 0.3);
+            assert_eq!(p.from_unit(1.0), 70.0);
+            assert_eq!(p.from_unit(-3.0), 0.3);
+            for v in [0.3, 1.0, 5.5, 70.0] {
+                assert!((p.from_unit(p.to_unit(v)) - v).abs() < 1e-12 * v);
+            }
+        }
+    }
+}

@@ -1,0 +1,232 @@
+//! Tuning: the tuner finds a known optimum, gives the same result for any thread count, its
+//! tuned scenario reproduces the reported cost, and bad `[tune]` settings are errors that
+//! name their key.
+
+use supertwist_lab::compare;
+use supertwist_lab::study::shard_runs;
+use supertwist_lab::tune::{Tune, TuneResult, tuned_scenario};
+use supertwist_lab::{BUILTINS, apply_overrides, parse_scenario};
+
+const DOUBLE_INTEGRATOR: &str = include_str!("../../../scenarios/double-integrator.toml");
+
+/// The double integrator's STA alone, its slope `k` tuned for a pure ISE cost.
+fn slope_problem(extra: &str) -> String {
+    let text = apply_overrides(DOUBLE_INTEGRATOR, "t", &["duration=3.0".into()]).unwrap();
+    // The STA alone is tuned; the SMC keeps its gains.
+    format!(
+        "{text}\n[tune]\ncost = \"ise\"\n{extra}\n[tune.params.sta]\nk = {{ min = 0.5, max = 6.0, scale = \"log\" }}\n"
+    )
+}
+
+fn fair(sets: &[&str]) -> (String, supertwist_lab::Scenario) {
+    let text = BUILTINS
+        .iter()
+        .find(|b| b.name == "paper-fair")
+        .unwrap()
+        .toml;
+    let mut all: Vec<String> = vec!["duration=2.0".into(), "tune.plants=2".into()];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    let text = apply_overrides(text, "t", &all).unwrap();
+    let s = parse_scenario(&text, "t").unwrap();
+    (text, s)
+}
+
+#[test]
+fn finds_the_best_slope_on_its_bound() {
+    let text = slope_problem("");
+    let s = parse_scenario(&text, "di").unwrap();
+    // On the sliding surface e decays as exp(-k t), so ISE falls with k until reaching the
+    // surface (at the fixed lambda1, lambda2) takes longer than sliding saves (near k = 9
+    // here); the sweep confirms ISE falls over the whole range before the tuner is asked.
+    let t = Tune::new(&s, "di", Some(1), None).unwrap();
+    assert_eq!(t.targets.len(), 1, "the STA alone");
+    let mut previous = f64::INFINITY;
+    for k in [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0] {
+        let swept =
+            apply_overrides(&text, "di", &[format!("joints[0].controllers[0].k={k}")]).unwrap();
+        let st = parse_scenario(&swept, "di").unwrap();
+        let cost = Tune::new(&st, "di", Some(1), None)
+            .unwrap()
+            .run(1, &|| {})
+            .targets[0]
+            .best()
+            .cost;
+        assert!(
+            cost < previous,
+            "ISE must fall with k: {cost} at k = {k}, {previous} before"
+        );
+        previous = cost;
+    }
+    let r = Tune::new(&s, "di", Some(40), Some(3))
+        .unwrap()
+        .run(0, &|| {});
+    let best = r.targets[0].best();
+    assert_eq!(
+        best.values,
+        vec![6.0],
+        "the optimum is the upper bound, reached exactly"
+    );
+    assert!((best.cost - previous).abs() <= 1e-12 * previous);
+    assert_eq!(r.targets[0].history.len(), 40);
+}
+
+#[test]
+fn same_seed_same_result_for_any_thread_count() {
+    let (_, s) = fair(&["tune.budget=10"]);
+    let t = Tune::new(&s, "t", None, None).unwrap();
+    assert_eq!(t.plants(), 2);
+    let one = t.run(1, &|| {});
+    let two = t.run(2, &|| {});
+    assert_eq!(one, two);
+    let other = Tune::new(&s, "t", None, Some(99)).unwrap().run(2, &|| {});
+    assert_ne!(one.targets[0].history, other.targets[0].history);
+    for target in &one.targets {
+        assert_eq!(target.history.len(), 10);
+        // Never worse than the file's own values, which are evaluated first.
+        assert!(target.best().cost <= target.start().cost);
+    }
+}
+
+fn reproduce(text: &str, result: &TuneResult) {
+    let tuned = tuned_scenario(text, "t", result).unwrap();
+    let s = parse_scenario(&tuned, "tuned").unwrap();
+    let again = Tune::new(&s, "tuned", Some(1), None)
+        .unwrap()
+        .run(0, &|| {});
+    for (a, b) in result.targets.iter().zip(&again.targets) {
+        assert_eq!(b.start().values, a.best().values);
+        assert!(
+            (b.start().cost - a.best().cost).abs() <= 1e-12 * a.best().cost.abs(),
+            "{}: {} reported, {} from the tuned file",
+            a.target.label,
+            a.best().cost,
+            b.start().cost
+        );
+    }
+}
+
+#[test]
+fn the_tuned_scenario_reproduces_the_reported_cost() {
+    let (text, s) = fair(&["tune.budget=12", "tune.joints=[2]"]);
+    let r = Tune::new(&s, "t", None, None).unwrap().run(0, &|| {});
+    assert_eq!(r.targets.len(), 3);
+    assert!(r.targets.iter().all(|t| t.target.joint == 2));
+    reproduce(&text, &r);
+    let di = slope_problem("");
+    let s = parse_scenario(&di, "di").unwrap();
+    reproduce(
+        &di,
+        &Tune::new(&s, "di", Some(15), None).unwrap().run(0, &|| {}),
+    );
+}
+
+#[test]
+fn compare_meets_every_version_with_the_same_draws() {
+    let (text, s) = fair(&["tune.budget=4", "study.runs=3"]);
+    let r = Tune::new(&s, "t", None, None).unwrap().run(0, &|| {});
+    let tuned = parse_scenario(&tuned_scenario(&text, "t", &r).unwrap(), "tuned").unwrap();
+    let both = compare::combined(&s, &tuned, &r, "paper");
+    assert_eq!(both.joints[0].controllers.len(), 6);
+    let st = compare::study_of(&both, "t", None, None).unwrap();
+    let runs = shard_runs(st.runs, None);
+    let rows = st.execute(&runs, 0, &|| {}, &|| false);
+    assert_eq!(rows.len(), 3 * 12);
+    // The two versions of a controller differ only in gains: the same drawn plant.
+    for run in 0..3 {
+        let of = |label: &str| {
+            rows.iter()
+                .find(|r| r.run == run && r.joint == 1 && r.label == label)
+                .unwrap()
+                .variation
+        };
+        assert_eq!(of("STA (paper)"), of("STA (tuned)"));
+        assert_eq!(of("STA (paper)"), of("RBF-STA (tuned)"));
+    }
+    let c = compare::compare(&r, &s, "paper", &st.meta(runs, None), &rows);
+    assert_eq!(c.entries.len(), 12);
+    // One verdict per joint and metric (cost and the compared ones).
+    assert_eq!(c.verdicts.len(), 2 * (1 + compare::COMPARED.len()));
+    for v in &c.verdicts {
+        assert_eq!(v.against.len(), 2);
+        let lowest = c
+            .entries
+            .iter()
+            .find(|e| e.joint == v.joint && e.controller == v.lowest && e.version == "tuned")
+            .unwrap();
+        let mean = |e: &compare::Entry| e.metrics[&v.metric].as_ref().unwrap().mean;
+        for e in c
+            .entries
+            .iter()
+            .filter(|e| e.joint == v.joint && e.version == "tuned")
+        {
+            assert!(mean(lowest) <= mean(e));
+        }
+    }
+}
+
+#[test]
+fn bad_tune_settings_name_their_key() {
+    let cases = [
+        (
+            "tune.cost=\"ise + mse*ise\"",
+            "t: tune.cost: ",
+            "two metrics",
+        ),
+        (
+            "tune.cost=\"ise + efort\"",
+            "t: tune.cost: ",
+            "not a metric",
+        ),
+        ("tune.budget=0", "t: tune.budget: ", "from 1"),
+        ("tune.plants=0", "t: tune.plants: ", "from 1"),
+        ("tune.initial_step=2", "t: tune.initial_step: ", "(0, 1]"),
+        (
+            "tune.params.sta.lamda1={min=1,max=2}",
+            "t: tune.params.sta.lamda1: ",
+            "did you mean 'lambda1'",
+        ),
+        (
+            "tune.params.sta.K={min=1,max=2}",
+            "t: tune.params.sta.K: ",
+            "has no 'K'",
+        ),
+        (
+            "tune.params.sta.k={min=0,max=2,scale=\"log\"}",
+            "t: tune.params.sta.k.min: ",
+            "min > 0",
+        ),
+        (
+            "tune.params.sta.k={min=3,max=2}",
+            "t: tune.params.sta.k: ",
+            "min < max",
+        ),
+        (
+            "tune.params.lqr.k={min=1,max=2}",
+            "t: tune.params.lqr: ",
+            "matches no controller",
+        ),
+        ("tune.joints=[3]", "t: tune.joints: ", "does not exist"),
+        (
+            "tune.params.rbf-sta.width={min=0.0001,max=2}",
+            "t: tune.params.rbf-sta.width: ",
+            "does not make a valid controller",
+        ),
+    ];
+    for (set, prefix, needle) in cases {
+        let (_, s) = fair(&[set]);
+        let e = Tune::new(&s, "t", None, None).unwrap_err();
+        let msg = e.to_string();
+        assert!(e.is_usage());
+        assert!(
+            msg.starts_with(prefix) && msg.contains(needle),
+            "{set}: {msg}"
+        );
+    }
+    // Drawing plants needs a [study].
+    let s = parse_scenario(&slope_problem("plants = 3"), "di").unwrap();
+    let msg = Tune::new(&s, "di", None, None).unwrap_err().to_string();
+    assert!(
+        msg.starts_with("di: tune.plants: ") && msg.contains("[study]"),
+        "{msg}"
+    );
+}
