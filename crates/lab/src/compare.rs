@@ -373,9 +373,7 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
                     .iter()
                     .zip(&t.start().values)
                     .zip(&t.best().values)
-                    .map(|((p, a), b)| {
-                        format!("{} {} → {}", p.key, format_value(*a), format_value(*b))
-                    })
+                    .map(|((p, a), b)| format!("{} {} → {}", p.key, format_value(*a), p.show(*b)))
                     .collect::<Vec<_>>()
                     .join(", "),
                 format!(

@@ -239,6 +239,18 @@ impl Param {
         }
     }
 
+    /// `v` for a table, marked when it lies on a bound (a hint to widen the range).
+    pub fn show(&self, v: f64) -> String {
+        let at = if v <= self.range.min {
+            " (at min)"
+        } else if v >= self.range.max {
+            " (at max)"
+        } else {
+            ""
+        };
+        format!("{}{at}", format_value(v))
+    }
+
     /// The unit-cube coordinate of `v`.
     pub fn to_unit(&self, v: f64) -> f64 {
         let (a, b) = (self.scaled(self.range.min), self.scaled(self.range.max));
@@ -1030,9 +1042,7 @@ pub fn document(result: &TuneResult) -> Vec<Block> {
                     .iter()
                     .zip(&s.values)
                     .zip(&e.values)
-                    .map(|((p, a), b)| {
-                        format!("{} {} → {}", p.key, format_value(*a), format_value(*b))
-                    })
+                    .map(|((p, a), b)| format!("{} {} → {}", p.key, format_value(*a), p.show(*b)))
                     .collect::<Vec<_>>()
                     .join(", "),
             ]
@@ -1056,6 +1066,11 @@ pub fn document(result: &TuneResult) -> Vec<Block> {
     b.push(Block::Figure(
         "tune_convergence".into(),
         "Best cost so far against evaluations.".into(),
+    ));
+    b.push(Block::Para(
+        "A tuned value marked \"at min\" or \"at max\" lies on its bound: the cost would go lower past it, so the range, not \
+         the controller, decided it."
+            .into(),
     ));
     b
 }
