@@ -212,8 +212,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let origin = file.display().to_string();
             let (spec, jobs) = load(&read(&file)?, &origin, &sets)?;
             let samples = jobs.first().map_or(0, |j| j.setup.samples);
+            let mut sections = String::new();
+            if spec.study.is_some() {
+                let st = supertwist_lab::study::Study::new(&spec, &origin, None, None, false)?;
+                sections += &format!("; [study] of {} runs", st.runs);
+            }
+            if spec.tune.is_some() {
+                let t = supertwist_lab::tune::Tune::new(&spec, &origin, None, None)?;
+                sections += &format!(
+                    "; [tune] of {} controller(s), {} evaluations each",
+                    t.targets.len(),
+                    t.budget
+                );
+            }
             println!(
-                "{origin}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples",
+                "{origin}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples{sections}",
                 spec.name,
                 spec.joints.len(),
                 jobs.len()
