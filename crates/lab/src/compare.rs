@@ -4,7 +4,6 @@
 
 use crate::error::LabError;
 use crate::figures::Figure;
-use crate::metrics::Metrics;
 use crate::report::Block;
 use crate::scenario::*;
 use crate::study::{self, Stats, Study, StudyMeta, StudyRow, Summary, stats};
@@ -502,14 +501,4 @@ pub fn study_of(
         });
     }
     Study::new(combined, origin, runs, seed, false)
-}
-
-/// Mean metrics over runs, for tests and tables.
-pub fn mean_metrics(rows: &[StudyRow], joint: usize, label: &str) -> Option<Metrics> {
-    let m: Vec<Metrics> = rows
-        .iter()
-        .filter(|r| r.joint == joint && r.label == label)
-        .filter_map(|r| r.metrics)
-        .collect();
-    Metrics::mean(&m)
 }

@@ -359,42 +359,11 @@ pub fn run_all_with(
     threads: usize,
     done: &(dyn Fn() + Sync),
 ) -> Vec<RunResult> {
-    let threads = if threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        threads
-    }
-    .min(jobs.len())
-    .max(1);
-    let next = AtomicUsize::new(0);
-    let mut results: Vec<Option<RunResult>> = vec![None; jobs.len()];
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut finished = Vec::new();
-                    let mut rec = Recorder::new(keep_trajectories);
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= jobs.len() {
-                            break finished;
-                        }
-                        finished.push((i, run_job_with(&jobs[i], keep_trajectories, &mut rec)));
-                        done();
-                    }
-                })
-            })
-            .collect();
-        for w in workers {
-            for (i, r) in w.join().expect("a simulation thread panicked") {
-                results[i] = Some(r);
-            }
-        }
-    });
-    results
-        .into_iter()
-        .map(|r| r.expect("every job ran"))
-        .collect()
+    parallel_map(jobs.len(), threads, &|i, rec| {
+        let r = run_job_with(&jobs[i], keep_trajectories, rec);
+        done();
+        r
+    })
 }
 
 /// `f(i, recorder)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread

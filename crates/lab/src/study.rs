@@ -8,14 +8,13 @@ use crate::error::LabError;
 use crate::figures::{BoxStat, Figure, PALETTE, Panel, Series};
 use crate::metrics::{Metrics, percentile};
 use crate::report::Block;
-use crate::runner::{Recorder, run_job_with};
+use crate::runner::{parallel_map, run_job_with};
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use crate::table::format_value;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_sim::Variation;
 
 /// The five varied parameters, in Table 1's order.
@@ -280,55 +279,34 @@ impl Study {
         done: &(dyn Fn() + Sync),
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Vec<StudyRow> {
-        let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            threads
-        };
-        let next = AtomicUsize::new(0);
-        let mut out: Vec<(usize, Vec<StudyRow>)> = std::thread::scope(|s| {
-            let workers: Vec<_> = (0..threads.min(runs.len()).max(1))
-                .map(|_| {
-                    s.spawn(|| {
-                        let mut mine = vec![];
-                        let mut rec = Recorder::new(false);
-                        loop {
-                            if stop() {
-                                break mine;
-                            }
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            let Some(&run) = runs.get(i) else { break mine };
-                            let jobs = self.jobs(run).expect("validated when the study was made");
-                            let rows = jobs
-                                .iter()
-                                .map(|job| {
-                                    let r = run_job_with(job, false, &mut rec);
-                                    let k = job.joint - 1;
-                                    StudyRow {
-                                        run,
-                                        seed: self.seed,
-                                        joint: self.joint_numbers[k],
-                                        controller: job.controller.to_string(),
-                                        label: job.label.clone(),
-                                        variation: self.variation(run, k),
-                                        metrics: r.metrics,
-                                        diverged_time: r.outcome.diverged,
-                                    }
-                                })
-                                .collect();
-                            mine.push((i, rows));
-                            done();
-                        }
-                    })
+        // Once `stop` says so, the runs not yet begun return nothing.
+        let per_run = parallel_map(runs.len(), threads, &|i, rec| {
+            if stop() {
+                return None;
+            }
+            let run = runs[i];
+            let jobs = self.jobs(run).expect("validated when the study was made");
+            let rows: Vec<StudyRow> = jobs
+                .iter()
+                .map(|job| {
+                    let r = run_job_with(job, false, rec);
+                    let k = job.joint - 1;
+                    StudyRow {
+                        run,
+                        seed: self.seed,
+                        joint: self.joint_numbers[k],
+                        controller: job.controller.to_string(),
+                        label: job.label.clone(),
+                        variation: self.variation(run, k),
+                        metrics: r.metrics,
+                        diverged_time: r.outcome.diverged,
+                    }
                 })
                 .collect();
-            workers
-                .into_iter()
-                .flat_map(|w| w.join().expect("a study thread panicked"))
-                .collect()
+            done();
+            Some(rows)
         });
-        out.sort_by_key(|(i, _)| *i);
-        out.into_iter().flat_map(|(_, rows)| rows).collect()
+        per_run.into_iter().flatten().flatten().collect()
     }
 }
 
