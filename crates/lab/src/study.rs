@@ -762,6 +762,12 @@ fn document(summary: &Summary) -> Vec<Block> {
 
 /// The study's figures: per main metric a box plot per controller and joint, and a scatter.
 pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
+    let mut kinds: Vec<&str> = vec![];
+    for g in &summary.groups {
+        if !kinds.contains(&g.controller.as_str()) {
+            kinds.push(&g.controller);
+        }
+    }
     let mut figs: Vec<Figure> = MAIN_METRICS
         .iter()
         .map(|key| {
@@ -780,11 +786,15 @@ pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
                     positive.then_some(BoxStat {
                         x: i as f64,
                         q: [s.p5, s.p25, s.median, s.p75, s.p95],
-                        color: PALETTE[i % 3],
+                        // One color per controller kind, whatever its version or joint.
+                        color: PALETTE[kinds.iter().position(|k| *k == g.controller).unwrap_or(0)
+                            % PALETTE.len()],
                     })
                 })
                 .collect();
-            Figure::single(
+            // Room for every category's label (about 150 px each).
+            let width = (150 * cats.len() as u32).max(1000);
+            let mut f = Figure::single(
                 format!("study_{key}"),
                 format!("{key} per controller and joint"),
                 Panel {
@@ -796,7 +806,9 @@ pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
                     categories: Some(cats),
                     ..Panel::default()
                 },
-            )
+            );
+            f.panel_size.0 = width;
+            f
         })
         .collect();
     let series = summary
