@@ -555,7 +555,7 @@ fn network(
             w.clone()
         }
         (None, w) => {
-            let w = w.unwrap_or(5.0);
+            let w = w.unwrap_or(DEFAULT_WIDTH);
             ctx.number(&format!("{p}rbf.width"), w, w > 0.0, "a finite number > 0")?;
             vec![w; n]
         }
@@ -593,7 +593,7 @@ fn network(
             [c[0].clone(), c[1].clone()]
         }
         (None, span) => {
-            let span = span.unwrap_or(0.4);
+            let span = span.unwrap_or(DEFAULT_CENTER_SPAN);
             ctx.number(
                 &format!("{p}rbf.center_span"),
                 span,
@@ -757,8 +757,8 @@ fn law(
     let kind = c.kind.name();
     let k = ctx.number(
         &format!("{cp}k"),
-        c.k.unwrap_or(10.0),
-        c.k.unwrap_or(10.0) > 0.0,
+        c.slope(),
+        c.slope() > 0.0,
         "a finite number > 0 (1/s)",
     )?;
     let gains = |lambda: bool, gain: bool| -> Vec<(&str, bool)> {

@@ -44,11 +44,7 @@ pub fn combined(
     for (ji, joint) in s.joints.iter_mut().enumerate() {
         let mut controllers = vec![];
         for (ci, c) in original.joints[ji].controllers.iter().enumerate() {
-            let is_tuned = result
-                .targets
-                .iter()
-                .any(|t| t.target.joint == ji + 1 && t.target.controller_index == ci);
-            if !is_tuned {
+            if !result.tunes(ji + 1, ci) {
                 controllers.push(c.clone());
                 continue;
             }
@@ -146,17 +142,7 @@ fn paired(
     metric: &str,
     cost: &Cost,
 ) -> Option<Stats> {
-    let va: BTreeMap<u64, f64> = rows
-        .iter()
-        .filter(|r| r.joint == joint && r.label == a)
-        .filter_map(|r| Some((r.run, value(r, metric, cost)?)))
-        .collect();
-    let d: Vec<f64> = rows
-        .iter()
-        .filter(|r| r.joint == joint && r.label == b)
-        .filter_map(|r| Some(va.get(&r.run)? - value(r, metric, cost)?))
-        .collect();
-    stats(&d)
+    study::paired_difference(rows, joint, a, b, &|r| value(r, metric, cost))
 }
 
 /// Reads the study of [`combined`] as a comparison.
@@ -172,11 +158,7 @@ pub fn compare(
     for (ji, joint) in original.joints.iter().enumerate() {
         for (ci, c) in joint.controllers.iter().enumerate() {
             let label = c.label();
-            let tuned = result
-                .targets
-                .iter()
-                .any(|t| t.target.joint == ji + 1 && t.target.controller_index == ci);
-            let versions: Vec<(String, String)> = if tuned {
+            let versions: Vec<(String, String)> = if result.tunes(ji + 1, ci) {
                 vec![
                     (version_label(&label, baseline), baseline.to_string()),
                     (version_label(&label, "tuned"), "tuned".to_string()),
@@ -469,21 +451,9 @@ pub fn write_into(
         COMPARE_MARKER,
         serde_json::to_string_pretty(c).expect("serializes") + "\n",
     )?;
-    let fdir = dir.join("figures");
-    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
     let mut figs: Vec<Figure> = vec![crate::tune::convergence_figure(result)];
     figs.extend(study::figures(summary, rows));
-    for f in &figs {
-        crate::figures::render(f, &fdir)?;
-    }
-    let blocks = document(c, result);
-    put("report.md", crate::report::markdown(&blocks))?;
-    put(
-        "report.html",
-        crate::report::html(&blocks, &|n| {
-            std::fs::read_to_string(fdir.join(format!("{n}.svg"))).ok()
-        }),
-    )
+    crate::report::write_page(dir, "report.md", &document(c, result), &figs)
 }
 
 /// Prepares the study of [`combined`] for `runs` runs (default the `[study]` section's).

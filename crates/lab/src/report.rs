@@ -799,7 +799,7 @@ fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
         }
         for c in &j.controllers {
             let cs = format!("{scope}, {}", c.label());
-            row(cs.clone(), "k", format!("{} 1/s", c.k.unwrap_or(10.0)));
+            row(cs.clone(), "k", format!("{} 1/s", c.slope()));
             for (k, v) in [
                 ("lambda1", c.lambda1),
                 ("lambda2", c.lambda2),
@@ -1413,6 +1413,34 @@ pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
     out
 }
 
+/// A page of `blocks` in `dir`: `figs` rendered into `dir/figures` (SVG and PNG), the
+/// Markdown as `markdown_name` and a self-contained `report.html`.
+pub fn write_page(
+    dir: &Path,
+    markdown_name: &str,
+    blocks: &[Block],
+    figs: &[figures::Figure],
+) -> Result<(), LabError> {
+    let fdir = dir.join("figures");
+    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+    for f in figs {
+        figures::render(f, &fdir)?;
+    }
+    write_documents(dir, markdown_name, blocks)
+}
+
+/// `markdown_name` and `report.html` of `blocks`, the figures read from `dir/figures`.
+fn write_documents(dir: &Path, markdown_name: &str, blocks: &[Block]) -> Result<(), LabError> {
+    let fdir = dir.join("figures");
+    let md = dir.join(markdown_name);
+    std::fs::write(&md, markdown(blocks)).map_err(LabError::io(&md))?;
+    let page = html(blocks, &|name| {
+        std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
+    });
+    let h = dir.join("report.html");
+    std::fs::write(&h, page).map_err(LabError::io(&h))
+}
+
 /// Figures (SVG and PNG, rendered on up to `threads` threads) and `report.md`,
 /// `report.html` for the output directory `dir`.
 pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
@@ -1452,13 +1480,5 @@ pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
     if let Some(e) = errors.into_iter().next() {
         return Err(e);
     }
-    let blocks = document(&data, &figs);
-    let md = dir.join("report.md");
-    std::fs::write(&md, markdown(&blocks)).map_err(LabError::io(&md))?;
-    let page = html(&blocks, &|name| {
-        std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
-    });
-    let h = dir.join("report.html");
-    std::fs::write(&h, page).map_err(LabError::io(&h))?;
-    Ok(())
+    write_documents(dir, "report.md", &document(&data, &figs))
 }

@@ -664,7 +664,19 @@ pub enum Interpolation {
     Linear,
 }
 
+/// The sliding slope `k` (1/s) when a controller does not give one (the paper gives none).
+pub const DEFAULT_K: f64 = 10.0;
+/// Every neuron's width when an RBF table gives neither `width` nor `widths`.
+pub const DEFAULT_WIDTH: f64 = 5.0;
+/// The center span when an RBF table gives neither `center_span` nor `centers`.
+pub const DEFAULT_CENTER_SPAN: f64 = 0.4;
+
 impl ControllerSpec {
+    /// The sliding slope `k`, or its default.
+    pub fn slope(&self) -> f64 {
+        self.k.unwrap_or(DEFAULT_K)
+    }
+
     /// The label shown in tables and legends.
     pub fn label(&self) -> String {
         if let Some(l) = &self.label {

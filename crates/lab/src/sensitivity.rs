@@ -81,7 +81,7 @@ fn each_controller(s: &mut Scenario, f: impl Fn(&mut ControllerSpec)) {
 fn same_runs(a: &Scenario, b: &Scenario) -> bool {
     let normal = |s: &Scenario| {
         let mut s = s.clone();
-        each_controller(&mut s, |c| c.k = Some(c.k.unwrap_or(10.0)));
+        each_controller(&mut s, |c| c.k = Some(c.slope()));
         s
     };
     normal(a) == normal(b)

@@ -518,6 +518,28 @@ pub struct Summary {
     pub paired: Vec<Paired>,
 }
 
+/// The statistics of `value(a) - value(b)` per run on `joint`, over the runs where both
+/// labels have a value (common random numbers make the difference a paired one).
+pub fn paired_difference(
+    rows: &[StudyRow],
+    joint: usize,
+    a: &str,
+    b: &str,
+    value: &dyn Fn(&StudyRow) -> Option<f64>,
+) -> Option<Stats> {
+    let va: std::collections::BTreeMap<u64, f64> = rows
+        .iter()
+        .filter(|r| r.joint == joint && r.label == a)
+        .filter_map(|r| Some((r.run, value(r)?)))
+        .collect();
+    let d: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.joint == joint && r.label == b)
+        .filter_map(|r| Some(va.get(&r.run)? - value(r)?))
+        .collect();
+    stats(&d)
+}
+
 /// Summarizes rows.
 pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
     let mut keys: Vec<(usize, String, String)> = vec![];
@@ -582,22 +604,14 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
     for (i, a) in keys.iter().enumerate() {
         for b in keys.iter().skip(i + 1).filter(|b| b.0 == a.0) {
             for k in Metrics::KEYS {
-                let va: std::collections::BTreeMap<u64, f64> = rows
-                    .iter()
-                    .filter(|r| r.joint == a.0 && r.label == a.1)
-                    .filter_map(|r| r.metrics.and_then(|m| m.get(k)).map(|v| (r.run, v)))
-                    .collect();
-                let d: Vec<f64> = rows
-                    .iter()
-                    .filter(|r| r.joint == b.0 && r.label == b.1)
-                    .filter_map(|r| Some(va.get(&r.run)? - r.metrics.and_then(|m| m.get(k))?))
-                    .collect();
                 paired.push(Paired {
                     joint: a.0,
                     a: a.1.clone(),
                     b: b.1.clone(),
                     metric: k.to_string(),
-                    difference: stats(&d),
+                    difference: paired_difference(rows, a.0, &a.1, &b.1, &|r| {
+                        r.metrics.and_then(|m| m.get(k))
+                    }),
                 });
             }
         }
@@ -865,18 +879,11 @@ pub fn write(
             "summary.json",
             serde_json::to_string_pretty(&summary).expect("serializes") + "\n",
         )?;
-        let fdir = tmp.join("figures");
-        std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-        for f in figures(&summary, rows) {
-            crate::figures::render(&f, &fdir)?;
-        }
-        let blocks = document(&summary);
-        put("summary.md", crate::report::markdown(&blocks))?;
-        put(
-            "report.html",
-            crate::report::html(&blocks, &|n| {
-                std::fs::read_to_string(fdir.join(format!("{n}.svg"))).ok()
-            }),
+        crate::report::write_page(
+            tmp,
+            "summary.md",
+            &document(&summary),
+            &figures(&summary, rows),
         )
     })?;
     Ok(summary)

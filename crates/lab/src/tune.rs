@@ -179,7 +179,7 @@ pub fn tunable_keys() -> Vec<&'static str> {
 fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
     let rbf = c.rbf.as_ref();
     match key {
-        "k" => Some(c.k.unwrap_or(10.0)),
+        "k" => Some(c.slope()),
         "lambda1" => c.lambda1,
         "lambda2" => c.lambda2,
         "K" => c.gain,
@@ -187,8 +187,8 @@ fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
         "eta_b" => rbf.map(|r| r.eta_b),
         "eta_c" => rbf.map(|r| r.eta_c),
         "sigma" => rbf.map(|r| r.sigma),
-        "width" => rbf.map(|r| r.width.unwrap_or(5.0)),
-        "center_span" => rbf.map(|r| r.center_span.unwrap_or(0.4)),
+        "width" => rbf.map(|r| r.width.unwrap_or(DEFAULT_WIDTH)),
+        "center_span" => rbf.map(|r| r.center_span.unwrap_or(DEFAULT_CENTER_SPAN)),
         "width_min" => rbf.map(|r| r.width_min),
         "center_bound" => rbf.and_then(|r| r.center_bound),
         _ => None,
@@ -384,6 +384,15 @@ pub struct TuneResult {
     pub diverged_penalty: f64,
     /// Per target.
     pub targets: Vec<TargetResult>,
+}
+
+impl TuneResult {
+    /// Whether controller `ci` of joint `joint` (1-based) was tuned.
+    pub fn tunes(&self, joint: usize, ci: usize) -> bool {
+        self.targets
+            .iter()
+            .any(|t| t.target.joint == joint && t.target.controller_index == ci)
+    }
 }
 
 impl Tune {
@@ -1130,16 +1139,11 @@ pub fn write_into(
     write_history(&dir.join("history.csv"), result)?;
     put("best.toml", best_snippet(scenario, result))?;
     put("tuned.toml", tuned_scenario(text, origin, result)?)?;
-    let fdir = dir.join("figures");
-    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-    crate::figures::render(&convergence_figure(result), &fdir)?;
-    let blocks = document(result);
-    put("summary.md", crate::report::markdown(&blocks))?;
-    put(
-        "report.html",
-        crate::report::html(&blocks, &|n| {
-            std::fs::read_to_string(fdir.join(format!("{n}.svg"))).ok()
-        }),
+    crate::report::write_page(
+        dir,
+        "summary.md",
+        &document(result),
+        &[convergence_figure(result)],
     )
 }
 
