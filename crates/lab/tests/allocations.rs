@@ -1,9 +1,12 @@
 //! A run allocates only at start-up: the number of allocations does not grow with the number
 //! of samples (a counting global allocator watches a whole run, metrics recorder included).
+//! Only the measuring thread's allocations count: the test harness's own threads allocate
+//! at moments of their own, which made the counts differ from run to run.
 // A global allocator is the one place here that needs `unsafe`: it only counts and forwards.
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_lab::runner::Recorder;
 use supertwist_lab::{build, builtin};
@@ -13,17 +16,28 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // `const`: reading it never allocates, so the allocator may consult it.
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if WATCHED.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: every call is forwarded unchanged to the system allocator.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new) }
     }
 }
@@ -41,7 +55,9 @@ fn allocations(name: &str, duration: f64, keep_rows: bool) -> Vec<usize> {
         .map(|job| {
             let mut rec = Recorder::new(keep_rows);
             let before = ALLOCATIONS.load(Ordering::Relaxed);
+            WATCHED.with(|w| w.set(true));
             simulate(&job.setup, &job.law, &mut rec).unwrap();
+            WATCHED.with(|w| w.set(false));
             ALLOCATIONS.load(Ordering::Relaxed) - before
         })
         .collect()
@@ -61,6 +77,8 @@ fn a_run_allocates_nothing_per_sample() {
                 short.iter().all(|&n| n < 64),
                 "{name}: start-up allocations {short:?}"
             );
+            // The start-up allocations are seen: the allocator does watch the run.
+            assert!(short.iter().all(|&n| n > 0), "{name}: nothing counted");
         }
     }
 }
