@@ -70,6 +70,9 @@ enum Command {
         /// Continue a stopped study in --out without redoing its finished runs.
         #[arg(long)]
         resume: bool,
+        /// Run one by one instead of four at a time in SIMD lanes (the same numbers; slower).
+        #[arg(long)]
+        no_lanes: bool,
         /// Output directory (default: out/<scenario>-study).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -272,11 +275,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             shard,
             vertices,
             resume,
+            no_lanes,
             out,
             force,
             sets,
         } => study(
-            file, runs, seed, jobs, shard, vertices, resume, out, force, sets,
+            file, runs, seed, jobs, shard, vertices, resume, no_lanes, out, force, sets,
         ),
         Command::Tune { file, args } => tune(file, args),
         Command::Compare { file, runs, args } => compare(file, args, runs),
@@ -568,6 +572,7 @@ fn study(
     shard: Option<String>,
     vertices: bool,
     resume: bool,
+    no_lanes: bool,
     out: Option<PathBuf>,
     force: bool,
     sets: Vec<String>,
@@ -575,7 +580,8 @@ fn study(
     use supertwist_lab::study::{self, Study};
     let shard = shard.as_deref().map(parse_shard).transpose()?;
     let (_, origin, spec) = source(&file, &sets)?;
-    let st = Study::new(&spec, &origin, runs, seed, vertices)?;
+    let mut st = Study::new(&spec, &origin, runs, seed, vertices)?;
+    st.batched = !no_lanes;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-study", spec.name)));
     output::check_destination(&out, force || resume)?;
     let (mut rows, todo) = if resume {

@@ -4,8 +4,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use supertwist_core::{
-    AdaptiveLaws, Controller, Measured, ModelController, Network, NominalModel, RbfController,
-    Sample, Switching,
+    AdaptiveLaws, Controller, Input, Lanes, Measured, ModelController, Network, NominalModel,
+    RbfController, RbfLaw, Real, Sample, Switching,
 };
 
 const WEIGHTS: [f64; 9] = [
@@ -28,6 +28,22 @@ fn samples() -> Vec<Sample> {
             }
         })
         .collect()
+}
+
+/// Runs `f` compiled for the processor's best vector extensions (a struct, not a closure:
+/// only an `#[inline(always)]` method is inlined into pulp's target-feature function).
+struct Dispatched<F>(F);
+
+impl<R, F: FnOnce() -> R> pulp::WithSimd for Dispatched<F> {
+    type Output = R;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> R {
+        (self.0)()
+    }
+}
+
+fn dispatched<R>(f: impl FnOnce() -> R) -> R {
+    pulp::Arch::new().dispatch(Dispatched(f))
 }
 
 /// Times 1024 updates (a second of a run at 1 kHz, from the initial state) and reports the
@@ -53,11 +69,7 @@ fn bench<C: Controller>(c: &mut Criterion, name: &str, ctrl: &C) {
                     }
                     acc
                 };
-                black_box(if simd {
-                    pulp::Arch::new().dispatch(run)
-                } else {
-                    run()
-                })
+                black_box(if simd { dispatched(run) } else { run() })
             })
         });
     }
@@ -106,8 +118,74 @@ fn controllers(c: &mut Criterion) {
     bench(
         c,
         "rbf-smc Vec",
-        &RbfController::try_new(10.0, smc, model, laws, dynamic, ts).unwrap(),
+        &RbfController::try_new(10.0, smc, model, laws, dynamic.clone(), ts).unwrap(),
     );
+    let rbf_sta = RbfController::try_new(10.0, sta, model, laws, dynamic, ts).unwrap();
+    lanes::<4>(c, &rbf_sta);
+    lanes::<8>(c, &rbf_sta);
+}
+
+/// 1024 updates of `N` runs in lanes, compiled for the best vector extensions.
+struct LaneRun<'a, const N: usize> {
+    law: &'a RbfLaw<Lanes<N>>,
+    net: &'a Network<Vec<f64>>,
+    inputs: &'a [Input<Lanes<N>>],
+}
+
+impl<const N: usize> pulp::WithSimd for &LaneRun<'_, N> {
+    type Output = Lanes<N>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Lanes<N> {
+        let column = |v: &[f64]| v.iter().map(|&x| Lanes::<N>::splat(x)).collect::<Vec<_>>();
+        let [mut w, mut wb, mut c0, mut c1] = [
+            column(&self.net.weights),
+            column(&self.net.widths),
+            column(&self.net.centers[0]),
+            column(&self.net.centers[1]),
+        ];
+        let mut v = Lanes::splat(0.0);
+        let mut acc = Lanes::splat(0.0);
+        for s in self.inputs {
+            let step = self
+                .law
+                .step(&mut v, [&mut w, &mut wb, &mut c0, &mut c1], black_box(s));
+            acc = acc + step.u;
+        }
+        acc
+    }
+}
+
+/// `N` runs of `rbf-sta` advanced together in SIMD lanes, as a batched study runs them;
+/// throughput counts lane-updates, so the time per element compares with one update.
+fn lanes<const N: usize>(c: &mut Criterion, ctrl: &RbfController<Vec<f64>>) {
+    let law = RbfLaw::gather([ctrl.law(); N]).unwrap();
+    let net = ctrl.initial_network();
+    let inputs: Vec<Input<Lanes<N>>> = samples()
+        .iter()
+        .map(|s| {
+            let i = s.input();
+            let l = |x: f64| Lanes::<N>::from_fn(|lane| x + 1e-3 * lane as f64);
+            Input {
+                r: l(i.r),
+                r_dot: l(i.r_dot),
+                r_ddot: l(i.r_ddot),
+                theta: l(i.theta),
+                theta_dot: l(i.theta_dot),
+                phi: l(i.phi),
+            }
+        })
+        .collect();
+    let mut g = c.benchmark_group("update");
+    g.throughput(criterion::Throughput::Elements(1024 * N as u64));
+    let batch = LaneRun {
+        law: &law,
+        net,
+        inputs: &inputs,
+    };
+    g.bench_function(format!("rbf-sta Vec, {N} lanes, dispatched"), |b| {
+        b.iter(|| black_box(pulp::Arch::new().dispatch(&batch)))
+    });
+    g.finish();
 }
 
 fn exps(c: &mut Criterion) {
@@ -133,7 +211,7 @@ fn exps(c: &mut Criterion) {
     });
     c.bench_function("exp/exp_neg block of 16, dispatched", |b| {
         b.iter(|| {
-            pulp::Arch::new().dispatch(|| {
+            dispatched(|| {
                 let mut v = black_box(block);
                 for x in v.iter_mut() {
                     *x = supertwist_core::exp_neg(*x);

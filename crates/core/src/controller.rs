@@ -1,3 +1,5 @@
+use crate::Real;
+
 /// What the sensors give the controller at one sample: angles in rad, rate in rad/s.
 ///
 /// For a `second-order` plant `theta` is the position `x` and `phi` is unused.
@@ -39,6 +41,83 @@ impl Sample {
     #[inline(always)]
     pub fn errors(&self) -> (f64, f64) {
         (self.r - self.y.theta, self.r_dot - self.y.theta_dot)
+    }
+}
+
+impl Sample {
+    /// The sample's values as the controllers' arithmetic takes them.
+    #[inline(always)]
+    pub fn input(&self) -> Input<f64> {
+        Input {
+            r: self.r,
+            r_dot: self.r_dot,
+            r_ddot: self.r_ddot,
+            theta: self.y.theta,
+            theta_dot: self.y.theta_dot,
+            phi: self.y.phi,
+        }
+    }
+}
+
+/// One sample's reference and measurement in number type `T`: `f64` for one run,
+/// [`crate::Lanes`] for a batch of runs (then lane `i` is run `i`'s [`Sample`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Input<T> {
+    /// `r` (rad).
+    pub r: T,
+    /// `r_dot` (rad/s).
+    pub r_dot: T,
+    /// `r_ddot` (rad/s²).
+    pub r_ddot: T,
+    /// Measured `theta` (rad).
+    pub theta: T,
+    /// Measured or estimated `theta_dot` (rad/s).
+    pub theta_dot: T,
+    /// Measured `phi` (rad).
+    pub phi: T,
+}
+
+impl<T: Real> Input<T> {
+    /// `e = r - theta`, `e_dot = r_dot - theta_dot`.
+    #[inline(always)]
+    pub fn errors(&self) -> (T, T) {
+        (self.r - self.theta, self.r_dot - self.theta_dot)
+    }
+}
+
+/// What a controller's arithmetic gives for one sample in number type `T`; for `f64`,
+/// [`Step::output`] is the [`Output`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step<T> {
+    /// `u` (N·m).
+    pub u: T,
+    /// `e` (rad).
+    pub e: T,
+    /// `e_dot` (rad/s).
+    pub e_dot: T,
+    /// `zeta` (rad/s).
+    pub zeta: T,
+    /// The estimate of `f` (rad/s²).
+    pub f_hat: T,
+    /// Widths the projection clamped, as a count.
+    pub width_projections: T,
+    /// 1.0 if every activation was below [`crate::SILENT_ACTIVATION`], else 0.0.
+    pub silent: T,
+}
+
+impl Step<f64> {
+    /// The [`Output`] of this step.
+    #[inline(always)]
+    pub fn output(&self) -> Output {
+        Output {
+            u: self.u,
+            e: self.e,
+            e_dot: self.e_dot,
+            zeta: self.zeta,
+            f_hat: self.f_hat,
+            width_projections: self.width_projections as u32,
+            silent: self.silent != 0.0,
+        }
     }
 }
 

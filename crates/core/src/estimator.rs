@@ -1,5 +1,6 @@
 use crate::error::{ConfigError, positive};
 use crate::math::{exp, sign, signed_sqrt, sqrt};
+use crate::{Lanes, Real};
 
 /// A velocity estimator fed one (quantized) angle per sample.
 ///
@@ -21,18 +22,49 @@ pub trait VelocityEstimator {
 }
 
 /// First-order low-pass of the backward difference (SPEC §2):
-/// `v_k = a v_{k-1} + (1 - a)(y_k - y_{k-1})/Ts`, `a = exp(-2π f_c Ts)`, `v_0 = 0`.
+/// `v_k = a v_{k-1} + (1 - a)(y_k - y_{k-1})/Ts`, `a = exp(-2π f_c Ts)`, `v_0 = 0`; in `f64`,
+/// or in [`Lanes`] for a batch of runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FilteredDifference {
-    a: f64,
-    inv_ts: f64,
+pub struct FilteredDifference<T = f64> {
+    a: T,
+    inv_ts: T,
 }
 
 /// State of a [`FilteredDifference`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FilteredDifferenceState {
-    previous: Option<f64>,
-    v: f64,
+pub struct FilteredDifferenceState<T = f64> {
+    previous: Option<T>,
+    v: T,
+}
+
+impl FilteredDifference {
+    /// The filters of `N` runs in lanes.
+    pub fn gather<const N: usize>(filters: [&Self; N]) -> FilteredDifference<Lanes<N>> {
+        FilteredDifference {
+            a: Lanes::from_fn(|i| filters[i].a),
+            inv_ts: Lanes::from_fn(|i| filters[i].inv_ts),
+        }
+    }
+}
+
+impl<T: Real> FilteredDifference<T> {
+    /// The state before the first sample.
+    pub fn start(&self) -> FilteredDifferenceState<T> {
+        FilteredDifferenceState {
+            previous: None,
+            v: T::splat(0.0),
+        }
+    }
+
+    /// [`VelocityEstimator::update`] in number type `T`.
+    #[inline(always)]
+    pub fn step(&self, s: &mut FilteredDifferenceState<T>, y: T) -> T {
+        if let Some(previous) = s.previous {
+            s.v = self.a * s.v + (T::splat(1.0) - self.a) * (y - previous) * self.inv_ts;
+        }
+        s.previous = Some(y);
+        s.v
+    }
 }
 
 impl FilteredDifference {
@@ -59,11 +91,7 @@ impl VelocityEstimator for FilteredDifference {
 
     #[inline]
     fn update(&self, s: &mut Self::State, y: f64) -> f64 {
-        if let Some(previous) = s.previous {
-            s.v = self.a * s.v + (1.0 - self.a) * (y - previous) * self.inv_ts;
-        }
-        s.previous = Some(y);
-        s.v
+        self.step(s, y)
     }
 }
 

@@ -7,6 +7,7 @@ extern crate alloc;
 mod controller;
 mod error;
 mod estimator;
+mod lanes;
 mod math;
 mod model;
 mod model_based;
@@ -14,14 +15,15 @@ mod rbf;
 mod rbf_controller;
 mod switching;
 
-pub use controller::{Controller, Measured, Output, Sample};
+pub use controller::{Controller, Input, Measured, Output, Sample, Step};
 pub use error::ConfigError;
 pub use estimator::{
     FilteredDifference, FilteredDifferenceState, Levant, LevantState, VelocityEstimator,
 };
-pub use math::{EXP_FLOOR, exp_neg, sign};
+pub use lanes::{Lanes, Real};
+pub use math::{EXP_FLOOR, exp_neg, exp_neg_of, sign};
 pub use model::NominalModel;
 pub use model_based::{ModelController, ModelState, Smc, Sta};
 pub use rbf::{Network, Neurons, SILENT_ACTIVATION};
-pub use rbf_controller::{AdaptiveLaws, RbfController, RbfSmc, RbfSta, RbfState};
+pub use rbf_controller::{AdaptiveLaws, RbfController, RbfLaw, RbfSmc, RbfSta, RbfState};
 pub use switching::Switching;

@@ -1,6 +1,8 @@
 //! The few elementary functions the controllers need, from the platform's libm when `std` is
 //! on and from the pure-Rust `libm` crate on a bare board.
 
+use crate::Real;
+
 /// `sign(x)` with `sign(0) = 0` (SPEC §3), unlike `f64::signum`.
 #[inline(always)]
 pub fn sign(x: f64) -> f64 {
@@ -27,6 +29,30 @@ pub(crate) fn sqrt(x: f64) -> f64 {
 
 #[cfg(feature = "std")]
 #[inline(always)]
+fn trunc(x: f64) -> f64 {
+    x.trunc()
+}
+
+#[cfg(not(feature = "std"))]
+#[inline(always)]
+fn trunc(x: f64) -> f64 {
+    libm::trunc(x)
+}
+
+/// Round half away from zero, as [`f64::round`], but from `trunc` and a compare, which
+/// vectorize (x86 has no instruction for this rounding mode). `x - trunc(x)` is exact.
+#[inline(always)]
+pub(crate) fn round(x: f64) -> f64 {
+    let t = trunc(x);
+    if (x - t).abs() >= 0.5 {
+        t + if x < 0.0 { -1.0 } else { 1.0 }
+    } else {
+        t
+    }
+}
+
+#[cfg(feature = "std")]
+#[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
     x.exp()
 }
@@ -39,8 +65,8 @@ pub(crate) fn exp(x: f64) -> f64 {
 
 /// `sqrt(|x|) sign(x)`, the super-twisting's continuous term.
 #[inline(always)]
-pub(crate) fn signed_sqrt(x: f64) -> f64 {
-    sqrt(x.abs()) * sign(x)
+pub(crate) fn signed_sqrt<T: Real>(x: T) -> T {
+    x.abs().sqrt() * x.sign()
 }
 
 /// Below this argument [`exp_neg`] returns 0. `e^-600 ≈ 3e-261`: an activation that small
@@ -54,16 +80,23 @@ pub const EXP_FLOOR: f64 = -600.0;
 /// `2^n` built in the exponent bits. Works the same with and without `std`.
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
+    exp_neg_of(x)
+}
+
+/// [`exp_neg`] over any [`Real`]: the same operations in every lane.
+#[inline(always)]
+pub fn exp_neg_of<T: Real>(x: T) -> T {
     const LOG2E: f64 = core::f64::consts::LOG2_E;
     // ln 2 split so that n * LN2_HI is exact (fdlibm's constants).
     const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
     const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
     const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let xc = x.max(EXP_FLOOR);
-    let t = xc * LOG2E + SHIFT;
-    let n = t - SHIFT;
-    let r = (xc - n * LN2_HI) - n * LN2_LO;
+    let c = T::splat;
+    let xc = x.max(c(EXP_FLOOR));
+    let t = xc * c(LOG2E) + c(SHIFT);
+    let n = t - c(SHIFT);
+    let r = (xc - n * c(LN2_HI)) - n * c(LN2_LO);
     // 1 + r + r²/2! + … + r^13/13! by Estrin's scheme: eight dependent steps instead of
     // Horner's 28, so the neurons' exponentials overlap in the pipeline.
     const C: [f64; 14] = [
@@ -85,20 +118,48 @@ pub fn exp_neg(x: f64) -> f64 {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let q = |i: usize| C[i] + C[i + 1] * r;
+    let q = |i: usize| c(C[i]) + c(C[i + 1]) * r;
     let s0 = q(0) + q(2) * r2;
     let s1 = q(4) + q(6) * r2;
     let s2 = q(8) + q(10) * r2;
     let s3 = q(12);
     let p = (s0 + s1 * r4) + (s2 + s3 * r4) * r8;
-    let k = (t.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
-    let scale = f64::from_bits(((k + 1023) as u64) << 52);
-    if x < EXP_FLOOR { 0.0 } else { p * scale }
+    (p * T::pow2_of_shifted(t)).zero_below(x, EXP_FLOOR)
 }
 
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_is_the_standard_one() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4503599627370495.5,
+            4503599627370497.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::MIN_POSITIVE,
+        ];
+        let mut x = -3000.0;
+        while x < 3000.0 {
+            xs.push(x);
+            x += 0.125 + 1e-7;
+        }
+        for x in xs {
+            assert_eq!(round(x).to_bits(), x.round().to_bits(), "{x}");
+        }
+        assert!(round(f64::NAN).is_nan());
+    }
 
     #[test]
     fn exp_neg_is_within_two_ulp_of_the_platform_exp() {

@@ -1,29 +1,30 @@
-use crate::Measured;
 use crate::error::{ConfigError, finite, positive};
+use crate::{Input, Lanes, Measured, Real};
 
 /// The controller's own model of `theta_ddot = f + g u` with nominal parameters (SPEC §1).
 ///
 /// Whatever plant really runs, model-based controllers use this corrected formula with the
-/// nominal values they were given; RBF controllers use only its input gain `g`.
+/// nominal values they were given; RBF controllers use only its input gain `g`. The values are
+/// `f64`, or [`Lanes`] of them for a batch of runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum NominalModel {
+pub enum NominalModel<T = f64> {
     /// `f = (-Ks (theta - phi) - Bm theta_dot) / Jm`, `g = 1/Jm` (paper 5.1 corrected).
     FlexibleJoint {
         /// `Jm` (kg·m²).
-        motor_inertia: f64,
+        motor_inertia: T,
         /// `Bm` (N·m·s/rad).
-        motor_damping: f64,
+        motor_damping: T,
         /// `Ks` (N·m/rad).
-        stiffness: f64,
+        stiffness: T,
     },
     /// `f = (-c x_dot - s x) / m`, `g = 1/m`.
     SecondOrder {
         /// `m` (kg, or kg·m²).
-        mass: f64,
+        mass: T,
         /// `c` (N·s/m).
-        damping: f64,
+        damping: T,
         /// `s` (N/m).
-        stiffness: f64,
+        stiffness: T,
     },
 }
 
@@ -58,6 +59,67 @@ impl NominalModel {
     /// The drift `f` (rad/s²) at the measured state.
     #[inline(always)]
     pub fn f(&self, y: &Measured) -> f64 {
+        self.drift(&Input {
+            r: 0.0,
+            r_dot: 0.0,
+            r_ddot: 0.0,
+            theta: y.theta,
+            theta_dot: y.theta_dot,
+            phi: y.phi,
+        })
+    }
+
+    /// The input gain `g` (1/(kg·m²)).
+    #[inline(always)]
+    pub fn g(&self) -> f64 {
+        1.0 / self.inertia()
+    }
+
+    /// The models of `N` runs in lanes, if they are all of one kind.
+    pub fn gather<const N: usize>(models: [&Self; N]) -> Option<NominalModel<Lanes<N>>> {
+        let first = **models.first()?;
+        let mut p = [[0.0; N]; 3];
+        for (i, m) in models.iter().enumerate() {
+            [p[0][i], p[1][i], p[2][i]] = match (first, **m) {
+                (
+                    NominalModel::FlexibleJoint { .. },
+                    NominalModel::FlexibleJoint {
+                        motor_inertia,
+                        motor_damping,
+                        stiffness,
+                    },
+                ) => [motor_inertia, motor_damping, stiffness],
+                (
+                    NominalModel::SecondOrder { .. },
+                    NominalModel::SecondOrder {
+                        mass,
+                        damping,
+                        stiffness,
+                    },
+                ) => [mass, damping, stiffness],
+                _ => return None,
+            };
+        }
+        let [a, b, c] = p.map(Lanes);
+        Some(match first {
+            NominalModel::FlexibleJoint { .. } => NominalModel::FlexibleJoint {
+                motor_inertia: a,
+                motor_damping: b,
+                stiffness: c,
+            },
+            NominalModel::SecondOrder { .. } => NominalModel::SecondOrder {
+                mass: a,
+                damping: b,
+                stiffness: c,
+            },
+        })
+    }
+}
+
+impl<T: Real> NominalModel<T> {
+    /// The drift `f` (rad/s²) at the measured state of `y`.
+    #[inline(always)]
+    pub fn drift(&self, y: &Input<T>) -> T {
         match *self {
             NominalModel::FlexibleJoint {
                 motor_inertia,
@@ -72,15 +134,9 @@ impl NominalModel {
         }
     }
 
-    /// The input gain `g` (1/(kg·m²)).
-    #[inline(always)]
-    pub fn g(&self) -> f64 {
-        1.0 / self.inertia()
-    }
-
     /// `1/g`: the inertia the control law multiplies by.
     #[inline(always)]
-    pub fn inertia(&self) -> f64 {
+    pub fn inertia(&self) -> T {
         match *self {
             NominalModel::FlexibleJoint { motor_inertia, .. } => motor_inertia,
             NominalModel::SecondOrder { mass, .. } => mass,

@@ -1,5 +1,5 @@
 use crate::error::{ConfigError, positive};
-use crate::{Controller, NominalModel, Output, Sample, Switching};
+use crate::{Controller, Input, Lanes, NominalModel, Output, Real, Sample, Step, Switching};
 
 /// Model-based sliding-mode control (paper 2.7):
 ///
@@ -9,14 +9,15 @@ use crate::{Controller, NominalModel, Output, Sample, Switching};
 /// [`Switching`]: super-twisting gives `sta`, first-order gives `smc`. The model-free variant
 /// ([`ModelController::model_free`], `model = "none"`) drops `f_n` and keeps `g_n`.
 ///
-/// `k` is in 1/s; `u` in N·m (N for a translational `second-order` plant).
+/// `k` is in 1/s; `u` in N·m (N for a translational `second-order` plant). The gains are
+/// `f64`, or [`Lanes`] of them for a batch of runs ([`ModelController::gather`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ModelController {
-    k: f64,
-    switching: Switching,
-    model: NominalModel,
+pub struct ModelController<T = f64> {
+    k: T,
+    switching: Switching<T>,
+    model: NominalModel<T>,
     compensate: bool,
-    ts: f64,
+    ts: T,
 }
 
 /// `sta`: a [`ModelController`] with super-twisting switching.
@@ -80,6 +81,49 @@ impl ModelController {
     pub fn model(&self) -> NominalModel {
         self.model
     }
+
+    /// The controllers of `N` runs in lanes, if their laws are of one shape (switching family,
+    /// model kind, model compensated or not).
+    pub fn gather<const N: usize>(ctrls: [&Self; N]) -> Option<ModelController<Lanes<N>>> {
+        let first = ctrls.first()?;
+        if ctrls.iter().any(|c| c.compensate != first.compensate) {
+            return None;
+        }
+        Some(ModelController {
+            k: Lanes::from_fn(|i| ctrls[i].k),
+            switching: Switching::gather(ctrls.map(|c| &c.switching))?,
+            model: NominalModel::gather(ctrls.map(|c| &c.model))?,
+            compensate: first.compensate,
+            ts: Lanes::from_fn(|i| ctrls[i].ts),
+        })
+    }
+}
+
+impl<T: Real> ModelController<T> {
+    /// The arithmetic of [`Controller::update`] in number type `T`, the integral `v` advanced
+    /// in place.
+    #[inline(always)]
+    pub fn step(&self, v: &mut T, s: &Input<T>) -> Step<T> {
+        let (e, e_dot) = s.errors();
+        let zeta = e_dot + self.k * e;
+        let f_n = if self.compensate {
+            self.model.drift(s)
+        } else {
+            T::splat(0.0)
+        };
+        let u_swi = self.switching.term(zeta, *v);
+        let u = self.model.inertia() * (-f_n + s.r_ddot + self.k * e_dot + u_swi);
+        *v = self.switching.integrate(*v, zeta, self.ts);
+        Step {
+            u,
+            e,
+            e_dot,
+            zeta,
+            f_hat: f_n,
+            width_projections: T::splat(0.0),
+            silent: T::splat(0.0),
+        }
+    }
 }
 
 impl Controller for ModelController {
@@ -91,25 +135,7 @@ impl Controller for ModelController {
 
     #[inline(always)]
     fn update(&self, state: &mut ModelState, s: &Sample) -> Output {
-        let (e, e_dot) = s.errors();
-        let zeta = e_dot + self.k * e;
-        let f_n = if self.compensate {
-            self.model.f(&s.y)
-        } else {
-            0.0
-        };
-        let u_swi = self.switching.term(zeta, state.v);
-        let u = self.model.inertia() * (-f_n + s.r_ddot + self.k * e_dot + u_swi);
-        state.v = self.switching.integrate(state.v, zeta, self.ts);
-        Output {
-            u,
-            e,
-            e_dot,
-            zeta,
-            f_hat: f_n,
-            width_projections: 0,
-            silent: false,
-        }
+        self.step(&mut state.v, &s.input()).output()
     }
 
     fn slope(&self) -> f64 {

@@ -1,7 +1,8 @@
 use crate::error::{ConfigError, non_negative, positive};
-use crate::math::exp_neg;
+use crate::math::exp_neg_of;
 use crate::{
-    Controller, Network, Neurons, NominalModel, Output, SILENT_ACTIVATION, Sample, Switching,
+    Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
+    Sample, Step, Switching,
 };
 
 /// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
@@ -79,16 +80,27 @@ impl AdaptiveLaws {
 /// `alloc`) for one chosen at run time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RbfController<S> {
-    k: f64,
-    switching: Switching,
-    inertia: f64,
-    ts: f64,
+    law: RbfLaw,
     laws: AdaptiveLaws,
-    gain_w: f64,
-    gain_b: f64,
-    gain_c: f64,
-    leak: f64,
     initial: Network<S>,
+}
+
+/// The arithmetic of an [`RbfController`]'s update: its gains as the update uses them, in
+/// number type `T` (`f64`, or [`Lanes`] for a batch of runs, see [`RbfLaw::gather`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RbfLaw<T = f64> {
+    k: T,
+    switching: Switching<T>,
+    inertia: T,
+    ts: T,
+    /// `Ts / eta` of the weight, width and center laws (0 when off).
+    gain_w: T,
+    gain_b: T,
+    gain_c: T,
+    /// `Ts sigma` (0 when the weight law is off).
+    leak: T,
+    width_min: T,
+    center_bound: Option<T>,
 }
 
 /// Neurons per block of the update's passes (stack arrays; any count of neurons works).
@@ -135,21 +147,30 @@ impl<S: Neurons> RbfController<S> {
         let ts = positive("Ts", ts)?;
         let gain = |eta: Option<f64>| eta.map_or(0.0, |eta| ts / eta);
         Ok(RbfController {
-            k: positive("k", k)?,
-            switching,
-            inertia: positive("inertia", model.inertia())?,
-            ts,
-            laws,
-            gain_w: gain(laws.eta_w),
-            gain_b: gain(laws.eta_b),
-            gain_c: gain(laws.eta_c),
-            leak: if laws.eta_w.is_some() {
-                ts * laws.sigma
-            } else {
-                0.0
+            law: RbfLaw {
+                k: positive("k", k)?,
+                switching,
+                inertia: positive("inertia", model.inertia())?,
+                ts,
+                gain_w: gain(laws.eta_w),
+                gain_b: gain(laws.eta_b),
+                gain_c: gain(laws.eta_c),
+                leak: if laws.eta_w.is_some() {
+                    ts * laws.sigma
+                } else {
+                    0.0
+                },
+                width_min: laws.width_min,
+                center_bound: laws.center_bound,
             },
+            laws,
             initial,
         })
+    }
+
+    /// The update's arithmetic and gains.
+    pub fn law(&self) -> &RbfLaw {
+        &self.law
     }
 
     /// The network at `t = 0`.
@@ -164,7 +185,120 @@ impl<S: Neurons> RbfController<S> {
 
     /// The switching law.
     pub fn switching(&self) -> Switching {
-        self.switching
+        self.law.switching
+    }
+}
+
+impl RbfLaw {
+    /// The laws of `N` runs in lanes, if they are of one shape (switching family, center
+    /// clamp on or off).
+    pub fn gather<const N: usize>(laws: [&Self; N]) -> Option<RbfLaw<Lanes<N>>> {
+        let first = laws.first()?;
+        if laws
+            .iter()
+            .any(|l| l.center_bound.is_some() != first.center_bound.is_some())
+        {
+            return None;
+        }
+        let lane = |f: fn(&Self) -> f64| Lanes::from_fn(|i| f(laws[i]));
+        Some(RbfLaw {
+            k: lane(|l| l.k),
+            switching: Switching::gather(laws.map(|l| &l.switching))?,
+            inertia: lane(|l| l.inertia),
+            ts: lane(|l| l.ts),
+            gain_w: lane(|l| l.gain_w),
+            gain_b: lane(|l| l.gain_b),
+            gain_c: lane(|l| l.gain_c),
+            leak: lane(|l| l.leak),
+            width_min: lane(|l| l.width_min),
+            center_bound: first
+                .center_bound
+                .map(|_| Lanes::from_fn(|i| laws[i].center_bound.unwrap_or(0.0))),
+        })
+    }
+}
+
+impl<T: Real> RbfLaw<T> {
+    /// One sample of [`Controller::update`] in number type `T`: `phi_j` and `f_hat` from the
+    /// current parameters, `u`, then `v` and each neuron's parameters (`w`, `b`, `c0`, `c1`,
+    /// of one length) advanced from its own current values. The laws of neuron `j` need only
+    /// `zeta`, `x` and neuron `j`, so the neurons are processed in blocks with stack scratch
+    /// only.
+    #[inline(always)]
+    pub fn step(&self, v: &mut T, [w, b, c0, c1]: [&mut [T]; 4], s: &Input<T>) -> Step<T> {
+        let (e, e_dot) = s.errors();
+        let zeta = e_dot + self.k * e;
+        let (gw, gb, gc) = (self.gain_w * zeta, self.gain_b * zeta, self.gain_c * zeta);
+        let (width_min, leak) = (self.width_min, self.leak);
+        let zero = T::splat(0.0);
+        let mut f_hat = zero;
+        let mut max_phi = zero;
+        let mut width_projections = zero;
+        // Blocks of neurons in three plain passes (distances, exponentials, laws): each pass is
+        // a loop of independent, branch-free neurons that the compiler vectorizes.
+        let n = w.len();
+        let mut start = 0;
+        while start < n {
+            // In lanes, one neuron at a time: each value already fills a vector, and a loop
+            // over neurons would only be vectorized again with shuffles between lanes.
+            let m = (n - start).min(if T::LANES > 1 { 1 } else { BLOCK });
+            let (w, b) = (&mut w[start..start + m], &mut b[start..start + m]);
+            let (c0, c1) = (&mut c0[start..start + m], &mut c1[start..start + m]);
+            let mut d0 = [zero; BLOCK];
+            let mut d1 = [zero; BLOCK];
+            let mut d2 = [zero; BLOCK];
+            let mut inv_b = [zero; BLOCK];
+            let mut phi = [zero; BLOCK];
+            let mut projected = [zero; BLOCK];
+            for j in 0..m {
+                d0[j] = e - c0[j];
+                d1[j] = e_dot - c1[j];
+                d2[j] = d0[j] * d0[j] + d1[j] * d1[j];
+                inv_b[j] = T::splat(1.0) / b[j];
+                phi[j] = T::splat(-0.5) * d2[j] * (inv_b[j] * inv_b[j]);
+            }
+            for p in phi[..m].iter_mut() {
+                *p = exp_neg_of(*p);
+            }
+            // The sums stay in neuron order (a float reduction is never reordered), in a loop
+            // of their own so that the laws' loop below has no reduction and vectorizes.
+            for j in 0..m {
+                f_hat = f_hat + w[j] * phi[j];
+                max_phi = max_phi.max(phi[j]);
+            }
+            for j in 0..m {
+                let w_old = w[j];
+                // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
+                w[j] = w_old - gw * phi[j] - leak * w_old;
+                let pull = w_old * phi[j] * (inv_b[j] * inv_b[j]);
+                let b_new = b[j] - gb * pull * d2[j] * inv_b[j];
+                projected[j] = b_new.lt_flag(width_min);
+                b[j] = b_new.max(width_min);
+                c0[j] = c0[j] - gc * pull * d0[j];
+                c1[j] = c1[j] - gc * pull * d1[j];
+            }
+            for p in &projected[..m] {
+                width_projections = width_projections + *p;
+            }
+            if let Some(bound) = self.center_bound {
+                for c in c0.iter_mut().chain(c1.iter_mut()) {
+                    *c = c.clamp(-bound, bound);
+                }
+            }
+            start += m;
+        }
+        let u_swi = self.switching.term(zeta, *v);
+        let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
+        *v = self.switching.integrate(*v, zeta, self.ts);
+        Step {
+            u,
+            e,
+            e_dot,
+            zeta,
+            f_hat,
+            width_projections,
+            silent: max_phi.lt_flag(T::splat(SILENT_ACTIVATION)),
+        }
     }
 }
 
@@ -178,84 +312,21 @@ impl<S: Neurons> Controller for RbfController<S> {
         }
     }
 
-    /// `phi_j` and `f_hat` from the current parameters, and each neuron's parameters advanced
-    /// from its own current values (the laws of neuron `j` need only `zeta`, `x` and neuron
-    /// `j`), so the neurons are processed in blocks with stack scratch only.
+    /// [`RbfLaw::step`] on this state's network.
     #[inline(always)]
     fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
-        let (e, e_dot) = s.errors();
-        let zeta = e_dot + self.k * e;
         let net = &mut state.net;
         let [c0, c1] = &mut net.centers;
-        let (w, b) = (net.weights.as_mut(), net.widths.as_mut());
-        let (c0, c1) = (c0.as_mut(), c1.as_mut());
-        let (gw, gb, gc) = (self.gain_w * zeta, self.gain_b * zeta, self.gain_c * zeta);
-        let (width_min, bound, leak) = (self.laws.width_min, self.laws.center_bound, self.leak);
-        let mut f_hat = 0.0;
-        let mut max_phi = 0.0f64;
-        let mut width_projections = 0;
-        // Blocks of neurons in three plain passes (distances, exponentials, laws): each pass is
-        // a loop of independent, branch-free lanes that the compiler vectorizes.
-        let n = w.len();
-        let mut start = 0;
-        while start < n {
-            let m = (n - start).min(BLOCK);
-            let (w, b) = (&mut w[start..start + m], &mut b[start..start + m]);
-            let (c0, c1) = (&mut c0[start..start + m], &mut c1[start..start + m]);
-            let mut d0 = [0.0; BLOCK];
-            let mut d1 = [0.0; BLOCK];
-            let mut d2 = [0.0; BLOCK];
-            let mut inv_b = [0.0; BLOCK];
-            let mut phi = [0.0; BLOCK];
-            for j in 0..m {
-                d0[j] = e - c0[j];
-                d1[j] = e_dot - c1[j];
-                d2[j] = d0[j] * d0[j] + d1[j] * d1[j];
-                inv_b[j] = 1.0 / b[j];
-                phi[j] = -0.5 * d2[j] * (inv_b[j] * inv_b[j]);
-            }
-            for p in phi[..m].iter_mut() {
-                *p = exp_neg(*p);
-            }
-            // The sums stay in neuron order (a float reduction is never reordered), in a loop
-            // of their own so that the laws' loop below has no reduction and vectorizes.
-            for j in 0..m {
-                f_hat += w[j] * phi[j];
-                max_phi = max_phi.max(phi[j]);
-            }
-            for j in 0..m {
-                let w_old = w[j];
-                // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
-                w[j] = w_old - gw * phi[j] - leak * w_old;
-                let pull = w_old * phi[j] * (inv_b[j] * inv_b[j]);
-                let b_new = b[j] - gb * pull * d2[j] * inv_b[j];
-                width_projections += (b_new < width_min) as u32;
-                b[j] = b_new.max(width_min);
-                c0[j] -= gc * pull * d0[j];
-                c1[j] -= gc * pull * d1[j];
-            }
-            if let Some(bound) = bound {
-                for c in c0.iter_mut().chain(c1.iter_mut()) {
-                    *c = c.clamp(-bound, bound);
-                }
-            }
-            start += m;
-        }
-        let u_swi = self.switching.term(zeta, state.v);
-        let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
-        state.v = self.switching.integrate(state.v, zeta, self.ts);
-        Output {
-            u,
-            e,
-            e_dot,
-            zeta,
-            f_hat,
-            width_projections,
-            silent: max_phi < SILENT_ACTIVATION,
-        }
+        let params = [
+            net.weights.as_mut(),
+            net.widths.as_mut(),
+            c0.as_mut(),
+            c1.as_mut(),
+        ];
+        self.law.step(&mut state.v, params, &s.input()).output()
     }
 
     fn slope(&self) -> f64 {
-        self.k
+        self.law.k
     }
 }

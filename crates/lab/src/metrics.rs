@@ -181,6 +181,26 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
 }
 
+/// [`percentile`] of values in any order, by selection in O(n) instead of a sort; reorders
+/// `values`. The same order statistics, so the same result.
+pub fn percentile_of(values: &mut [f64], p: f64) -> f64 {
+    let pos = p / 100.0 * (values.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    let (_, at_lo, above) = values.select_nth_unstable_by(lo, f64::total_cmp);
+    let at_lo = *at_lo;
+    let at_hi = if hi == lo {
+        at_lo
+    } else {
+        above
+            .iter()
+            .copied()
+            .min_by(f64::total_cmp)
+            .unwrap_or(at_lo)
+    };
+    at_lo + (at_hi - at_lo) * (pos - lo as f64)
+}
+
 /// Half-width `m` of the chattering filter's centered moving average: `round(0.01 / Ts)`.
 pub fn smoothing_half_width(ts: f64) -> usize {
     (0.01 / ts).round() as usize
@@ -223,8 +243,8 @@ pub fn compute(s: &Signals) -> Metrics {
     }
     let chattering_rms =
         (high_pass.iter().map(|x| x * x).sum::<f64>() / high_pass.len() as f64).sqrt();
-    high_pass.sort_by(f64::total_cmp);
-    let chattering_amplitude = (percentile(&high_pass, 99.0) - percentile(&high_pass, 1.0)) / 2.0;
+    let top = percentile_of(&mut high_pass, 99.0);
+    let chattering_amplitude = (top - percentile_of(&mut high_pass, 1.0)) / 2.0;
     let window_time = window_samples as f64 * ts;
     Metrics {
         ise,
@@ -368,6 +388,14 @@ mod tests {
     fn percentile_interpolates_like_numpy() {
         let v = [1.0, 2.0, 3.0, 4.0, 10.0];
         assert_eq!(percentile(&v, 50.0), 3.0);
+        for p in [0.0, 1.0, 33.3, 50.0, 99.0, 100.0] {
+            let mut shuffled = [v[3], v[0], v[4], v[2], v[1]];
+            assert_eq!(
+                percentile_of(&mut shuffled, p),
+                percentile(&v, p),
+                "p = {p}"
+            );
+        }
         close(percentile(&v, 99.0), 4.0 + 6.0 * 0.96, 1e-12);
         close(percentile(&v, 1.0), 1.04, 1e-12);
     }

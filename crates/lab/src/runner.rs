@@ -4,7 +4,7 @@ use crate::build::Job;
 use crate::metrics::{self, Metrics, Signals};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use supertwist_sim::{Law, LawState, Observer, Outcome, Record, Setup, simulate};
+use supertwist_sim::{Law, LawState, Observer, Outcome, Record, Setup, simulate, simulate_batch};
 
 /// One trajectory sample, in the CSV's column order (SPEC §7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -263,7 +263,7 @@ impl Observer for Recorder {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn observe_sample(&mut self, r: &Record, state: &LawState) {
         self.e.push(r.e_true());
         self.zeta.push(r.zeta_true(self.slope));
@@ -315,6 +315,11 @@ impl Observer for Recorder {
             self.end_network = Some((net.min_width(), net.max_abs_center()));
         }
     }
+
+    /// Only the network snapshots of a kept trajectory read the controller state.
+    fn needs_state(&self) -> bool {
+        self.network.is_some()
+    }
 }
 
 /// Runs one job.
@@ -327,6 +332,28 @@ pub fn run_job_with(job: &Job, keep_trajectory: bool, rec: &mut Recorder) -> Run
     rec.reuse(keep_trajectory);
     let outcome =
         simulate(&job.setup, &job.law, rec).expect("jobs are validated when they are built");
+    result_of(job, outcome, rec)
+}
+
+/// Runs `jobs` in SIMD lanes where they share a shape ([`simulate_batch`]), one by one
+/// where not, with the first `jobs.len()` recorders of `recs`: the same results as
+/// [`run_job_with`] on each.
+pub fn run_jobs_batched(jobs: &[&Job], recs: &mut Workspace) -> Vec<RunResult> {
+    let recs = recs.recorders(jobs.len());
+    for rec in recs.iter_mut() {
+        rec.reuse(false);
+    }
+    let runs: Vec<_> = jobs.iter().map(|j| (&j.setup, &j.law)).collect();
+    let outcomes = simulate_batch(&runs, recs).expect("jobs are validated when they are built");
+    jobs.iter()
+        .zip(outcomes)
+        .zip(recs.iter_mut())
+        .map(|((job, outcome), rec)| result_of(job, outcome, rec))
+        .collect()
+}
+
+/// The result of `job` from its outcome and its recorder.
+fn result_of(job: &Job, outcome: Outcome, rec: &mut Recorder) -> RunResult {
     let Finished {
         metrics,
         diagnostics,
@@ -359,19 +386,41 @@ pub fn run_all_with(
     threads: usize,
     done: &(dyn Fn() + Sync),
 ) -> Vec<RunResult> {
-    parallel_map(jobs.len(), threads, &|i, rec| {
-        let r = run_job_with(&jobs[i], keep_trajectories, rec);
+    parallel_map(jobs.len(), threads, &|i, ws| {
+        let r = run_job_with(&jobs[i], keep_trajectories, ws.recorder());
         done();
         r
     })
 }
 
-/// `f(i, recorder)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread
-/// with its own reused [`Recorder`]; results in index order, whatever the thread count.
+/// What a worker thread keeps from one job to the next: recorders whose buffers are reused,
+/// so that a worker allocates for its first jobs only.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    recorders: Vec<Recorder>,
+}
+
+impl Workspace {
+    /// The first recorder.
+    pub fn recorder(&mut self) -> &mut Recorder {
+        &mut self.recorders(1)[0]
+    }
+
+    /// The first `n` recorders.
+    pub fn recorders(&mut self, n: usize) -> &mut [Recorder] {
+        while self.recorders.len() < n {
+            self.recorders.push(Recorder::new(false));
+        }
+        &mut self.recorders[..n]
+    }
+}
+
+/// `f(i, workspace)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread
+/// with its own reused [`Workspace`]; results in index order, whatever the thread count.
 pub fn parallel_map<T: Send>(
     n: usize,
     threads: usize,
-    f: &(dyn Fn(usize, &mut Recorder) -> T + Sync),
+    f: &(dyn Fn(usize, &mut Workspace) -> T + Sync),
 ) -> Vec<T> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -386,13 +435,13 @@ pub fn parallel_map<T: Send>(
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();
-                    let mut rec = Recorder::new(false);
+                    let mut ws = Workspace::default();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         if i >= n {
                             break mine;
                         }
-                        mine.push((i, f(i, &mut rec)));
+                        mine.push((i, f(i, &mut ws)));
                     }
                 })
             })

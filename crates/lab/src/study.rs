@@ -8,13 +8,14 @@ use crate::error::LabError;
 use crate::figures::{BoxStat, Figure, PALETTE, Panel, Series};
 use crate::metrics::{Metrics, percentile};
 use crate::report::Block;
-use crate::runner::{parallel_map, run_job_with};
+use crate::runner::{RunResult, parallel_map, run_jobs_batched};
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use crate::table::format_value;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use supertwist_sim::LANES;
 use supertwist_sim::Variation;
 
 /// The five varied parameters, in Table 1's order.
@@ -45,6 +46,9 @@ pub struct Study {
     pub joint_numbers: Vec<usize>,
     /// Fingerprint of the scenario and settings (shards of one study share it).
     pub fingerprint: String,
+    /// Runs advance [`LANES`] at a time in SIMD lanes (the default; the numbers are the same
+    /// as one by one, which `false` does, for comparison).
+    pub batched: bool,
 }
 
 /// One controller on one joint in one run.
@@ -223,6 +227,7 @@ impl Study {
             vertices,
             joint_numbers,
             fingerprint,
+            batched: true,
         })
     }
 
@@ -279,34 +284,48 @@ impl Study {
         done: &(dyn Fn() + Sync),
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Vec<StudyRow> {
-        // Once `stop` says so, the runs not yet begun return nothing.
-        let per_run = parallel_map(runs.len(), threads, &|i, rec| {
+        // Runs go in groups of LANES: job j of every run of a group is one batch. Once
+        // `stop` says so, the groups not yet begun return nothing.
+        let group = if self.batched { LANES } else { 1 };
+        let groups: Vec<&[u64]> = runs.chunks(group).collect();
+        let per_group = parallel_map(groups.len(), threads, &|g, ws| {
             if stop() {
                 return None;
             }
-            let run = runs[i];
-            let jobs = self.jobs(run).expect("validated when the study was made");
-            let rows: Vec<StudyRow> = jobs
+            let jobs: Vec<Vec<Job>> = groups[g]
                 .iter()
-                .map(|job| {
-                    let r = run_job_with(job, false, rec);
-                    let k = job.joint - 1;
-                    StudyRow {
-                        run,
-                        seed: self.seed,
-                        joint: self.joint_numbers[k],
-                        controller: job.controller.to_string(),
-                        label: job.label.clone(),
-                        variation: self.variation(run, k),
-                        metrics: r.metrics,
-                        diverged_time: r.outcome.diverged,
-                    }
+                .map(|&run| self.jobs(run).expect("validated when the study was made"))
+                .collect();
+            let mut results: Vec<Vec<RunResult>> = jobs.iter().map(|_| Vec::new()).collect();
+            for j in 0..jobs[0].len() {
+                let batch: Vec<&Job> = jobs.iter().map(|run| &run[j]).collect();
+                for (r, result) in run_jobs_batched(&batch, ws).into_iter().enumerate() {
+                    results[r].push(result);
+                }
+            }
+            let rows: Vec<StudyRow> = groups[g]
+                .iter()
+                .zip(&results)
+                .flat_map(|(&run, results)| {
+                    done();
+                    results.iter().map(move |r| {
+                        let k = r.joint - 1;
+                        StudyRow {
+                            run,
+                            seed: self.seed,
+                            joint: self.joint_numbers[k],
+                            controller: r.controller.to_string(),
+                            label: r.label.clone(),
+                            variation: self.variation(run, k),
+                            metrics: r.metrics,
+                            diverged_time: r.outcome.diverged,
+                        }
+                    })
                 })
                 .collect();
-            done();
             Some(rows)
         });
-        per_run.into_iter().flatten().flatten().collect()
+        per_group.into_iter().flatten().flatten().collect()
     }
 }
 

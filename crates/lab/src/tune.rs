@@ -5,20 +5,21 @@
 //! whole tune (runs `2^62 + m` of the tune's seed, so no study run of any seed below 2^62
 //! meets them: a study of the tuned gains is out of sample).
 
-use crate::build::{Draw, build};
+use crate::build::{Draw, Job, build};
 use crate::cmaes::{self, Settings};
 use crate::error::LabError;
 use crate::figures::{Figure, PALETTE, Panel, Series};
 use crate::load::apply_overrides;
 use crate::metrics::Metrics;
 use crate::report::Block;
-use crate::runner::{parallel_map, run_job_with};
+use crate::runner::{RunResult, parallel_map, run_jobs_batched};
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use crate::study::Study;
 use crate::table::format_value;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use supertwist_sim::LANES;
 
 /// The first study run index of a tune's plants.
 pub const TUNE_RUN_BASE: u64 = 1 << 62;
@@ -537,25 +538,20 @@ impl Tune {
         s
     }
 
-    /// Runs target `t` with `values` on plant `m`: its metrics (`None`: diverged or not
-    /// buildable) and cost.
-    fn run_one(
-        &self,
-        t: &Target,
-        values: &[f64],
-        m: usize,
-        rec: &mut crate::runner::Recorder,
-    ) -> (Option<Metrics>, f64) {
+    /// The job of target `t` with `values` on plant `m` (`None`: not buildable).
+    fn job(&self, t: &Target, values: &[f64], m: usize) -> Option<Job> {
         let s = self.scenario_with(t, values);
         let (run, draws) = &self.plants[m];
-        let Ok(jobs) = build(&s, &self.origin, *run, draws) else {
-            return (None, self.penalty);
-        };
+        let mut jobs = build(&s, &self.origin, *run, draws).ok()?;
         let offset: usize = s.joints[..t.joint - 1]
             .iter()
             .map(|j| j.controllers.len())
             .sum();
-        let r = run_job_with(&jobs[offset + t.controller_index], false, rec);
+        Some(jobs.swap_remove(offset + t.controller_index))
+    }
+
+    /// A run's metrics (`None`: diverged) and cost.
+    fn score(&self, r: &RunResult) -> (Option<Metrics>, f64) {
         match r.metrics {
             Some(m) if r.outcome.diverged.is_none() => {
                 let c = self.cost.of(&m);
@@ -569,7 +565,8 @@ impl Tune {
         }
     }
 
-    /// Evaluates candidates of target `t` on every plant, on `threads` threads.
+    /// Evaluates candidates of target `t` on every plant, on `threads` threads, the runs
+    /// [`LANES`] at a time in SIMD lanes.
     fn evaluate(
         &self,
         t: &Target,
@@ -577,9 +574,22 @@ impl Tune {
         threads: usize,
     ) -> Vec<(f64, usize, Option<Metrics>)> {
         let m = self.plants.len();
-        let runs = parallel_map(candidates.len() * m, threads, &|i, rec| {
-            self.run_one(t, &candidates[i / m], i % m, rec)
+        let n = candidates.len() * m;
+        let groups = parallel_map(n.div_ceil(LANES), threads, &|g, ws| {
+            let items = g * LANES..((g + 1) * LANES).min(n);
+            let jobs: Vec<Option<Job>> = items
+                .map(|i| self.job(t, &candidates[i / m], i % m))
+                .collect();
+            let built: Vec<&Job> = jobs.iter().flatten().collect();
+            let mut results = run_jobs_batched(&built, ws).into_iter();
+            jobs.iter()
+                .map(|job| match job {
+                    Some(_) => self.score(&results.next().expect("one result per job")),
+                    None => (None, self.penalty),
+                })
+                .collect::<Vec<_>>()
         });
+        let runs: Vec<(Option<Metrics>, f64)> = groups.into_iter().flatten().collect();
         runs.chunks(m)
             .map(|plants| {
                 let cost = plants.iter().map(|p| p.1).sum::<f64>() / m as f64;

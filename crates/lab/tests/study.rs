@@ -5,12 +5,18 @@ use supertwist_lab::study::{self, Study, StudyMeta, StudyRow};
 use supertwist_lab::{apply_overrides, builtin, parse_scenario};
 
 fn short_study(runs: u64, vertices: bool) -> Study {
+    study_with(runs, vertices, &[])
+}
+
+fn study_with(runs: u64, vertices: bool, sets: &[&str]) -> Study {
     let text = supertwist_lab::BUILTINS
         .iter()
         .find(|b| b.name == "paper-robustness")
         .unwrap()
         .toml;
-    let text = apply_overrides(text, "t", &["duration=1.0".into()]).unwrap();
+    let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    sets.push("duration=1.0".into());
+    let text = apply_overrides(text, "t", &sets).unwrap();
     let s = parse_scenario(&text, "t").unwrap();
     Study::new(
         &s,
@@ -41,6 +47,60 @@ fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("supertwist-study-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
+}
+
+/// Runs in SIMD lanes give bit for bit the numbers of the same runs one by one, whatever
+/// batch or lane a run lands in, a short last batch included.
+#[test]
+fn lanes_give_the_numbers_of_one_by_one() {
+    let mut st = short_study(10, false);
+    let all: Vec<u64> = (0..10).collect();
+    let lanes = st.execute(&all, 2, &|| {}, &|| false);
+    // Other batches: the runs in another order, so each meets other lane-mates.
+    let shuffled = st.execute(&[7, 2, 9, 4, 0, 5, 1, 8, 3, 6], 1, &|| {}, &|| false);
+    st.batched = false;
+    let alone = st.execute(&all, 1, &|| {}, &|| false);
+    assert_eq!(lanes, alone);
+    let mut sorted = shuffled.clone();
+    sorted.sort_by_key(|r| r.run);
+    assert_eq!(sorted, alone);
+}
+
+/// A lane that diverges leaves its batch at its own time, reported as one by one, and the
+/// lanes beside it run on undisturbed.
+#[test]
+fn a_diverging_lane_leaves_the_batch_alone() {
+    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
+    let text = supertwist_lab::BUILTINS
+        .iter()
+        .find(|b| b.name == "paper")
+        .unwrap()
+        .toml;
+    // Joint 1's RBF-STA with weight laws from the paper's rate to far too fast: the fastest
+    // diverge at the second sample, the others finish.
+    let jobs: Vec<_> = ["0.01", "7e-9", "1e-3", "4e-9"]
+        .iter()
+        .map(|eta| {
+            let sets = [
+                "duration=0.5".to_string(),
+                format!("joints[0].controllers[2].rbf.eta_w={eta}"),
+            ];
+            let s = parse_scenario(&apply_overrides(text, "t", &sets).unwrap(), "t").unwrap();
+            supertwist_lab::build(&s, "t", 0, &[]).unwrap().remove(2)
+        })
+        .collect();
+    let batch: Vec<_> = jobs.iter().collect();
+    let lanes = run_jobs_batched(&batch, &mut Workspace::default());
+    let mut diverged = 0;
+    for (job, lane) in jobs.iter().zip(&lanes) {
+        let alone = run_job_with(job, false, &mut Recorder::new(false));
+        assert_eq!(lane.outcome, alone.outcome);
+        assert_eq!(lane.metrics, alone.metrics);
+        assert_eq!(lane.diagnostics, alone.diagnostics);
+        diverged += alone.outcome.diverged.is_some() as usize;
+    }
+    assert_eq!(diverged, 1, "only eta_w = 4e-9 diverges");
+    assert_eq!(lanes[3].outcome.diverged, Some(0.002));
 }
 
 #[test]

@@ -67,11 +67,15 @@ impl Disturbance {
                 std,
                 cutoff_hz,
                 seed,
-            } => Some(RandomState {
-                alpha: (-2.0 * PI * cutoff_hz * ts).exp(),
-                std,
-                rng: Pcg64::seed_from_u64(seed),
-                held: 0.0,
+            } => Some({
+                let alpha = (-2.0 * PI * cutoff_hz * ts).exp();
+                RandomState {
+                    alpha,
+                    innovation: (1.0 - alpha * alpha).sqrt() * std,
+                    std,
+                    rng: Pcg64::seed_from_u64(seed),
+                    held: 0.0,
+                }
             }),
             _ => None,
         };
@@ -91,6 +95,8 @@ impl Disturbance {
 #[derive(Clone, Debug)]
 struct RandomState {
     alpha: f64,
+    /// `sqrt(1 - alpha²) std`.
+    innovation: f64,
     std: f64,
     rng: Pcg64,
     held: f64,
@@ -122,7 +128,7 @@ impl DisturbanceSignal<'_> {
             r.held = if k == 0 {
                 r.std * w
             } else {
-                r.alpha * r.held + (1.0 - r.alpha * r.alpha).sqrt() * r.std * w
+                r.alpha * r.held + r.innovation * w
             };
         }
     }

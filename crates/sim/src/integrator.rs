@@ -2,6 +2,7 @@ use crate::disturbance::{Disturbance, DisturbanceSignal, Tone};
 use crate::error::{SimError, positive};
 use crate::plant::Plant;
 use nalgebra::SMatrix;
+use supertwist_core::{Lanes, Real};
 
 /// How the plant is advanced over one sample period with the torque held (SPEC §4 step 5).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -197,7 +198,7 @@ fn matmul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
 }
 
 #[inline(always)]
-fn matvec(a: &[[f64; 4]; 4], x: &[f64; 4]) -> [f64; 4] {
+fn matvec<T: Real>(a: &[[T; 4]; 4], x: &[T; 4]) -> [T; 4] {
     [
         a[0][0] * x[0] + a[0][1] * x[1] + a[0][2] * x[2] + a[0][3] * x[3],
         a[1][0] * x[0] + a[1][1] * x[1] + a[1][2] * x[2] + a[1][3] * x[3],
@@ -209,16 +210,45 @@ fn matvec(a: &[[f64; 4]; 4], x: &[f64; 4]) -> [f64; 4] {
 /// A whole sample of `n` substeps as one affine map: `x_{k+1} = ms x_k + bu τ` for a torque
 /// held over the sample, plus for each tone `a sin(ω t + p)` of a multisine
 /// `a (sin θ_k · c + cos θ_k · s)`, `θ_k = ω t_k + p` (the substeps' stage times folded in by
-/// `sin(θ + ω τ) = sin θ cos ωτ + cos θ sin ωτ`).
+/// `sin(θ + ω τ) = sin θ cos ωτ + cos θ sin ωτ`). In `f64`, or in [`Lanes`] for a batch of
+/// runs, each lane its own plant.
 #[derive(Clone, Debug)]
-pub struct Affine {
-    ms: [[f64; 4]; 4],
-    bu: [f64; 4],
+pub struct Affine<T = f64> {
+    ms: [[T; 4]; 4],
+    bu: [T; 4],
     /// `(frequency, c, s)` per tone.
-    tones: Vec<(f64, [f64; 4], [f64; 4])>,
+    tones: Vec<(f64, [T; 4], [T; 4])>,
 }
 
 impl Affine {
+    /// The maps of `N` runs' plants in lanes, if they were prepared for the same tones.
+    pub fn gather<const N: usize>(maps: [&Self; N]) -> Option<Affine<Lanes<N>>> {
+        let first = maps.first()?;
+        let same_tones = |m: &&Self| {
+            m.tones.len() == first.tones.len()
+                && m.tones.iter().zip(&first.tones).all(|(a, b)| a.0 == b.0)
+        };
+        if !maps.iter().all(same_tones) {
+            return None;
+        }
+        let lanes = |f: &dyn Fn(&Self) -> [f64; 4]| -> [Lanes<N>; 4] {
+            core::array::from_fn(|r| Lanes::from_fn(|i| f(maps[i])[r]))
+        };
+        Some(Affine {
+            ms: core::array::from_fn(|r| lanes(&|m| m.ms[r])),
+            bu: lanes(&|m| m.bu),
+            tones: (0..first.tones.len())
+                .map(|t| {
+                    (
+                        first.tones[t].0,
+                        lanes(&|m| m.tones[t].1),
+                        lanes(&|m| m.tones[t].2),
+                    )
+                })
+                .collect(),
+        })
+    }
+
     fn compose(sub: &Substep, n: usize, h: f64, tones: &[Tone]) -> Self {
         // Horner over the substeps: after substep i, acc = m acc + (what substep i adds),
         // so no power of m is stored and start-up is O(n) in time and O(1) in memory.
@@ -258,7 +288,9 @@ impl Affine {
             .collect();
         Affine { ms, bu, tones }
     }
+}
 
+impl<T: Real> Affine<T> {
     /// Whether this map was prepared for the disturbance's tones.
     fn fits(&self, tones: &[Tone]) -> bool {
         self.tones.len() == tones.len()
@@ -269,16 +301,18 @@ impl Affine {
                 .all(|(a, t)| a.0 == t.frequency)
     }
 
+    /// `x_{k+1}` from `x_k`, the held torque `tau` and the tones' phases at `t_k` (the tones
+    /// and their phases are those of every lane).
     #[inline(always)]
-    fn advance(&self, x: &mut [f64; 4], tau: f64, tones: &[Tone], phases: &[(f64, f64)]) {
+    pub fn advance(&self, x: &mut [T; 4], tau: T, tones: &[Tone], phases: &[(f64, f64)]) {
         let mut next = matvec(&self.ms, x);
         for r in 0..4 {
-            next[r] += self.bu[r] * tau;
+            next[r] = next[r] + self.bu[r] * tau;
         }
         for ((_, c, s), (tone, (sn, cs))) in self.tones.iter().zip(tones.iter().zip(phases)) {
-            let (a_s, a_c) = (tone.amplitude * sn, tone.amplitude * cs);
+            let (a_s, a_c) = (T::splat(tone.amplitude * sn), T::splat(tone.amplitude * cs));
             for r in 0..4 {
-                next[r] += a_s * c[r] + a_c * s[r];
+                next[r] = next[r] + (a_s * c[r] + a_c * s[r]);
             }
         }
         *x = next;
@@ -344,6 +378,17 @@ fn axpy(x: &[f64; 4], a: f64, k: &[f64; 4]) -> [f64; 4] {
 }
 
 impl Stepper {
+    /// The whole sample's affine map, if the plant is linear, the method is RK4 or `exact`,
+    /// and the map was prepared for `tones`.
+    pub fn affine(&self, tones: &[Tone]) -> Option<&Affine> {
+        match &self.method {
+            Method::Rk4(Some(affine)) | Method::Exact { affine, .. } if affine.fits(tones) => {
+                Some(affine)
+            }
+            _ => None,
+        }
+    }
+
     /// Advances `x` from `t` (a sample time, after `d.begin_sample`) to `t + Ts` with the
     /// torque `u` held and the disturbance `d`.
     #[inline(always)]

@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+mod batch;
 mod disturbance;
 mod error;
 mod integrator;
@@ -10,6 +11,7 @@ mod run;
 mod sensor;
 mod signal;
 
+pub use batch::{LANES, simulate_batch};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};

@@ -240,7 +240,7 @@ impl Plant {
 
     /// `[theta, theta_dot, phi, phi_dot]` of a state (a `second-order` plant's link is rigid).
     #[inline(always)]
-    pub fn outputs(&self, x: &[f64; 4]) -> [f64; 4] {
+    pub fn outputs<T: Copy>(&self, x: &[T; 4]) -> [T; 4] {
         match self.kind {
             PlantKind::FlexibleJoint(..) => *x,
             PlantKind::SecondOrder(_) => [x[0], x[1], x[0], x[1]],

@@ -119,9 +119,19 @@ pub trait Observer {
     fn observe_sample(&mut self, _record: &Record, _state: &LawState) {}
     /// After the last sample, with the controller's final state.
     fn observe_final(&mut self, _outcome: &Outcome, _state: &LawState) {}
+    /// Whether `observe_sample` reads its `state`. A batched run
+    /// ([`crate::simulate_batch`]) keeps each lane's [`LawState`] up to date at every sample
+    /// only for observers that do.
+    fn needs_state(&self) -> bool {
+        true
+    }
 }
 
-impl Observer for () {}
+impl Observer for () {
+    fn needs_state(&self) -> bool {
+        false
+    }
+}
 
 impl<A: Observer, B: Observer> Observer for (A, B) {
     fn observe_init(&mut self, setup: &Setup, law: &Law) {
@@ -136,6 +146,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.observe_final(outcome, state);
         self.1.observe_final(outcome, state);
     }
+    fn needs_state(&self) -> bool {
+        self.0.needs_state() || self.1.needs_state()
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -147,6 +160,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn observe_final(&mut self, outcome: &Outcome, state: &LawState) {
         (**self).observe_final(outcome, state);
+    }
+    fn needs_state(&self) -> bool {
+        (**self).needs_state()
     }
 }
 

@@ -1,7 +1,8 @@
 use crate::error::SimError;
 use core::f64::consts::PI;
 use supertwist_core::{
-    FilteredDifference, FilteredDifferenceState, Levant, LevantState, Measured, VelocityEstimator,
+    FilteredDifference, FilteredDifferenceState, Levant, LevantState, Measured, Real,
+    VelocityEstimator,
 };
 
 /// How the motor rate is estimated from the quantized motor angle.
@@ -76,8 +77,9 @@ pub enum SensorState {
     Levant(f64, Levant, LevantState),
 }
 
+/// `angle` to the nearest multiple of `q`, ties away from zero.
 #[inline(always)]
-fn quantize(angle: f64, q: f64) -> f64 {
+pub(crate) fn quantize<T: Real>(angle: T, q: T) -> T {
     (angle / q).round() * q
 }
 

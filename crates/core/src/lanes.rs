@@ -1,0 +1,283 @@
+//! One source for one run and for many. The controllers' arithmetic is written once over
+//! [`Real`]: `f64` carries one run, [`Lanes`] carries `N` independent runs side by side, one
+//! per SIMD lane. Every operation of [`Lanes`] is the same IEEE operation lane by lane (no
+//! fused multiply-add, no reassociation), so a run gives bit for bit the same numbers in a
+//! lane of a batch as on its own, whatever batch or lane it lands in.
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// The number type of a controller's arithmetic: `f64`, or [`Lanes`] of them.
+///
+/// Comparisons return flags, 1.0 where they hold and 0.0 where not, so that branches become
+/// arithmetic that vectorizes.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// How many runs a value carries.
+    const LANES: usize;
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// `|x|`.
+    fn abs(self) -> Self;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// [`f64::max`] (a NaN operand gives the other one).
+    fn max(self, other: Self) -> Self;
+    /// [`f64::min`].
+    fn min(self, other: Self) -> Self;
+    /// [`f64::clamp`] (NaN stays NaN).
+    fn clamp(self, lo: Self, hi: Self) -> Self;
+    /// Round half away from zero ([`f64::round`]).
+    fn round(self) -> Self;
+    /// `sign(x)` with `sign(0) = 0` (SPEC §3).
+    fn sign(self) -> Self;
+    /// 1.0 where `self < other`, else 0.0 (also for NaN).
+    fn lt_flag(self, other: Self) -> Self;
+    /// 1.0 where `|self| <= limit`, else 0.0 (also for NaN): the divergence test's flag.
+    fn within_flag(self, limit: f64) -> Self;
+    /// `2^n` from `t = n + 1.5·2^52` holding the integer `n` in its low mantissa bits.
+    fn pow2_of_shifted(t: Self) -> Self;
+    /// `self` where `x >= floor`, 0 where `x < floor`.
+    fn zero_below(self, x: Self, floor: f64) -> Self;
+}
+
+impl Real for f64 {
+    const LANES: usize = 1;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        crate::math::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        f64::min(self, other)
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        f64::clamp(self, lo, hi)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        crate::math::round(self)
+    }
+    #[inline(always)]
+    fn sign(self) -> Self {
+        crate::math::sign(self)
+    }
+    #[inline(always)]
+    fn lt_flag(self, other: Self) -> Self {
+        if self < other { 1.0 } else { 0.0 }
+    }
+    #[inline(always)]
+    fn within_flag(self, limit: f64) -> Self {
+        if self.abs() <= limit { 1.0 } else { 0.0 }
+    }
+    #[inline(always)]
+    fn pow2_of_shifted(t: Self) -> Self {
+        const SHIFT_BITS: i64 = 0x4338_0000_0000_0000; // 1.5 * 2^52
+        let n = (t.to_bits() as i64).wrapping_sub(SHIFT_BITS);
+        f64::from_bits((n.wrapping_add(1023) as u64) << 52)
+    }
+    #[inline(always)]
+    fn zero_below(self, x: Self, floor: f64) -> Self {
+        if x < floor { 0.0 } else { self }
+    }
+}
+
+/// `N` independent `f64` values, one per run of a batch, operated on lane by lane.
+///
+/// ```
+/// use supertwist_core::{Lanes, Real};
+///
+/// let x = Lanes([1.0, -4.0, 0.0, 9.0]);
+/// assert_eq!(x.abs().sqrt(), Lanes([1.0, 2.0, 0.0, 3.0]));
+/// assert_eq!(x.sign(), Lanes([1.0, -1.0, 0.0, 1.0]));
+/// assert_eq!(x.lane(1), -4.0);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct Lanes<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Lanes<N> {
+    /// The value of lane `i`.
+    #[inline(always)]
+    pub fn lane(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+
+    /// Lane `i` of each value, from a function of the lane index.
+    #[inline(always)]
+    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Lanes(core::array::from_fn(f))
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut out = self.0;
+        for x in out.iter_mut() {
+            *x = f(*x);
+        }
+        Lanes(out)
+    }
+
+    #[inline(always)]
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut out = self.0;
+        for (x, y) in out.iter_mut().zip(other.0) {
+            *x = f(*x, y);
+        }
+        Lanes(out)
+    }
+}
+
+macro_rules! lanewise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl<const N: usize> $trait for Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, other: Self) -> Self {
+                self.zip(other, |a, b| a $op b)
+            }
+        }
+    };
+}
+
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+lanewise!(Div, div, /);
+
+impl<const N: usize> Neg for Lanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|a| -a)
+    }
+}
+
+impl<const N: usize> Real for Lanes<N> {
+    const LANES: usize = N;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Lanes([x; N])
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(<f64 as Real>::sqrt)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.zip(other, f64::max)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.zip(other, f64::min)
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        let mut out = self.0;
+        for i in 0..N {
+            out[i] = f64::clamp(out[i], lo.0[i], hi.0[i]);
+        }
+        Lanes(out)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        self.map(<f64 as Real>::round)
+    }
+    #[inline(always)]
+    fn sign(self) -> Self {
+        self.map(<f64 as Real>::sign)
+    }
+    #[inline(always)]
+    fn lt_flag(self, other: Self) -> Self {
+        self.zip(other, <f64 as Real>::lt_flag)
+    }
+    #[inline(always)]
+    fn within_flag(self, limit: f64) -> Self {
+        self.map(|a| a.within_flag(limit))
+    }
+    #[inline(always)]
+    fn pow2_of_shifted(t: Self) -> Self {
+        t.map(<f64 as Real>::pow2_of_shifted)
+    }
+    #[inline(always)]
+    fn zero_below(self, x: Self, floor: f64) -> Self {
+        self.zip(x, |a, x| a.zero_below(x, floor))
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_operation_is_the_scalar_one_lane_by_lane() {
+        let xs = [0.3, -0.0, -7.25, 2.5, -2.5, f64::NAN, 1e300, -1e-310];
+        let ys = [-0.3, 0.0, 4.0, 2.5, 1.0, 1.0, f64::NAN, 3.0];
+        let x = Lanes(xs);
+        let y = Lanes(ys);
+        let same = |have: Lanes<8>, want: &dyn Fn(f64, f64) -> f64| {
+            for i in 0..8 {
+                let (h, w) = (have.lane(i), want(xs[i], ys[i]));
+                assert!(
+                    h.to_bits() == w.to_bits() || (w.is_nan() && h.is_nan()),
+                    "lane {i}: {h} vs {w}"
+                );
+            }
+        };
+        // `f64::max` and `min` may give either zero for `(-0, +0)`; the controllers never
+        // compare two zeros, so only the value is checked there.
+        let same_value = |have: Lanes<8>, want: &dyn Fn(f64, f64) -> f64| {
+            for i in 0..8 {
+                let (h, w) = (have.lane(i), want(xs[i], ys[i]));
+                assert!(h == w || (w.is_nan() && h.is_nan()), "lane {i}: {h} vs {w}");
+            }
+        };
+        same(x + y, &|a, b| a + b);
+        same(x - y, &|a, b| a - b);
+        same(x * y, &|a, b| a * b);
+        same(x / y, &|a, b| a / b);
+        same(-x, &|a, _| -a);
+        same(x.abs().sqrt(), &|a, _| a.abs().sqrt());
+        same_value(x.max(y), &|a, b| a.max(b));
+        same_value(x.min(y), &|a, b| a.min(b));
+        same(x.round(), &|a, _| a.round());
+        same(x.sign(), &|a, _| crate::sign(a));
+        same(x.lt_flag(y), &|a, b| if a < b { 1.0 } else { 0.0 });
+        same(x.within_flag(1e6), &|a, _| {
+            if a.abs() <= 1e6 { 1.0 } else { 0.0 }
+        });
+        same(x.zero_below(y, 0.5), &|a, b| if b < 0.5 { 0.0 } else { a });
+        let lo = Lanes::splat(-1.0);
+        let hi = Lanes::splat(1.0);
+        same(x.clamp(lo, hi), &|a, _| a.clamp(-1.0, 1.0));
+        assert_eq!(
+            Lanes::<2>::pow2_of_shifted(Lanes([
+                6_755_399_441_055_744.0 - 3.0,
+                6_755_399_441_055_744.0
+            ])),
+            Lanes([0.125, 1.0])
+        );
+    }
+}

@@ -1,0 +1,401 @@
+//! Independent runs advanced together, one per SIMD lane.
+//!
+//! [`simulate_batch`] runs up to [`LANES`] closed loops of one shape (the same controller
+//! family, sensor, disturbance kind, reference, sample time and length) with their own
+//! numbers (plants, gains, initial weights, disturbance seeds) in [`Lanes`]. The controllers'
+//! and the plant's arithmetic is the very source of the single run, written over
+//! [`Real`], so each lane computes what [`simulate`] computes for its run, operation for
+//! operation: a run's numbers do not depend on the batch or the lane it lands in.
+
+use crate::disturbance::{Disturbance, DisturbanceSignal};
+use crate::error::SimError;
+use crate::integrator::Affine;
+use crate::law::{Law, LawState};
+use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+use crate::sensor::{SensorState, quantize};
+use supertwist_core::{
+    FilteredDifference, FilteredDifferenceState, Input, Lanes, Measured, ModelController, Output,
+    RbfLaw, Real, Step,
+};
+
+/// Runs per batch: four `f64` lanes fill one AVX2 register; on SSE2 a lane pair fills one.
+pub const LANES: usize = 4;
+
+type L = Lanes<LANES>;
+
+/// The controllers of a batch, in lanes.
+enum Laws {
+    Model(ModelController<L>),
+    Rbf(RbfLaw<L>),
+}
+
+/// The sensors of a batch, in lanes.
+enum Sensors {
+    Ideal,
+    Filtered(L, FilteredDifference<L>, FilteredDifferenceState<L>),
+}
+
+/// Everything of a batch that lives in lanes.
+struct Batch<'a> {
+    laws: Laws,
+    affine: Affine<L>,
+    sensors: Sensors,
+    limit: Option<L>,
+    /// Super-twisting integral `v` of each lane.
+    v: L,
+    /// Weights, widths and both centers of the RBF networks, neuron by neuron.
+    net: [Vec<L>; 4],
+    /// Each lane's own disturbance (its random generator lives there).
+    disturbances: Vec<DisturbanceSignal<'a>>,
+}
+
+/// `N` of the same `T` from a slice of `LANES` (the slice is always full).
+fn lanes_of<T>(items: &[T]) -> [&T; LANES] {
+    core::array::from_fn(|i| &items[i])
+}
+
+impl<'a> Batch<'a> {
+    /// The lanes of `runs` (exactly `LANES` of them), or `None` if they differ in shape.
+    fn gather(runs: &[(&'a Setup, &Law)]) -> Result<Option<Self>, SimError> {
+        let (first, first_law) = runs[0];
+        let same_shape = runs.iter().all(|(s, _)| {
+            s.ts == first.ts
+                && s.samples == first.samples
+                && s.reference == first.reference
+                && s.delay_samples == 0
+                && s.torque_limit.is_some() == first.torque_limit.is_some()
+                && s.plant.outputs(&[0.0, 1.0, 2.0, 3.0])
+                    == first.plant.outputs(&[0.0, 1.0, 2.0, 3.0])
+                && same_disturbance_kind(&s.disturbance, &first.disturbance)
+        });
+        if !same_shape {
+            return Ok(None);
+        }
+        let setups: Vec<&Setup> = runs.iter().map(|(s, _)| *s).collect();
+        let mut maps = Vec::with_capacity(LANES);
+        for s in &setups {
+            let stepper = s.integrator.start_for(&s.plant, s.ts, &s.disturbance)?;
+            let tones = match &s.disturbance {
+                Disturbance::Multisine(t) => t.as_slice(),
+                _ => &[],
+            };
+            match stepper.affine(tones) {
+                Some(a) => maps.push(a.clone()),
+                None => return Ok(None),
+            }
+        }
+        let Some(affine) = Affine::gather(lanes_of(&maps)) else {
+            return Ok(None);
+        };
+        let mut sensors = Vec::with_capacity(LANES);
+        for s in &setups {
+            sensors.push(s.sensor.start(s.ts)?);
+        }
+        let sensors = match sensors.as_slice() {
+            all if all.iter().all(|s| matches!(s, SensorState::Ideal)) => Sensors::Ideal,
+            all if all.iter().all(|s| matches!(s, SensorState::Filtered(..))) => {
+                let part = |i: usize| match &all[i] {
+                    SensorState::Filtered(q, f, _) => (*q, f),
+                    _ => unreachable!("all filtered"),
+                };
+                let filter = FilteredDifference::gather(core::array::from_fn(|i| part(i).1));
+                Sensors::Filtered(Lanes::from_fn(|i| part(i).0), filter, filter.start())
+            }
+            _ => return Ok(None),
+        };
+        let zero = L::splat(0.0);
+        let (laws, net) = match first_law {
+            Law::Model(_) => {
+                let ctrls: Vec<&ModelController> = runs
+                    .iter()
+                    .filter_map(|(_, l)| match l {
+                        Law::Model(c) => Some(c),
+                        _ => None,
+                    })
+                    .collect();
+                if ctrls.len() != LANES {
+                    return Ok(None);
+                }
+                let Some(c) = ModelController::gather(core::array::from_fn(|i| ctrls[i])) else {
+                    return Ok(None);
+                };
+                (Laws::Model(c), [vec![], vec![], vec![], vec![]])
+            }
+            Law::Rbf(first_rbf) => {
+                let n = first_rbf.initial_network().len();
+                let ctrls: Vec<_> = runs
+                    .iter()
+                    .filter_map(|(_, l)| match l {
+                        Law::Rbf(c) if c.initial_network().len() == n => Some(c),
+                        _ => None,
+                    })
+                    .collect();
+                if ctrls.len() != LANES {
+                    return Ok(None);
+                }
+                let Some(law) = RbfLaw::gather(core::array::from_fn(|i| ctrls[i].law())) else {
+                    return Ok(None);
+                };
+                let nets: Vec<_> = ctrls.iter().map(|c| c.initial_network()).collect();
+                let column = |part: usize| -> Vec<L> {
+                    (0..n)
+                        .map(|j| {
+                            Lanes::from_fn(|i| {
+                                let net = nets[i];
+                                [&net.weights, &net.widths, &net.centers[0], &net.centers[1]][part]
+                                    [j]
+                            })
+                        })
+                        .collect()
+                };
+                let net = [column(0), column(1), column(2), column(3)];
+                (Laws::Rbf(law), net)
+            }
+            Law::OpenLoop { .. } => return Ok(None),
+        };
+        Ok(Some(Batch {
+            laws,
+            affine,
+            sensors,
+            limit: first
+                .torque_limit
+                .map(|_| Lanes::from_fn(|i| setups[i].torque_limit.unwrap_or(0.0))),
+            v: zero,
+            net,
+            disturbances: setups.iter().map(|s| s.disturbance.signal(s.ts)).collect(),
+        }))
+    }
+
+    /// Writes lane `i`'s controller state into `state`.
+    fn store(&self, i: usize, state: &mut LawState) {
+        match state {
+            LawState::Model(s) => s.v = self.v.lane(i),
+            LawState::Rbf(s) => {
+                s.v = self.v.lane(i);
+                let [c0, c1] = &mut s.net.centers;
+                for (to, from) in [&mut s.net.weights, &mut s.net.widths, c0, c1]
+                    .into_iter()
+                    .zip(&self.net)
+                {
+                    for (t, f) in to.iter_mut().zip(from) {
+                        *t = f.lane(i);
+                    }
+                }
+            }
+            LawState::OpenLoop(_) => {}
+        }
+    }
+}
+
+fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
+    match (a, b) {
+        (Disturbance::None, Disturbance::None) => true,
+        (Disturbance::Random { .. }, Disturbance::Random { .. }) => true,
+        // The tones' phases are evaluated once per sample for all lanes.
+        (Disturbance::Multisine(x), Disturbance::Multisine(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Runs each `(setup, law)` of `runs` and reports to its own observer, as [`simulate`] would
+/// one by one, with the same numbers: in batches of [`LANES`] runs in SIMD lanes where the
+/// runs share one shape (same controller family and neuron count, sensor model, disturbance
+/// kind, reference, sample time and length, no delay, a linear plant integrated by RK4 or
+/// `exact`), else one by one (and a lone run on its own). Outcomes in the order of `runs`.
+pub fn simulate_batch<O: Observer>(
+    runs: &[(&Setup, &Law)],
+    observers: &mut [O],
+) -> Result<Vec<Outcome>, SimError> {
+    assert_eq!(runs.len(), observers.len(), "one observer per run");
+    let mut outcomes = Vec::with_capacity(runs.len());
+    for (chunk, obs) in runs.chunks(LANES).zip(observers.chunks_mut(LANES)) {
+        for (setup, law) in chunk {
+            setup.validate_with(law)?;
+        }
+        // A short last chunk fills its lanes with copies of its first run, never observed.
+        let full: Vec<(&Setup, &Law)> = (0..LANES)
+            .map(|i| chunk.get(i).copied().unwrap_or(chunk[0]))
+            .collect();
+        let batch = if chunk.len() > 1 {
+            Batch::gather(&full)?
+        } else {
+            None
+        };
+        match batch {
+            Some(batch) => {
+                outcomes.extend(pulp::Arch::new().dispatch(RunBatch {
+                    batch,
+                    runs: &full,
+                    real: chunk.len(),
+                    observers: obs,
+                }));
+            }
+            None => {
+                for ((setup, law), o) in chunk.iter().zip(obs.iter_mut()) {
+                    outcomes.push(simulate(setup, law, o)?);
+                }
+            }
+        }
+    }
+    Ok(outcomes)
+}
+
+/// [`run_batch`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
+/// set and runs on the best one the processor has (a closure would not be inlined there).
+struct RunBatch<'b, 'r, O> {
+    batch: Batch<'r>,
+    runs: &'b [(&'r Setup, &'r Law)],
+    real: usize,
+    observers: &'b mut [O],
+}
+
+impl<O: Observer> pulp::WithSimd for RunBatch<'_, '_, O> {
+    type Output = Vec<Outcome>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
+        run_batch(self.batch, self.runs, self.real, self.observers)
+    }
+}
+
+/// The loop of [`simulate`] over the lanes: the same steps in the same order, with each lane
+/// leaving the batch (observed final, then never again) at its own divergence.
+#[inline(always)]
+fn run_batch<O: Observer>(
+    mut b: Batch<'_>,
+    runs: &[(&Setup, &Law)],
+    real: usize,
+    observers: &mut [O],
+) -> Vec<Outcome> {
+    let setup = runs[0].0;
+    let (ts, samples, reference) = (setup.ts, setup.samples, &setup.reference);
+    let mut states: Vec<LawState> = runs.iter().map(|(_, l)| l.initial_state()).collect();
+    let mut outcomes: Vec<Outcome> = vec![
+        Outcome {
+            samples,
+            diverged: None,
+        };
+        real
+    ];
+    let mut active = [false; LANES];
+    for i in 0..real {
+        active[i] = true;
+        observers[i].observe_init(runs[i].0, runs[i].1);
+    }
+    let keep_states = observers.iter().any(|o| o.needs_state());
+    let held = b.disturbances[0].is_held();
+    let multisine = matches!(setup.disturbance, Disturbance::Multisine(_));
+    let mut x = [L::splat(0.0); 4];
+    for k in 0..samples {
+        let t = k as f64 * ts;
+        if multisine {
+            b.disturbances[0].begin_sample(k);
+        } else {
+            for d in b.disturbances.iter_mut() {
+                d.begin_sample(k);
+            }
+        }
+        let outputs = setup.plant.outputs(&x);
+        let y = match &mut b.sensors {
+            Sensors::Ideal => [outputs[0], outputs[1], outputs[2]],
+            Sensors::Filtered(q, f, s) => {
+                let theta = quantize(outputs[0], *q);
+                [theta, f.step(s, theta), quantize(outputs[2], *q)]
+            }
+        };
+        let (r, r_dot, r_ddot) = reference.eval(t);
+        let input = Input {
+            r: L::splat(r),
+            r_dot: L::splat(r_dot),
+            r_ddot: L::splat(r_ddot),
+            theta: y[0],
+            theta_dot: y[1],
+            phi: y[2],
+        };
+        let step: Step<L> = match &b.laws {
+            Laws::Model(c) => c.step(&mut b.v, &input),
+            Laws::Rbf(law) => {
+                let [w, wb, c0, c1] = &mut b.net;
+                law.step(&mut b.v, [w, wb, c0, c1], &input)
+            }
+        };
+        let u = match b.limit {
+            Some(limit) => step.u.clamp(-limit, limit),
+            None => step.u,
+        };
+        let segment = reference.segment(t);
+        let since_segment = t - reference.segment_start(segment);
+        let d = L::from_fn(|i| {
+            let signal = if multisine {
+                &b.disturbances[0]
+            } else {
+                &b.disturbances[i]
+            };
+            signal.at_sample()
+        });
+        for i in 0..real {
+            if !active[i] {
+                continue;
+            }
+            if keep_states {
+                b.store(i, &mut states[i]);
+            }
+            let record = Record {
+                k,
+                t,
+                reference: (r, r_dot, r_ddot),
+                segment,
+                since_segment,
+                x: outputs.map(|v| v.lane(i)),
+                y: Measured {
+                    theta: y[0].lane(i),
+                    theta_dot: y[1].lane(i),
+                    phi: y[2].lane(i),
+                },
+                out: Output {
+                    u: step.u.lane(i),
+                    e: step.e.lane(i),
+                    e_dot: step.e_dot.lane(i),
+                    zeta: step.zeta.lane(i),
+                    f_hat: step.f_hat.lane(i),
+                    width_projections: step.width_projections.lane(i) as u32,
+                    silent: step.silent.lane(i) != 0.0,
+                },
+                u: u.lane(i),
+                disturbance: d.lane(i),
+            };
+            observers[i].observe_sample(&record, &states[i]);
+        }
+        let tau = if held { u + d } else { u };
+        let (tones, phases) = b.disturbances[0].tones();
+        b.affine.advance(&mut x, tau, tones, phases);
+        // The divergence test of `simulate`, as a flag per lane.
+        let mut ok = u.within_flag(f64::MAX) * b.v.within_flag(DIVERGENCE_LIMIT);
+        for v in x.iter().chain(b.net.iter().flatten()) {
+            ok = ok * v.within_flag(DIVERGENCE_LIMIT);
+        }
+        let mut left = false;
+        for i in 0..real {
+            if active[i] && ok.lane(i) == 0.0 {
+                active[i] = false;
+                outcomes[i] = Outcome {
+                    samples: k + 1,
+                    diverged: Some((k + 1) as f64 * ts),
+                };
+                b.store(i, &mut states[i]);
+                observers[i].observe_final(&outcomes[i], &states[i]);
+            }
+            left |= active[i];
+        }
+        if !left {
+            break;
+        }
+    }
+    for i in 0..real {
+        if active[i] {
+            b.store(i, &mut states[i]);
+            observers[i].observe_final(&outcomes[i], &states[i]);
+        }
+    }
+    outcomes
+}
