@@ -33,16 +33,20 @@ fn scenario(c: &mut Criterion) {
     // paper-robustness: each run is 2 joints × 3 controllers × 20 s at 1 kHz, 10 RK4 substeps.
     let mut g = c.benchmark_group("study");
     g.sample_size(10);
-    g.throughput(criterion::Throughput::Elements(8));
+    g.throughput(criterion::Throughput::Elements(16));
     let s = builtin("paper-robustness").unwrap();
-    let st =
-        supertwist_lab::study::Study::new(&s, "paper-robustness", Some(8), None, false).unwrap();
-    let runs: Vec<u64> = (0..8).collect();
-    for threads in [1, 2] {
-        g.bench_function(
-            format!("paper-robustness, 8 runs, {threads} thread(s)"),
-            |b| b.iter(|| black_box(st.execute(&runs, threads, &|| {}, &|| false))),
-        );
+    let mut st =
+        supertwist_lab::study::Study::new(&s, "paper-robustness", Some(16), None, false).unwrap();
+    let runs: Vec<u64> = (0..16).collect();
+    for batched in [true, false] {
+        st.batched = batched;
+        for threads in [1, 2] {
+            let mode = if batched { "in lanes" } else { "one by one" };
+            g.bench_function(
+                format!("paper-robustness, 16 runs {mode}, {threads} thread(s)"),
+                |b| b.iter(|| black_box(st.execute(&runs, threads, &|| {}, &|| false))),
+            );
+        }
     }
     g.finish();
 }

@@ -175,7 +175,39 @@ impl<O: Observer + ?Sized> Observer for &mut O {
 /// 5. hold the applied torque over `[t_k, t_k+1)` and advance the plant;
 ///
 /// then the divergence test on the plant and controller states.
+///
+/// The loop is compiled for each instruction set and runs on the best one the processor has
+/// (the numbers are the same on all: no fused multiply-add, no reordering).
 pub fn simulate<O: Observer>(
+    setup: &Setup,
+    law: &Law,
+    observer: &mut O,
+) -> Result<Outcome, SimError> {
+    pulp::Arch::new().dispatch(Simulate {
+        setup,
+        law,
+        observer,
+    })
+}
+
+/// [`simulate`] as an operation for [`pulp::Arch::dispatch`].
+struct Simulate<'a, O> {
+    setup: &'a Setup,
+    law: &'a Law,
+    observer: &'a mut O,
+}
+
+impl<O: Observer> pulp::WithSimd for Simulate<'_, O> {
+    type Output = Result<Outcome, SimError>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        simulate_here(self.setup, self.law, self.observer)
+    }
+}
+
+#[inline(always)]
+fn simulate_here<O: Observer>(
     setup: &Setup,
     law: &Law,
     observer: &mut O,
