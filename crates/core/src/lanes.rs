@@ -22,13 +22,16 @@ pub trait Real:
     const LANES: usize;
     /// Every lane `x`.
     fn splat(x: f64) -> Self;
+    /// The value of lane `i` (`i < LANES`).
+    fn lane(&self, i: usize) -> f64;
     /// `|x|`.
     fn abs(self) -> Self;
     /// Square root.
     fn sqrt(self) -> Self;
-    /// [`f64::max`] (a NaN operand gives the other one).
+    /// The larger of the two, `other` where they are unordered: [`f64::max`] wherever
+    /// `other` is not NaN (a NaN `other` propagates), in one instruction (`maxpd`).
     fn max(self, other: Self) -> Self;
-    /// [`f64::min`].
+    /// The smaller, `other` where unordered (`minpd`).
     fn min(self, other: Self) -> Self;
     /// [`f64::clamp`] (NaN stays NaN).
     fn clamp(self, lo: Self, hi: Self) -> Self;
@@ -53,6 +56,10 @@ impl Real for f64 {
         x
     }
     #[inline(always)]
+    fn lane(&self, _i: usize) -> f64 {
+        *self
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
     }
@@ -62,11 +69,11 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn max(self, other: Self) -> Self {
-        f64::max(self, other)
+        if self > other { self } else { other }
     }
     #[inline(always)]
     fn min(self, other: Self) -> Self {
-        f64::min(self, other)
+        if self < other { self } else { other }
     }
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
@@ -113,6 +120,13 @@ impl Real for f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct Lanes<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Default for Lanes<N> {
+    /// Every lane 0.
+    fn default() -> Self {
+        Lanes([0.0; N])
+    }
+}
 
 impl<const N: usize> Lanes<N> {
     /// The value of lane `i`.
@@ -178,6 +192,10 @@ impl<const N: usize> Real for Lanes<N> {
         Lanes([x; N])
     }
     #[inline(always)]
+    fn lane(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         self.map(f64::abs)
     }
@@ -187,11 +205,11 @@ impl<const N: usize> Real for Lanes<N> {
     }
     #[inline(always)]
     fn max(self, other: Self) -> Self {
-        self.zip(other, f64::max)
+        self.zip(other, <f64 as Real>::max)
     }
     #[inline(always)]
     fn min(self, other: Self) -> Self {
-        self.zip(other, f64::min)
+        self.zip(other, <f64 as Real>::min)
     }
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
@@ -246,12 +264,16 @@ mod tests {
                 );
             }
         };
-        // `f64::max` and `min` may give either zero for `(-0, +0)`; the controllers never
-        // compare two zeros, so only the value is checked there.
+        // `max` and `min` agree with `f64::max` and `min` where `other` is not NaN, up to
+        // the sign of a zero (which `f64::max` leaves open).
         let same_value = |have: Lanes<8>, want: &dyn Fn(f64, f64) -> f64| {
             for i in 0..8 {
                 let (h, w) = (have.lane(i), want(xs[i], ys[i]));
-                assert!(h == w || (w.is_nan() && h.is_nan()), "lane {i}: {h} vs {w}");
+                let nan_other = ys[i].is_nan() && h.is_nan();
+                assert!(
+                    h == w || (w.is_nan() && h.is_nan()) || nan_other,
+                    "lane {i}: {h} vs {w}"
+                );
             }
         };
         same(x + y, &|a, b| a + b);

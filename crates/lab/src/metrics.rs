@@ -1,23 +1,24 @@
 //! The metrics of SPEC §5, computed from the true signals of one run.
 
 use serde::{Deserialize, Serialize};
+use supertwist_core::Real;
 
 /// What the metrics are computed from: one value per logged sample, all true (not measured)
 /// quantities except `u`, which is the torque as applied.
 #[derive(Clone, Copy, Debug)]
-pub struct Signals<'a> {
+pub struct Signals<'a, T = f64> {
     /// Sample time (s).
     pub ts: f64,
     /// `e_k = r_k - theta_k` (rad).
-    pub e: &'a [f64],
+    pub e: &'a [T],
     /// `zeta_k = r_dot_k - theta_dot_k + k e_k` (rad/s).
-    pub zeta: &'a [f64],
+    pub zeta: &'a [T],
     /// Applied torque (N·m).
-    pub u: &'a [f64],
+    pub u: &'a [T],
     /// True motor rate (rad/s).
-    pub theta_dot: &'a [f64],
+    pub theta_dot: &'a [T],
     /// `r_k - phi_k` (rad).
-    pub link_error: &'a [f64],
+    pub link_error: &'a [T],
     /// Time since the start of the sample's reference segment (s).
     pub since_segment: &'a [f64],
     /// Reference segment index of each sample.
@@ -206,68 +207,117 @@ pub fn smoothing_half_width(ts: f64) -> usize {
     (0.01 / ts).round() as usize
 }
 
+/// For each `k` of `window`, the mean of `u[k-m ..= k+m]` (cut to the signal), its terms
+/// added in index order as `Iterator::sum` adds them. Built offset by offset over the whole
+/// window, so that each pass is a plain vectorizable loop; the sums are the same.
+fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize) -> Vec<T> {
+    let n = u.len();
+    let (a, b) = (window.start, window.end);
+    let mut sums = vec![T::splat(-0.0); b - a];
+    for j in 0..=2 * m {
+        // Term u[k + j - m] for every k of the window that has it.
+        let k0 = a.max(m.saturating_sub(j));
+        let k1 = b.min((n + m).saturating_sub(j));
+        if k0 >= k1 {
+            continue;
+        }
+        let from = k0 + j - m;
+        for (acc, x) in sums[k0 - a..k1 - a]
+            .iter_mut()
+            .zip(&u[from..from + (k1 - k0)])
+        {
+            *acc = *acc + *x;
+        }
+    }
+    for (k, acc) in (a..b).zip(sums.iter_mut()) {
+        let (lo, hi) = (k.saturating_sub(m), (k + m).min(n - 1));
+        *acc = *acc / T::splat((hi - lo + 1) as f64);
+    }
+    sums
+}
+
 /// Computes every metric. The signals must be non-empty and of one length.
 pub fn compute(s: &Signals) -> Metrics {
+    compute_lanes(s)[0]
+}
+
+/// The metrics of every lane of `s`: of one run for `f64` signals, of a batch's runs for
+/// [`supertwist_sim::LaneValues`] ones, each lane's computed as [`compute`] computes one
+/// run's, to the bit. The signals must be non-empty and of one length.
+pub fn compute_lanes<T: Real>(s: &Signals<T>) -> Vec<Metrics> {
     let n = s.e.len();
     debug_assert!(n > 0);
     let ts = s.ts;
     let duration = n as f64 * ts;
-    let sum = |f: &dyn Fn(usize) -> f64| (0..n).map(f).sum::<f64>();
-    let ise = sum(&|k| s.e[k] * s.e[k]) * ts;
-    let iae = sum(&|k| s.e[k].abs()) * ts;
-    let itae = sum(&|k| s.since_segment[k] * s.e[k].abs()) * ts;
-    let control_effort = sum(&|k| s.u[k] * s.u[k]) * ts;
-    let mechanical_work = sum(&|k| (s.u[k] * s.theta_dot[k]).abs()) * ts;
-    let link_ise = sum(&|k| s.link_error[k] * s.link_error[k]) * ts;
-    let max_abs_u = s.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
-    let variation: f64 = s.u.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+    let c = T::splat;
+    // As `Iterator::sum`: from -0.0, in index order.
+    fn sum<T: Real>(n: usize, f: impl Fn(usize) -> T) -> T {
+        (0..n).fold(T::splat(-0.0), |acc, k| acc + f(k))
+    }
+    let ise = sum(n, |k| s.e[k] * s.e[k]);
+    let iae = sum(n, |k| s.e[k].abs());
+    let itae = sum(n, |k| c(s.since_segment[k]) * s.e[k].abs());
+    let control_effort = sum(n, |k| s.u[k] * s.u[k]);
+    let mechanical_work = sum(n, |k| (s.u[k] * s.theta_dot[k]).abs());
+    let link_ise = sum(n, |k| s.link_error[k] * s.link_error[k]);
+    let max_abs_u = s.u.iter().fold(c(0.0), |m, u| m.max(u.abs()));
+    let variation =
+        s.u.windows(2)
+            .fold(c(-0.0), |acc, w| acc + (w[1] - w[0]).abs());
 
     let windows = steady_state_windows(s.segment);
     let m = smoothing_half_width(ts);
     let mut high_pass = Vec::with_capacity(n / 2 + windows.len());
     let (mut abs_e, mut max_e, mut max_zeta, mut reversals, mut window_samples) =
-        (0.0, 0.0f64, 0.0f64, 0usize, 0usize);
+        (c(0.0), c(0.0), c(0.0), c(0.0), 0usize);
     for w in &windows {
+        let first = high_pass.len();
+        high_pass.extend(w.clone().map(|k| s.u[k]));
+        let local_mean = centered_means(s.u, w.clone(), m);
+        for (h, mean) in high_pass[first..].iter_mut().zip(&local_mean) {
+            *h = *h - *mean;
+        }
         for k in w.clone() {
-            let (lo, hi) = (k.saturating_sub(m), (k + m).min(n - 1));
-            let mean = s.u[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
-            high_pass.push(s.u[k] - mean);
-            abs_e += s.e[k].abs();
+            abs_e = abs_e + s.e[k].abs();
             max_e = max_e.max(s.e[k].abs());
             max_zeta = max_zeta.max(s.zeta[k].abs());
-            if k > w.start && sign(s.zeta[k - 1]) * sign(s.zeta[k]) < 0.0 {
-                reversals += 1;
+            if k > w.start {
+                reversals = reversals + (s.zeta[k - 1].sign() * s.zeta[k].sign()).lt_flag(c(0.0));
             }
         }
         window_samples += w.len();
     }
-    let chattering_rms =
-        (high_pass.iter().map(|x| x * x).sum::<f64>() / high_pass.len() as f64).sqrt();
-    let top = percentile_of(&mut high_pass, 99.0);
-    let chattering_amplitude = (top - percentile_of(&mut high_pass, 1.0)) / 2.0;
+    let squares = high_pass.iter().fold(c(-0.0), |acc, x| acc + *x * *x);
     let window_time = window_samples as f64 * ts;
-    Metrics {
-        ise,
-        mse: ise / duration,
-        iae,
-        itae,
-        control_effort,
-        mechanical_work,
-        link_ise,
-        rms_u: (control_effort / duration).sqrt(),
-        max_abs_u,
-        control_variation: variation / duration,
-        chattering_amplitude,
-        chattering_rms,
-        switching_rate: reversals as f64 / window_time,
-        steady_state_error_deg: (abs_e / window_samples as f64).to_degrees(),
-        max_steady_state_error_deg: max_e.to_degrees(),
-        sliding_sup: max_zeta,
-    }
-}
-
-fn sign(x: f64) -> f64 {
-    supertwist_core::sign(x)
+    let mut lane = Vec::with_capacity(high_pass.len());
+    (0..T::LANES)
+        .map(|i| {
+            lane.clear();
+            lane.extend(high_pass.iter().map(|h| h.lane(i)));
+            let top = percentile_of(&mut lane, 99.0);
+            let chattering_amplitude = (top - percentile_of(&mut lane, 1.0)) / 2.0;
+            let control_effort = control_effort.lane(i) * ts;
+            let ise = ise.lane(i) * ts;
+            Metrics {
+                ise,
+                mse: ise / duration,
+                iae: iae.lane(i) * ts,
+                itae: itae.lane(i) * ts,
+                control_effort,
+                mechanical_work: mechanical_work.lane(i) * ts,
+                link_ise: link_ise.lane(i) * ts,
+                rms_u: (control_effort / duration).sqrt(),
+                max_abs_u: max_abs_u.lane(i),
+                control_variation: variation.lane(i) / duration,
+                chattering_amplitude,
+                chattering_rms: (squares.lane(i) / high_pass.len() as f64).sqrt(),
+                switching_rate: reversals.lane(i) / window_time,
+                steady_state_error_deg: (abs_e.lane(i) / window_samples as f64).to_degrees(),
+                max_steady_state_error_deg: max_e.lane(i).to_degrees(),
+                sliding_sup: max_zeta.lane(i),
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -376,6 +426,27 @@ mod tests {
         // Windows: 500..1000 and 1500..2000, 499 reversals each, 0.5 s each.
         close(m.switching_rate, 998.0 / 1.0, 1e-12);
         close(m.sliding_sup, 0.01, 1e-12);
+    }
+
+    #[test]
+    fn centered_means_are_the_plain_sums() {
+        let u: Vec<f64> = (0..500)
+            .map(|k| ((k * 7919) % 113) as f64 * 0.37 - 20.0)
+            .collect();
+        for (window, m) in [
+            (0..500, 10),
+            (0..3, 10),
+            (480..500, 10),
+            (100..300, 0),
+            (7..9, 30),
+        ] {
+            let have = centered_means(&u, window.clone(), m);
+            for (k, h) in window.zip(have) {
+                let (lo, hi) = (k.saturating_sub(m), (k + m).min(u.len() - 1));
+                let want = u[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
+                assert_eq!(h.to_bits(), want.to_bits(), "k {k} m {m}");
+            }
+        }
     }
 
     #[test]

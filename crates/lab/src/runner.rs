@@ -4,7 +4,11 @@ use crate::build::Job;
 use crate::metrics::{self, Metrics, Signals};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use supertwist_sim::{Law, LawState, Observer, Outcome, Record, Setup, simulate, simulate_batch};
+use supertwist_core::Real;
+use supertwist_sim::{
+    LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record, Setup,
+    simulate, simulate_batch, simulate_lanes,
+};
 
 /// One trajectory sample, in the CSV's column order (SPEC §7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -322,6 +326,152 @@ impl Observer for Recorder {
     }
 }
 
+/// Records a batch of runs in lanes ([`simulate_lanes`]): what the metrics need, one
+/// vector of lanes per sample and signal, the metrics then computed in lanes too. Each run
+/// gets the numbers a [`Recorder`] would give it alone.
+#[derive(Debug, Default)]
+pub struct LaneRecorder {
+    ts: f64,
+    slope: LaneValues,
+    e: Vec<LaneValues>,
+    zeta: Vec<LaneValues>,
+    u: Vec<LaneValues>,
+    theta_dot: Vec<LaneValues>,
+    link_error: Vec<LaneValues>,
+    since: Vec<f64>,
+    segment: Vec<u64>,
+    rbf: bool,
+    projections: LaneValues,
+    first_projection: [Option<f64>; LANES],
+    silent: LaneValues,
+    end_network: [Option<(f64, f64)>; LANES],
+}
+
+impl LaneRecorder {
+    /// Empties the recorder for the next batch, keeping its buffers.
+    fn reuse(&mut self) {
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+        ] {
+            v.clear();
+        }
+        self.since.clear();
+        self.segment.clear();
+        self.projections = LaneValues::splat(0.0);
+        self.first_projection = [None; LANES];
+        self.silent = LaneValues::splat(0.0);
+        self.end_network = [None; LANES];
+    }
+
+    /// The metrics and diagnostics of each lane's run, given how each ended.
+    fn finish(&self, outcomes: &[Outcome]) -> Vec<Finished> {
+        let n = self.e.len();
+        let finished = outcomes.iter().any(|o| o.diverged.is_none());
+        let metrics = (finished && n > 0).then(|| {
+            metrics::compute_lanes(&Signals {
+                ts: self.ts,
+                e: &self.e,
+                zeta: &self.zeta,
+                u: &self.u,
+                theta_dot: &self.theta_dot,
+                link_error: &self.link_error,
+                since_segment: &self.since,
+                segment: &self.segment,
+            })
+        });
+        outcomes
+            .iter()
+            .enumerate()
+            .map(|(i, outcome)| {
+                // A lane is logged up to its last sample, as a run alone is.
+                let logged = outcome.samples;
+                let diagnostics = self.rbf.then(|| {
+                    let (min_width, max_abs_center) =
+                        self.end_network[i].unwrap_or((f64::NAN, f64::NAN));
+                    Diagnostics {
+                        width_projections: self.projections.lane(i) as u64,
+                        first_projection_time: self.first_projection[i],
+                        min_width,
+                        max_abs_center,
+                        dead_fraction: if logged == 0 {
+                            0.0
+                        } else {
+                            self.silent.lane(i) / logged as f64
+                        },
+                    }
+                });
+                Finished {
+                    metrics: metrics
+                        .as_ref()
+                        .filter(|_| outcome.diverged.is_none())
+                        .map(|m| m[i])
+                        .filter(Metrics::is_finite),
+                    diagnostics,
+                    rows: None,
+                    network: None,
+                }
+            })
+            .collect()
+    }
+}
+
+impl LaneObserver for LaneRecorder {
+    fn observe_init(&mut self, lane: usize, setup: &Setup, law: &Law) {
+        self.ts = setup.ts;
+        self.slope.0[lane] = law.slope();
+        self.rbf = matches!(law, Law::Rbf(_));
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+        ] {
+            v.reserve_exact(setup.samples);
+        }
+        self.since.reserve_exact(setup.samples);
+        self.segment.reserve_exact(setup.samples);
+    }
+
+    #[inline(always)]
+    fn observe_samples(&mut self, r: &LaneRecord<'_>, _states: &[LawState]) {
+        let reference = LaneValues::splat(r.reference.0);
+        // As `Record::e_true` and `Record::zeta_true`, lane by lane.
+        let e = reference - r.x[0];
+        self.e.push(e);
+        self.zeta
+            .push(LaneValues::splat(r.reference.1) - r.x[1] + self.slope * e);
+        self.u.push(r.u);
+        self.theta_dot.push(r.x[1]);
+        self.link_error.push(reference - r.x[2]);
+        self.since.push(r.since_segment);
+        self.segment.push(r.segment);
+        if self.rbf {
+            let active = LaneValues::from_fn(|i| if r.active[i] { 1.0 } else { 0.0 });
+            self.projections = self.projections + r.out.width_projections * active;
+            self.silent = self.silent + r.out.silent * active;
+            for i in 0..LANES {
+                if r.active[i]
+                    && self.first_projection[i].is_none()
+                    && r.out.width_projections.lane(i) > 0.0
+                {
+                    self.first_projection[i] = Some(r.t);
+                }
+            }
+        }
+    }
+
+    fn observe_final(&mut self, lane: usize, _outcome: &Outcome, state: &LawState) {
+        if let Some(net) = state.network() {
+            self.end_network[lane] = Some((net.min_width(), net.max_abs_center()));
+        }
+    }
+}
+
 /// Runs one job.
 pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
     run_job_with(job, keep_trajectory, &mut Recorder::new(keep_trajectory))
@@ -338,8 +488,30 @@ pub fn run_job_with(job: &Job, keep_trajectory: bool, rec: &mut Recorder) -> Run
 /// Runs `jobs` in SIMD lanes where they share a shape ([`simulate_batch`]), one by one
 /// where not, with the first `jobs.len()` recorders of `recs`: the same results as
 /// [`run_job_with`] on each.
-pub fn run_jobs_batched(jobs: &[&Job], recs: &mut Workspace) -> Vec<RunResult> {
-    let recs = recs.recorders(jobs.len());
+pub fn run_jobs_batched(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
+    let mut results = Vec::with_capacity(jobs.len());
+    for chunk in jobs.chunks(LANES) {
+        if chunk.len() > 1 {
+            ws.lanes.reuse();
+            let runs: Vec<_> = chunk.iter().map(|j| (&j.setup, &j.law)).collect();
+            let done = simulate_lanes(&runs, &mut ws.lanes)
+                .expect("jobs are validated when they are built");
+            if let Some(outcomes) = done {
+                let finished = ws.lanes.finish(&outcomes);
+                for ((job, outcome), f) in chunk.iter().zip(outcomes).zip(finished) {
+                    results.push(result_from(job, outcome, f));
+                }
+                continue;
+            }
+        }
+        results.extend(run_jobs_each(chunk, ws));
+    }
+    results
+}
+
+/// [`run_jobs_batched`] with a [`Recorder`] per run (for runs that cannot share lanes).
+fn run_jobs_each(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
+    let recs = ws.recorders(jobs.len());
     for rec in recs.iter_mut() {
         rec.reuse(false);
     }
@@ -354,12 +526,18 @@ pub fn run_jobs_batched(jobs: &[&Job], recs: &mut Workspace) -> Vec<RunResult> {
 
 /// The result of `job` from its outcome and its recorder.
 fn result_of(job: &Job, outcome: Outcome, rec: &mut Recorder) -> RunResult {
+    let finished = rec.finish(&outcome);
+    result_from(job, outcome, finished)
+}
+
+/// The result of `job` from its outcome and what was recorded.
+fn result_from(job: &Job, outcome: Outcome, finished: Finished) -> RunResult {
     let Finished {
         metrics,
         diagnostics,
         rows: trajectory,
         network,
-    } = rec.finish(&outcome);
+    } = finished;
     RunResult {
         joint: job.joint,
         joint_name: job.joint_name.clone(),
@@ -398,6 +576,7 @@ pub fn run_all_with(
 #[derive(Debug, Default)]
 pub struct Workspace {
     recorders: Vec<Recorder>,
+    lanes: LaneRecorder,
 }
 
 impl Workspace {

@@ -21,7 +21,10 @@ use supertwist_core::{
 /// Runs per batch: four `f64` lanes fill one AVX2 register; on SSE2 a lane pair fills one.
 pub const LANES: usize = 4;
 
-type L = Lanes<LANES>;
+/// One value per lane of a batch.
+pub type LaneValues = Lanes<LANES>;
+
+type L = LaneValues;
 
 /// The controllers of a batch, in lanes.
 enum Laws {
@@ -197,6 +200,129 @@ fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
     }
 }
 
+/// One sample of a batch, every lane at once: [`Record`] in lanes.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneRecord<'a> {
+    /// Sample index `k`.
+    pub k: usize,
+    /// `t_k = k Ts` (s).
+    pub t: f64,
+    /// `r, r_dot, r_ddot` at `t_k` (the same in every lane).
+    pub reference: (f64, f64, f64),
+    /// Index of the reference segment of `t_k`.
+    pub segment: u64,
+    /// Time since that segment started (s).
+    pub since_segment: f64,
+    /// True `[theta, theta_dot, phi, phi_dot]`.
+    pub x: [L; 4],
+    /// What the sensors gave the controllers: `theta, theta_dot, phi`.
+    pub y: [L; 3],
+    /// What the controllers computed.
+    pub out: Step<L>,
+    /// The torque applied over `[t_k, t_k+1)` (N·m).
+    pub u: L,
+    /// `L(t_k)` (N·m).
+    pub disturbance: L,
+    /// The lanes still running; a lane is observed up to and including the sample at which
+    /// it diverged, as [`simulate`] observes a run.
+    pub active: &'a [bool; LANES],
+}
+
+/// Watches a batch, all lanes at once; the lane-level counterpart of [`Observer`].
+pub trait LaneObserver {
+    /// Before the first sample, for each lane holding a run.
+    fn observe_init(&mut self, _lane: usize, _setup: &Setup, _law: &Law) {}
+    /// After each sample's control computation; `states` are the lanes' controller states
+    /// if [`Self::needs_state`] says they are read, else left as they began.
+    fn observe_samples(&mut self, _record: &LaneRecord<'_>, _states: &[LawState]) {}
+    /// When lane `lane` ends, with its controller's final state.
+    fn observe_final(&mut self, _lane: usize, _outcome: &Outcome, _state: &LawState) {}
+    /// Whether `observe_samples` reads `states`.
+    fn needs_state(&self) -> bool {
+        false
+    }
+}
+
+/// One [`Observer`] per lane, each fed its own run's [`Record`].
+struct EachLane<'o, O>(&'o mut [O]);
+
+impl<O: Observer> LaneObserver for EachLane<'_, O> {
+    fn observe_init(&mut self, lane: usize, setup: &Setup, law: &Law) {
+        self.0[lane].observe_init(setup, law);
+    }
+
+    #[inline(always)]
+    fn observe_samples(&mut self, r: &LaneRecord<'_>, states: &[LawState]) {
+        for (i, observer) in self.0.iter_mut().enumerate() {
+            if !r.active[i] {
+                continue;
+            }
+            let record = Record {
+                k: r.k,
+                t: r.t,
+                reference: r.reference,
+                segment: r.segment,
+                since_segment: r.since_segment,
+                x: r.x.map(|v| v.lane(i)),
+                y: Measured {
+                    theta: r.y[0].lane(i),
+                    theta_dot: r.y[1].lane(i),
+                    phi: r.y[2].lane(i),
+                },
+                out: Output {
+                    u: r.out.u.lane(i),
+                    e: r.out.e.lane(i),
+                    e_dot: r.out.e_dot.lane(i),
+                    zeta: r.out.zeta.lane(i),
+                    f_hat: r.out.f_hat.lane(i),
+                    width_projections: r.out.width_projections.lane(i) as u32,
+                    silent: r.out.silent.lane(i) != 0.0,
+                },
+                u: r.u.lane(i),
+                disturbance: r.disturbance.lane(i),
+            };
+            observer.observe_sample(&record, &states[i]);
+        }
+    }
+
+    fn observe_final(&mut self, lane: usize, outcome: &Outcome, state: &LawState) {
+        self.0[lane].observe_final(outcome, state);
+    }
+
+    fn needs_state(&self) -> bool {
+        self.0.iter().any(|o| o.needs_state())
+    }
+}
+
+/// Runs 2 to [`LANES`] runs of one shape together in SIMD lanes, reporting to one
+/// [`LaneObserver`] (lane `i` is `runs[i]`): `Ok(None)` if they do not share a shape (see
+/// [`simulate_batch`]). Each lane's numbers are those of [`simulate`] on its run.
+pub fn simulate_lanes<B: LaneObserver>(
+    runs: &[(&Setup, &Law)],
+    observer: &mut B,
+) -> Result<Option<Vec<Outcome>>, SimError> {
+    assert!(
+        (2..=LANES).contains(&runs.len()),
+        "2 to {LANES} runs per batch"
+    );
+    for (setup, law) in runs {
+        setup.validate_with(law)?;
+    }
+    // A short batch fills its lanes with copies of its first run, never observed.
+    let full: Vec<(&Setup, &Law)> = (0..LANES)
+        .map(|i| runs.get(i).copied().unwrap_or(runs[0]))
+        .collect();
+    let Some(batch) = Batch::gather(&full)? else {
+        return Ok(None);
+    };
+    Ok(Some(pulp::Arch::new().dispatch(RunBatch {
+        batch,
+        runs: &full,
+        real: runs.len(),
+        observer,
+    })))
+}
+
 /// Runs each `(setup, law)` of `runs` and reports to its own observer, as [`simulate`] would
 /// one by one, with the same numbers: in batches of [`LANES`] runs in SIMD lanes where the
 /// runs share one shape (same controller family and neuron count, sensor model, disturbance
@@ -209,27 +335,13 @@ pub fn simulate_batch<O: Observer>(
     assert_eq!(runs.len(), observers.len(), "one observer per run");
     let mut outcomes = Vec::with_capacity(runs.len());
     for (chunk, obs) in runs.chunks(LANES).zip(observers.chunks_mut(LANES)) {
-        for (setup, law) in chunk {
-            setup.validate_with(law)?;
-        }
-        // A short last chunk fills its lanes with copies of its first run, never observed.
-        let full: Vec<(&Setup, &Law)> = (0..LANES)
-            .map(|i| chunk.get(i).copied().unwrap_or(chunk[0]))
-            .collect();
-        let batch = if chunk.len() > 1 {
-            Batch::gather(&full)?
+        let batched = if chunk.len() > 1 {
+            simulate_lanes(chunk, &mut EachLane(obs))?
         } else {
             None
         };
-        match batch {
-            Some(batch) => {
-                outcomes.extend(pulp::Arch::new().dispatch(RunBatch {
-                    batch,
-                    runs: &full,
-                    real: chunk.len(),
-                    observers: obs,
-                }));
-            }
+        match batched {
+            Some(done) => outcomes.extend(done),
             None => {
                 for ((setup, law), o) in chunk.iter().zip(obs.iter_mut()) {
                     outcomes.push(simulate(setup, law, o)?);
@@ -242,30 +354,30 @@ pub fn simulate_batch<O: Observer>(
 
 /// [`run_batch`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
 /// set and runs on the best one the processor has (a closure would not be inlined there).
-struct RunBatch<'b, 'r, O> {
+struct RunBatch<'b, 'r, B> {
     batch: Batch<'r>,
     runs: &'b [(&'r Setup, &'r Law)],
     real: usize,
-    observers: &'b mut [O],
+    observer: &'b mut B,
 }
 
-impl<O: Observer> pulp::WithSimd for RunBatch<'_, '_, O> {
+impl<B: LaneObserver> pulp::WithSimd for RunBatch<'_, '_, B> {
     type Output = Vec<Outcome>;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
-        run_batch(self.batch, self.runs, self.real, self.observers)
+        run_batch(self.batch, self.runs, self.real, self.observer)
     }
 }
 
 /// The loop of [`simulate`] over the lanes: the same steps in the same order, with each lane
 /// leaving the batch (observed final, then never again) at its own divergence.
 #[inline(always)]
-fn run_batch<O: Observer>(
+fn run_batch<B: LaneObserver>(
     mut b: Batch<'_>,
     runs: &[(&Setup, &Law)],
     real: usize,
-    observers: &mut [O],
+    observer: &mut B,
 ) -> Vec<Outcome> {
     let setup = runs[0].0;
     let (ts, samples, reference) = (setup.ts, setup.samples, &setup.reference);
@@ -280,9 +392,9 @@ fn run_batch<O: Observer>(
     let mut active = [false; LANES];
     for i in 0..real {
         active[i] = true;
-        observers[i].observe_init(runs[i].0, runs[i].1);
+        observer.observe_init(i, runs[i].0, runs[i].1);
     }
-    let keep_states = observers.iter().any(|o| o.needs_state());
+    let keep_states = observer.needs_state();
     let held = b.disturbances[0].is_held();
     let multisine = matches!(setup.disturbance, Disturbance::Multisine(_));
     let mut x = [L::splat(0.0); 4];
@@ -324,7 +436,6 @@ fn run_batch<O: Observer>(
             None => step.u,
         };
         let segment = reference.segment(t);
-        let since_segment = t - reference.segment_start(segment);
         let d = L::from_fn(|i| {
             let signal = if multisine {
                 &b.disturbances[0]
@@ -333,39 +444,27 @@ fn run_batch<O: Observer>(
             };
             signal.at_sample()
         });
-        for i in 0..real {
-            if !active[i] {
-                continue;
-            }
-            if keep_states {
+        if keep_states {
+            for i in 0..real {
                 b.store(i, &mut states[i]);
             }
-            let record = Record {
+        }
+        observer.observe_samples(
+            &LaneRecord {
                 k,
                 t,
                 reference: (r, r_dot, r_ddot),
                 segment,
-                since_segment,
-                x: outputs.map(|v| v.lane(i)),
-                y: Measured {
-                    theta: y[0].lane(i),
-                    theta_dot: y[1].lane(i),
-                    phi: y[2].lane(i),
-                },
-                out: Output {
-                    u: step.u.lane(i),
-                    e: step.e.lane(i),
-                    e_dot: step.e_dot.lane(i),
-                    zeta: step.zeta.lane(i),
-                    f_hat: step.f_hat.lane(i),
-                    width_projections: step.width_projections.lane(i) as u32,
-                    silent: step.silent.lane(i) != 0.0,
-                },
-                u: u.lane(i),
-                disturbance: d.lane(i),
-            };
-            observers[i].observe_sample(&record, &states[i]);
-        }
+                since_segment: t - reference.segment_start(segment),
+                x: outputs,
+                y,
+                out: step,
+                u,
+                disturbance: d,
+                active: &active,
+            },
+            &states,
+        );
         let tau = if held { u + d } else { u };
         let (tones, phases) = b.disturbances[0].tones();
         b.affine.advance(&mut x, tau, tones, phases);
@@ -383,7 +482,7 @@ fn run_batch<O: Observer>(
                     diverged: Some((k + 1) as f64 * ts),
                 };
                 b.store(i, &mut states[i]);
-                observers[i].observe_final(&outcomes[i], &states[i]);
+                observer.observe_final(i, &outcomes[i], &states[i]);
             }
             left |= active[i];
         }
@@ -394,7 +493,7 @@ fn run_batch<O: Observer>(
     for i in 0..real {
         if active[i] {
             b.store(i, &mut states[i]);
-            observers[i].observe_final(&outcomes[i], &states[i]);
+            observer.observe_final(i, &outcomes[i], &states[i]);
         }
     }
     outcomes

@@ -11,7 +11,7 @@ mod run;
 mod sensor;
 mod signal;
 
-pub use batch::{LANES, simulate_batch};
+pub use batch::{LANES, LaneObserver, LaneRecord, LaneValues, simulate_batch, simulate_lanes};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
