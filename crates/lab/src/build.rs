@@ -857,6 +857,31 @@ fn law(
     }
 }
 
+/// Draws each random disturbance of `jobs` once and gives its values to every job that meets
+/// it (with common random numbers, the controllers of one joint), so that a run reads its
+/// disturbance instead of drawing it again; the numbers are the same.
+pub fn share_disturbances(jobs: &mut [Job]) {
+    let mut drawn: Vec<(Disturbance, f64, usize, Disturbance)> = Vec::new();
+    for job in jobs {
+        let s = &mut job.setup;
+        if !matches!(s.disturbance, Disturbance::Random { .. }) {
+            continue;
+        }
+        let known = drawn
+            .iter()
+            .find(|(d, ts, n, _)| *d == s.disturbance && *ts == s.ts && *n == s.samples);
+        let recorded = match known {
+            Some((.., r)) => r.clone(),
+            None => {
+                let r = s.disturbance.recorded(s.ts, s.samples);
+                drawn.push((s.disturbance.clone(), s.ts, s.samples, r.clone()));
+                r
+            }
+        };
+        s.disturbance = recorded;
+    }
+}
+
 /// Builds every run of `scenario` for study run `run` (0 for a plain scenario). `origin`
 /// names the file in errors (and is the base for relative paths inside it); `draws` replace,
 /// per joint, what a study draws.

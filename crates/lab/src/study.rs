@@ -3,7 +3,7 @@
 //! random numbers). Run `i` draws from generators seeded by `(seed, i)` alone, so the results
 //! are the same for any thread count and any split into shards, which `merge` joins.
 
-use crate::build::{Draw, Job, build};
+use crate::build::{Draw, Job, build, share_disturbances};
 use crate::error::LabError;
 use crate::figures::{BoxStat, Figure, PALETTE, Panel, Series};
 use crate::metrics::{Metrics, percentile};
@@ -269,9 +269,12 @@ impl Study {
             .collect()
     }
 
-    /// The jobs of run `run`.
+    /// The jobs of run `run`, each joint's random disturbance drawn once for all its
+    /// controllers.
     pub fn jobs(&self, run: u64) -> Result<Vec<Job>, LabError> {
-        build(&self.scenario, &self.origin, run, &self.draws(run))
+        let mut jobs = build(&self.scenario, &self.origin, run, &self.draws(run))?;
+        share_disturbances(&mut jobs);
+        Ok(jobs)
     }
 
     /// Runs the given run indices on `threads` threads (0: all cores); rows in run order,

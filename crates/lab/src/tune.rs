@@ -19,6 +19,8 @@ use crate::study::Study;
 use crate::table::format_value;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::OnceLock;
+use supertwist_sim::Disturbance;
 use supertwist_sim::LANES;
 
 /// The first study run index of a tune's plants.
@@ -343,6 +345,9 @@ pub struct Tune {
     pub penalty: f64,
     /// CMA-ES settings (budget included).
     settings: Settings,
+    /// Each joint's disturbance on each plant, drawn once for all candidates (`joint · M +
+    /// plant`).
+    disturbances: Vec<OnceLock<Disturbance>>,
 }
 
 /// A finished tune of one target.
@@ -482,7 +487,11 @@ impl Tune {
                 (scenario.clone(), vec![(0, vec![])])
             }
         };
+        let disturbances = (0..base.joints.len() * plants.len())
+            .map(|_| OnceLock::new())
+            .collect();
         let tune = Tune {
+            disturbances,
             base,
             origin: origin.to_string(),
             plants,
@@ -547,7 +556,12 @@ impl Tune {
             .iter()
             .map(|j| j.controllers.len())
             .sum();
-        Some(jobs.swap_remove(offset + t.controller_index))
+        let mut job = jobs.swap_remove(offset + t.controller_index);
+        let setup = &mut job.setup;
+        setup.disturbance = self.disturbances[(t.joint - 1) * self.plants.len() + m]
+            .get_or_init(|| setup.disturbance.recorded(setup.ts, setup.samples))
+            .clone();
+        Some(job)
     }
 
     /// A run's metrics (`None`: diverged) and cost.

@@ -194,6 +194,7 @@ fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
     match (a, b) {
         (Disturbance::None, Disturbance::None) => true,
         (Disturbance::Random { .. }, Disturbance::Random { .. }) => true,
+        (Disturbance::Recorded(_), Disturbance::Recorded(_)) => true,
         // The tones' phases are evaluated once per sample for all lanes.
         (Disturbance::Multisine(x), Disturbance::Multisine(y)) => x == y,
         _ => false,
@@ -397,12 +398,14 @@ fn run_batch<B: LaneObserver>(
     let keep_states = observer.needs_state();
     let held = b.disturbances[0].is_held();
     let multisine = matches!(setup.disturbance, Disturbance::Multisine(_));
+    // A recorded disturbance is read, not played out.
+    let recorded: Option<Vec<&[f64]>> = b.disturbances.iter().map(|d| d.recorded()).collect();
     let mut x = [L::splat(0.0); 4];
     for k in 0..samples {
         let t = k as f64 * ts;
         if multisine {
             b.disturbances[0].begin_sample(k);
-        } else {
+        } else if recorded.is_none() {
             for d in b.disturbances.iter_mut() {
                 d.begin_sample(k);
             }
@@ -436,14 +439,17 @@ fn run_batch<B: LaneObserver>(
             None => step.u,
         };
         let segment = reference.segment(t);
-        let d = L::from_fn(|i| {
-            let signal = if multisine {
-                &b.disturbances[0]
-            } else {
-                &b.disturbances[i]
-            };
-            signal.at_sample()
-        });
+        let d = match &recorded {
+            Some(values) => L::from_fn(|i| values[i][k]),
+            None => L::from_fn(|i| {
+                let signal = if multisine {
+                    &b.disturbances[0]
+                } else {
+                    &b.disturbances[i]
+                };
+                signal.at_sample()
+            }),
+        };
         if keep_states {
             for i in 0..real {
                 b.store(i, &mut states[i]);
@@ -470,8 +476,13 @@ fn run_batch<B: LaneObserver>(
         b.affine.advance(&mut x, tau, tones, phases);
         // The divergence test of `simulate`, as a flag per lane.
         let mut ok = u.within_flag(f64::MAX) * b.v.within_flag(DIVERGENCE_LIMIT);
-        for v in x.iter().chain(b.net.iter().flatten()) {
+        for v in &x {
             ok = ok * v.within_flag(DIVERGENCE_LIMIT);
+        }
+        for part in &b.net {
+            for v in part {
+                ok = ok * v.within_flag(DIVERGENCE_LIMIT);
+            }
         }
         let mut left = false;
         for i in 0..real {

@@ -3,6 +3,7 @@ use core::f64::consts::PI;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
+use std::sync::Arc;
 
 /// One term `a sin(2π f t + p)` of a multisine.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,12 +33,24 @@ pub enum Disturbance {
         /// Seed of the generator (PCG-64) that draws `w_k`.
         seed: u64,
     },
+    /// A torque given sample by sample, `L(t) = values[k]` over `[t_k, t_k+1)`: for one, a
+    /// [`Disturbance::Random`] drawn once ([`Disturbance::recorded`]) and shared by the runs
+    /// that meet it. It must hold a value for every sample.
+    Recorded(Arc<[f64]>),
 }
 
 impl Disturbance {
-    /// Checks every value.
-    pub fn validate(&self, ts: f64) -> Result<(), SimError> {
+    /// Checks every value, for a run of `samples` samples.
+    pub fn validate(&self, ts: f64, samples: usize) -> Result<(), SimError> {
         match self {
+            Disturbance::Recorded(values) => {
+                if values.len() < samples {
+                    return Err(SimError::invalid(
+                        "disturbance",
+                        format!("holds {} values for {samples} samples", values.len()),
+                    ));
+                }
+            }
             Disturbance::None => {}
             Disturbance::Multisine(tones) => {
                 for t in tones {
@@ -58,6 +71,23 @@ impl Disturbance {
             }
         }
         Ok(())
+    }
+
+    /// This disturbance's values at the first `samples` sample times, drawn once: a
+    /// [`Disturbance::Recorded`] that plays out as this one does. Only a random disturbance
+    /// is recorded; any other is returned as it is.
+    pub fn recorded(&self, ts: f64, samples: usize) -> Disturbance {
+        if !matches!(self, Disturbance::Random { .. }) {
+            return self.clone();
+        }
+        let mut signal = self.signal(ts);
+        let values = (0..samples)
+            .map(|k| {
+                signal.begin_sample(k);
+                signal.at_sample()
+            })
+            .collect();
+        Disturbance::Recorded(values)
     }
 
     /// The signal of one run.
@@ -87,6 +117,7 @@ impl Disturbance {
             source: self,
             random,
             ts,
+            k: 0,
             phases: vec![(0.0, 1.0); tones],
         }
     }
@@ -108,15 +139,26 @@ pub struct DisturbanceSignal<'a> {
     source: &'a Disturbance,
     random: Option<RandomState>,
     ts: f64,
+    /// The current sample.
+    k: usize,
     /// `(sin θ_i, cos θ_i)` of every tone at the current sample, `θ_i = 2π f_i t_k + p_i`.
     phases: Vec<(f64, f64)>,
 }
 
-impl DisturbanceSignal<'_> {
+impl<'a> DisturbanceSignal<'a> {
+    /// The recorded values, if the disturbance is [`Disturbance::Recorded`].
+    pub fn recorded(&self) -> Option<&'a [f64]> {
+        match self.source {
+            Disturbance::Recorded(values) => Some(values),
+            _ => None,
+        }
+    }
+
     /// Called once at the start of sample `k`: draws the held random value, or evaluates
     /// every tone's phase at `t_k`.
     #[inline]
     pub fn begin_sample(&mut self, k: usize) {
+        self.k = k;
         if let Disturbance::Multisine(tones) = self.source {
             let t = k as f64 * self.ts;
             for (ph, tone) in self.phases.iter_mut().zip(tones) {
@@ -143,6 +185,7 @@ impl DisturbanceSignal<'_> {
                 .map(|x| x.amplitude * (2.0 * PI * x.frequency * t + x.phase).sin())
                 .sum(),
             Disturbance::Random { .. } => self.random.as_ref().map_or(0.0, |r| r.held),
+            Disturbance::Recorded(values) => values[self.k],
         }
     }
 
@@ -157,6 +200,7 @@ impl DisturbanceSignal<'_> {
                 .map(|(t, ph)| t.amplitude * ph.0)
                 .sum(),
             Disturbance::Random { .. } => self.random.as_ref().map_or(0.0, |r| r.held),
+            Disturbance::Recorded(values) => values[self.k],
         }
     }
 

@@ -44,7 +44,7 @@ impl Setup {
             ));
         }
         self.reference.validate()?;
-        self.disturbance.validate(self.ts)?;
+        self.disturbance.validate(self.ts, self.samples)?;
         if let Some(limit) = self.torque_limit {
             positive("torque_limit", limit)?;
         }
