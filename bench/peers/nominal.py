@@ -200,6 +200,17 @@ def main(supertwist, skip_numpy=False):
             t_numba.append(time.perf_counter() - t0)
         results["numba simulation"] = sorted(t_numba)[2]
         numba_metrics = {k: metrics(*v) for k, v in numba_metrics.items()}
+        # Throughput on randomized plants (each of the five parameters within ±20 %), the
+        # six controllers of a run per plant pair, one core.
+        rng = np.random.default_rng(1)
+        plants = 16
+        e, z, u = (np.empty(N) for _ in range(3))
+        t0 = time.perf_counter()
+        for _ in range(plants):
+            for joint, kind, p, g in runs():
+                varied = tuple(x * (1 + rng.uniform(-0.2, 0.2)) for x in p)
+                loop(*varied, KINDS[kind], *g, W0, CENTERS, e, z, u)
+        numba_rate = plants / (time.perf_counter() - t0)
     numpy_metrics = {}
     if not skip_numpy:
         t0 = time.perf_counter()
@@ -213,10 +224,22 @@ def main(supertwist, skip_numpy=False):
         for key in ["ise", "mse", "control_effort", "chattering_amplitude", "steady_state_error_deg", "sliding_sup"]:
             worst = max(abs(peer[k][key] - mine[k][key]) / max(abs(mine[k][key]), 1e-300) for k in peer)
             print(f"  {name:6} {key:24} {worst:.2e}")
+    if njit is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = subprocess.run([supertwist, "study", "paper-robustness", "--runs", "400", "--jobs", "1",
+                                  "--out", f"{tmp}/s"], check=True, capture_output=True, text=True).stdout
+        ours_rate = float(out.rsplit("(", 1)[1].split(" runs/s")[0])
+        print("\nrandomized runs (2 joints x 3 controllers x 20 s at 1 kHz), one core:")
+        print(f"  numba, nominal loop on ±20 % plants   {numba_rate:7.1f} runs/s")
+        print(f"  supertwist study paper-robustness     {ours_rate:7.1f} runs/s   {ours_rate / numba_rate:5.1f}x numba "
+              "(with encoder and random disturbance, which the numba loop leaves out)")
+        results["numba runs per second"] = numba_rate
+        results["supertwist study runs per second"] = ours_rate
     base = results["supertwist process"]
     print("\ntimes for the whole nominal scenario (6 runs x 20 s at 1 kHz, 10 RK4 substeps):")
     for k, v in results.items():
-        print(f"  {k:20} {v * 1000:9.1f} ms   {v / base:6.1f}x supertwist's whole process")
+        if "per second" not in k:
+            print(f"  {k:20} {v * 1000:9.1f} ms   {v / base:6.1f}x supertwist's whole process")
     json.dump({k: v for k, v in results.items()}, open("times.json", "w"), indent=1)
 
 

@@ -210,10 +210,12 @@ pub fn smoothing_half_width(ts: f64) -> usize {
 /// For each `k` of `window`, the mean of `u[k-m ..= k+m]` (cut to the signal), its terms
 /// added in index order as `Iterator::sum` adds them. Built offset by offset over the whole
 /// window, so that each pass is a plain vectorizable loop; the sums are the same.
-fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize) -> Vec<T> {
+/// Writes them into `sums`.
+fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize, sums: &mut Vec<T>) {
     let n = u.len();
     let (a, b) = (window.start, window.end);
-    let mut sums = vec![T::splat(-0.0); b - a];
+    sums.clear();
+    sums.resize(b - a, T::splat(-0.0));
     for j in 0..=2 * m {
         // Term u[k + j - m] for every k of the window that has it.
         let k0 = a.max(m.saturating_sub(j));
@@ -233,7 +235,6 @@ fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize) -
         let (lo, hi) = (k.saturating_sub(m), (k + m).min(n - 1));
         *acc = *acc / T::splat((hi - lo + 1) as f64);
     }
-    sums
 }
 
 /// Computes every metric. The signals must be non-empty and of one length.
@@ -268,12 +269,13 @@ pub fn compute_lanes<T: Real>(s: &Signals<T>) -> Vec<Metrics> {
     let windows = steady_state_windows(s.segment);
     let m = smoothing_half_width(ts);
     let mut high_pass = Vec::with_capacity(n / 2 + windows.len());
+    let mut local_mean = Vec::with_capacity(n / 2 + 1);
     let (mut abs_e, mut max_e, mut max_zeta, mut reversals, mut window_samples) =
         (c(0.0), c(0.0), c(0.0), c(0.0), 0usize);
     for w in &windows {
         let first = high_pass.len();
         high_pass.extend(w.clone().map(|k| s.u[k]));
-        let local_mean = centered_means(s.u, w.clone(), m);
+        centered_means(s.u, w.clone(), m, &mut local_mean);
         for (h, mean) in high_pass[first..].iter_mut().zip(&local_mean) {
             *h = *h - *mean;
         }
@@ -440,7 +442,8 @@ mod tests {
             (100..300, 0),
             (7..9, 30),
         ] {
-            let have = centered_means(&u, window.clone(), m);
+            let mut have = vec![];
+            centered_means(&u, window.clone(), m, &mut have);
             for (k, h) in window.zip(have) {
                 let (lo, hi) = (k.saturating_sub(m), (k + m).min(u.len() - 1));
                 let want = u[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;

@@ -1,30 +1,33 @@
 //! A run allocates only at start-up: the number of allocations does not grow with the number
 //! of samples (a counting global allocator watches a whole run, metrics recorder included).
-//! Only the measuring thread's allocations count: the test harness's own threads allocate
+//! Only the measuring thread's allocations count, on a counter of its own: the test harness's own threads allocate
 //! at moments of their own, which made the counts differ from run to run.
 // A global allocator is the one place here that needs `unsafe`: it only counts and forwards.
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_lab::runner::Recorder;
 use supertwist_lab::{build, builtin};
 use supertwist_sim::simulate;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // `const`: reading it never allocates, so the allocator may consult it.
+    // `const`: using them never allocates, so the allocator may.
     static WATCHED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
 }
 
 fn count() {
     if WATCHED.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
     }
+}
+
+/// This thread's allocations while watched, so far.
+fn counted() -> usize {
+    ALLOCATIONS.with(Cell::get)
 }
 
 // SAFETY: every call is forwarded unchanged to the system allocator.
@@ -54,11 +57,11 @@ fn allocations(name: &str, duration: f64, keep_rows: bool) -> Vec<usize> {
         .iter()
         .map(|job| {
             let mut rec = Recorder::new(keep_rows);
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = counted();
             WATCHED.with(|w| w.set(true));
             simulate(&job.setup, &job.law, &mut rec).unwrap();
             WATCHED.with(|w| w.set(false));
-            ALLOCATIONS.load(Ordering::Relaxed) - before
+            counted() - before
         })
         .collect()
 }
@@ -81,4 +84,43 @@ fn a_run_allocates_nothing_per_sample() {
             assert!(short.iter().all(|&n| n > 0), "{name}: nothing counted");
         }
     }
+}
+
+/// Allocations made by the batched runs of a 4-run group of `paper-robustness` with
+/// `duration` seconds, metrics included: one count per job of the scenario.
+fn batched_allocations(duration: f64) -> Vec<usize> {
+    use supertwist_lab::apply_overrides;
+    use supertwist_lab::runner::{Workspace, run_jobs_batched};
+    let text = supertwist_lab::BUILTINS
+        .iter()
+        .find(|b| b.name == "paper-robustness")
+        .unwrap()
+        .toml;
+    let text = apply_overrides(text, "t", &[format!("duration={duration}")]).unwrap();
+    let s = supertwist_lab::parse_scenario(&text, "t").unwrap();
+    let st = supertwist_lab::study::Study::new(&s, "t", Some(4), None, false).unwrap();
+    let runs: Vec<_> = (0..4).map(|r| st.jobs(r).unwrap()).collect();
+    (0..runs[0].len())
+        .map(|j| {
+            let batch: Vec<_> = runs.iter().map(|jobs| &jobs[j]).collect();
+            let mut ws = Workspace::default();
+            let before = counted();
+            WATCHED.with(|w| w.set(true));
+            let results = run_jobs_batched(&batch, &mut ws);
+            WATCHED.with(|w| w.set(false));
+            assert_eq!(results.len(), 4);
+            counted() - before
+        })
+        .collect()
+}
+
+#[test]
+fn a_batch_in_lanes_allocates_nothing_per_sample() {
+    let short = batched_allocations(1.0);
+    let long = batched_allocations(10.0);
+    assert_eq!(short, long, "allocations grow with the samples");
+    assert!(
+        short.iter().all(|&n| n > 0 && n < 200),
+        "start-up allocations {short:?}"
+    );
 }
