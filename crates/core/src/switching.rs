@@ -19,6 +19,18 @@ pub enum Switching<T = f64> {
         /// The switching gain `K`.
         gain: T,
     },
+    /// Both families in one batch of lanes ([`Switching::gather`]): `u_swi = lambda1
+    /// sqrt|zeta| sign(zeta) + v + K sign(zeta)`, `v_dot = lambda2 sign(zeta)`, with `K = 0` in
+    /// the super-twisting lanes and `lambda1 = lambda2 = 0` in the first-order ones, which
+    /// gives each lane its own family's value (up to the sign of a zero).
+    Mixed {
+        /// `lambda1` of the super-twisting lanes, 0 in the others.
+        lambda1: T,
+        /// `lambda2` of the super-twisting lanes, 0 in the others.
+        lambda2: T,
+        /// `K` of the first-order lanes, 0 in the others.
+        gain: T,
+    },
 }
 
 impl Switching {
@@ -43,31 +55,44 @@ impl Switching {
                 Self::super_twisting(lambda1, lambda2).map(drop)
             }
             Switching::FirstOrder { gain } => Self::first_order(gain).map(drop),
+            Switching::Mixed {
+                lambda1,
+                lambda2,
+                gain,
+            } => Self::super_twisting(lambda1, lambda2).and(Self::first_order(gain).map(drop)),
         }
     }
 
-    /// The laws of `N` runs in lanes, if they are all of one family.
+    /// The laws of `N` runs in lanes: of their family if they share one, else
+    /// [`Switching::Mixed`].
     pub fn gather<const N: usize>(laws: [&Self; N]) -> Option<Switching<Lanes<N>>> {
         let first = **laws.first()?;
-        let (mut a, mut b) = ([0.0; N], [0.0; N]);
+        let (mut l1, mut l2, mut k) = ([0.0; N], [0.0; N], [0.0; N]);
+        let mut families = [false; 2];
         for (i, law) in laws.iter().enumerate() {
-            match (first, **law) {
-                (
-                    Switching::SuperTwisting { .. },
-                    Switching::SuperTwisting { lambda1, lambda2 },
-                ) => {
-                    (a[i], b[i]) = (lambda1, lambda2);
+            match **law {
+                Switching::SuperTwisting { lambda1, lambda2 } => {
+                    (l1[i], l2[i]) = (lambda1, lambda2);
+                    families[0] = true;
                 }
-                (Switching::FirstOrder { .. }, Switching::FirstOrder { gain }) => a[i] = gain,
-                _ => return None,
+                Switching::FirstOrder { gain } => {
+                    k[i] = gain;
+                    families[1] = true;
+                }
+                Switching::Mixed { .. } => return None,
             }
         }
-        Some(match first {
-            Switching::SuperTwisting { .. } => Switching::SuperTwisting {
-                lambda1: Lanes(a),
-                lambda2: Lanes(b),
+        Some(match (families, first) {
+            ([true, true], _) => Switching::Mixed {
+                lambda1: Lanes(l1),
+                lambda2: Lanes(l2),
+                gain: Lanes(k),
             },
-            Switching::FirstOrder { .. } => Switching::FirstOrder { gain: Lanes(a) },
+            (_, Switching::SuperTwisting { .. }) => Switching::SuperTwisting {
+                lambda1: Lanes(l1),
+                lambda2: Lanes(l2),
+            },
+            _ => Switching::FirstOrder { gain: Lanes(k) },
         })
     }
 }
@@ -79,6 +104,9 @@ impl<T: Real> Switching<T> {
         match *self {
             Switching::SuperTwisting { lambda1, .. } => lambda1 * signed_sqrt(zeta) + v,
             Switching::FirstOrder { gain } => gain * zeta.sign(),
+            Switching::Mixed { lambda1, gain, .. } => {
+                lambda1 * signed_sqrt(zeta) + v + gain * zeta.sign()
+            }
         }
     }
 
@@ -86,7 +114,9 @@ impl<T: Real> Switching<T> {
     #[inline(always)]
     pub fn integrate(&self, v: T, zeta: T, ts: T) -> T {
         match *self {
-            Switching::SuperTwisting { lambda2, .. } => v + ts * lambda2 * zeta.sign(),
+            Switching::SuperTwisting { lambda2, .. } | Switching::Mixed { lambda2, .. } => {
+                v + ts * lambda2 * zeta.sign()
+            }
             Switching::FirstOrder { .. } => v,
         }
     }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_core::Real;
 use supertwist_sim::{
     LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record, Setup,
-    simulate, simulate_batch, simulate_lanes,
+    share_lanes, simulate, simulate_batch, simulate_lanes,
 };
 
 /// One trajectory sample, in the CSV's column order (SPEC §7).
@@ -564,11 +564,41 @@ pub fn run_all_with(
     threads: usize,
     done: &(dyn Fn() + Sync),
 ) -> Vec<RunResult> {
-    parallel_map(jobs.len(), threads, &|i, ws| {
-        let r = run_job_with(&jobs[i], keep_trajectories, ws.recorder());
-        done();
-        r
-    })
+    if keep_trajectories {
+        return parallel_map(jobs.len(), threads, &|i, ws| {
+            let r = run_job_with(&jobs[i], true, ws.recorder());
+            done();
+            r
+        });
+    }
+    // Without trajectories, jobs of one shape share SIMD lanes, up to LANES a batch.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, job) in jobs.iter().enumerate() {
+        let run = (&job.setup, &job.law);
+        let fits = |g: &&mut Vec<usize>| {
+            g.len() < LANES && share_lanes((&jobs[g[0]].setup, &jobs[g[0]].law), run)
+        };
+        match groups.iter_mut().find(fits) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    let per_group = parallel_map(groups.len(), threads, &|g, ws| {
+        let batch: Vec<&Job> = groups[g].iter().map(|&i| &jobs[i]).collect();
+        let results = run_jobs_batched(&batch, ws);
+        for _ in &results {
+            done();
+        }
+        results
+    });
+    let mut out: Vec<(usize, RunResult)> = groups
+        .iter()
+        .flatten()
+        .copied()
+        .zip(per_group.into_iter().flatten())
+        .collect();
+    out.sort_by_key(|(i, _)| *i);
+    out.into_iter().map(|(_, r)| r).collect()
 }
 
 /// What a worker thread keeps from one job to the next: recorders whose buffers are reused,

@@ -241,3 +241,34 @@ fn a_diverging_run_is_reported_with_its_time_and_null_metrics() {
     let text = serde_json::to_string(&json).unwrap();
     assert!(!text.contains("NaN") && !text.contains("nan"));
 }
+
+/// `run_all` without trajectories runs jobs of one shape in SIMD lanes (nominal's four RBF
+/// controllers, super-twisting and first-order switching mixed, in one batch): the metrics
+/// and diagnostics are those of the runs one by one, to the bit.
+#[test]
+fn lanes_in_run_all_give_the_numbers_of_one_by_one() {
+    for name in ["nominal", "paper"] {
+        let mut s = supertwist_lab::builtin(name).unwrap();
+        s.duration = 2.0;
+        let jobs = supertwist_lab::build(&s, name, 0, &[]).unwrap();
+        if name == "nominal" {
+            let run = |i: usize| (&jobs[i].setup, &jobs[i].law);
+            assert!(
+                supertwist_sim::share_lanes(run(1), run(5)),
+                "RBF-SMC with RBF-STA"
+            );
+            assert!(
+                !supertwist_sim::share_lanes(run(0), run(1)),
+                "STA with RBF-SMC"
+            );
+        }
+        let lanes = supertwist_lab::run_all(&jobs, false, 2);
+        let mut rec = supertwist_lab::runner::Recorder::new(false);
+        for (job, lane) in jobs.iter().zip(&lanes) {
+            let alone = supertwist_lab::runner::run_job_with(job, false, &mut rec);
+            assert_eq!(lane.outcome, alone.outcome, "{name} {}", job.label);
+            assert_eq!(lane.metrics, alone.metrics, "{name} {}", job.label);
+            assert_eq!(lane.diagnostics, alone.diagnostics, "{name} {}", job.label);
+        }
+    }
+}

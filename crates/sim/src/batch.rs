@@ -9,10 +9,10 @@
 
 use crate::disturbance::{Disturbance, DisturbanceSignal};
 use crate::error::SimError;
-use crate::integrator::Affine;
+use crate::integrator::{Affine, IntegratorKind};
 use crate::law::{Law, LawState};
 use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
-use crate::sensor::{SensorState, quantize};
+use crate::sensor::{Sensor, SensorState, VelocityModel, quantize};
 use supertwist_core::{
     FilteredDifference, FilteredDifferenceState, Input, Lanes, Measured, ModelController, Output,
     RbfLaw, Real, Step,
@@ -61,17 +61,7 @@ impl<'a> Batch<'a> {
     /// The lanes of `runs` (exactly `LANES` of them), or `None` if they differ in shape.
     fn gather(runs: &[(&'a Setup, &Law)]) -> Result<Option<Self>, SimError> {
         let (first, first_law) = runs[0];
-        let same_shape = runs.iter().all(|(s, _)| {
-            s.ts == first.ts
-                && s.samples == first.samples
-                && s.reference == first.reference
-                && s.delay_samples == 0
-                && s.torque_limit.is_some() == first.torque_limit.is_some()
-                && s.plant.outputs(&[0.0, 1.0, 2.0, 3.0])
-                    == first.plant.outputs(&[0.0, 1.0, 2.0, 3.0])
-                && same_disturbance_kind(&s.disturbance, &first.disturbance)
-        });
-        if !same_shape {
+        if !runs.iter().all(|run| share_lanes(runs[0], *run)) {
             return Ok(None);
         }
         let setups: Vec<&Setup> = runs.iter().map(|(s, _)| *s).collect();
@@ -188,6 +178,48 @@ impl<'a> Batch<'a> {
             LawState::OpenLoop(_) => {}
         }
     }
+}
+
+/// Whether two runs can share a batch of lanes ([`simulate_lanes`]): one shape, whatever
+/// their numbers (plants, gains, initial weights, seeds).
+pub fn share_lanes((a, law_a): (&Setup, &Law), (b, law_b): (&Setup, &Law)) -> bool {
+    let lanes_integrator = |s: &Setup| {
+        matches!(
+            s.integrator.kind,
+            IntegratorKind::Rk4 | IntegratorKind::Exact
+        ) && s.plant.linear().is_some()
+    };
+    let sensor = |s: &Setup| match s.sensor {
+        Sensor::Ideal => Some(None),
+        Sensor::Encoder {
+            velocity: VelocityModel::FilteredDifference { .. },
+            ..
+        } => Some(Some(())),
+        Sensor::Encoder { .. } => None,
+    };
+    let laws = match (law_a, law_b) {
+        (Law::Model(x), Law::Model(y)) => {
+            x.compensates_model() == y.compensates_model()
+                && ModelController::gather([x, y]).is_some()
+        }
+        (Law::Rbf(x), Law::Rbf(y)) => {
+            x.initial_network().len() == y.initial_network().len()
+                && RbfLaw::gather([x.law(), y.law()]).is_some()
+        }
+        _ => false,
+    };
+    laws && a.ts == b.ts
+        && a.samples == b.samples
+        && a.reference == b.reference
+        && a.delay_samples == 0
+        && b.delay_samples == 0
+        && a.torque_limit.is_some() == b.torque_limit.is_some()
+        && a.plant.outputs(&[0.0, 1.0, 2.0, 3.0]) == b.plant.outputs(&[0.0, 1.0, 2.0, 3.0])
+        && same_disturbance_kind(&a.disturbance, &b.disturbance)
+        && lanes_integrator(a)
+        && lanes_integrator(b)
+        && sensor(a).is_some()
+        && sensor(a) == sensor(b)
 }
 
 fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {

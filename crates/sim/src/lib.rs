@@ -11,7 +11,9 @@ mod run;
 mod sensor;
 mod signal;
 
-pub use batch::{LANES, LaneObserver, LaneRecord, LaneValues, simulate_batch, simulate_lanes};
+pub use batch::{
+    LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch, simulate_lanes,
+};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
