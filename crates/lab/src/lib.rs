@@ -9,6 +9,8 @@ pub mod load;
 pub mod metrics;
 pub mod outdir;
 pub mod output;
+#[cfg(feature = "parquet")]
+pub mod parquet_out;
 pub mod report;
 pub mod runner;
 pub mod scenario;

@@ -889,6 +889,12 @@ pub fn write(
     let summary = summarize(meta, rows);
     crate::output::write_atomically(dir, force, |tmp| {
         write_csv(&tmp.join("runs.csv"), rows)?;
+        #[cfg(feature = "parquet")]
+        {
+            let p = tmp.join("runs.parquet");
+            crate::parquet_out::write(&p, rows)
+                .map_err(|e| LabError::io(&p)(std::io::Error::other(e)))?;
+        }
         let put = |name: &str, text: String| {
             let p = tmp.join(name);
             std::fs::write(&p, text).map_err(LabError::io(&p))
