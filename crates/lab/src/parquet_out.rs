@@ -43,7 +43,9 @@ fn columns(rows: &[StudyRow]) -> Vec<Column> {
     cols.push(Column::Bool(
         rows.iter().map(|r| r.diverged_time.is_some()).collect(),
     ));
-    cols.push(Column::Double(rows.iter().map(|r| r.diverged_time).collect()));
+    cols.push(Column::Double(
+        rows.iter().map(|r| r.diverged_time).collect(),
+    ));
     cols
 }
 

@@ -142,18 +142,88 @@ pub struct Finished {
     pub network: Option<NetworkLog>,
 }
 
+/// What the metrics need of a run, sample by sample: the signals in `T` (`f64` for one run,
+/// lanes for a batch), the reference segment and the time into it (shared by the lanes).
+#[derive(Debug, Default)]
+struct SignalLog<T> {
+    e: Vec<T>,
+    zeta: Vec<T>,
+    u: Vec<T>,
+    theta_dot: Vec<T>,
+    link_error: Vec<T>,
+    since: Vec<f64>,
+    segment: Vec<u64>,
+}
+
+impl<T: Copy> SignalLog<T> {
+    /// Empties the log, keeping its buffers.
+    fn clear(&mut self) {
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+        ] {
+            v.clear();
+        }
+        self.since.clear();
+        self.segment.clear();
+    }
+
+    /// Room for `samples` samples, so that logging never allocates.
+    fn reserve(&mut self, samples: usize) {
+        for v in [
+            &mut self.e,
+            &mut self.zeta,
+            &mut self.u,
+            &mut self.theta_dot,
+            &mut self.link_error,
+        ] {
+            v.reserve_exact(samples);
+        }
+        self.since.reserve_exact(samples);
+        self.segment.reserve_exact(samples);
+    }
+
+    /// Logs one sample: `e`, `zeta`, `u`, `theta_dot`, `link_error` and the segment.
+    #[inline(always)]
+    fn push(&mut self, [e, zeta, u, theta_dot, link_error]: [T; 5], since: f64, segment: u64) {
+        self.e.push(e);
+        self.zeta.push(zeta);
+        self.u.push(u);
+        self.theta_dot.push(theta_dot);
+        self.link_error.push(link_error);
+        self.since.push(since);
+        self.segment.push(segment);
+    }
+
+    /// Samples logged.
+    fn len(&self) -> usize {
+        self.e.len()
+    }
+
+    /// The log as the metrics take it.
+    fn signals(&self, ts: f64) -> Signals<'_, T> {
+        Signals {
+            ts,
+            e: &self.e,
+            zeta: &self.zeta,
+            u: &self.u,
+            theta_dot: &self.theta_dot,
+            link_error: &self.link_error,
+            since_segment: &self.since,
+            segment: &self.segment,
+        }
+    }
+}
+
 /// Collects what the metrics and the CSV need.
 #[derive(Debug, Default)]
 pub struct Recorder {
     ts: f64,
     slope: f64,
-    e: Vec<f64>,
-    zeta: Vec<f64>,
-    u: Vec<f64>,
-    theta_dot: Vec<f64>,
-    link_error: Vec<f64>,
-    since: Vec<f64>,
-    segment: Vec<u64>,
+    log: SignalLog<f64>,
     rbf: bool,
     projections: u64,
     first_projection: Option<f64>,
@@ -176,17 +246,7 @@ impl Recorder {
     /// Empties the recorder for the next run, keeping its buffers (a worker that runs many
     /// jobs then allocates nothing after its first).
     pub fn reuse(&mut self, keep_rows: bool) {
-        for v in [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-            &mut self.since,
-        ] {
-            v.clear();
-        }
-        self.segment.clear();
+        self.log.clear();
         self.projections = 0;
         self.first_projection = None;
         self.silent = 0;
@@ -197,19 +257,9 @@ impl Recorder {
 
     /// Metrics and diagnostics of the finished run (metrics `None` if it diverged).
     pub fn finish(&mut self, outcome: &Outcome) -> Finished {
-        let n = self.e.len();
-        let metrics = (outcome.diverged.is_none() && n > 0).then(|| {
-            metrics::compute(&Signals {
-                ts: self.ts,
-                e: &self.e,
-                zeta: &self.zeta,
-                u: &self.u,
-                theta_dot: &self.theta_dot,
-                link_error: &self.link_error,
-                since_segment: &self.since,
-                segment: &self.segment,
-            })
-        });
+        let n = self.log.len();
+        let metrics = (outcome.diverged.is_none() && n > 0)
+            .then(|| metrics::compute(&self.log.signals(self.ts)));
         // A run that stayed bounded can still produce a non-finite metric only if the log was
         // empty; report that as missing rather than NaN.
         let metrics = metrics.filter(Metrics::is_finite);
@@ -241,17 +291,7 @@ impl Observer for Recorder {
         self.ts = setup.ts;
         self.slope = law.slope();
         self.rbf = matches!(law, Law::Rbf(_));
-        for v in [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-            &mut self.since,
-        ] {
-            v.reserve_exact(setup.samples);
-        }
-        self.segment.reserve_exact(setup.samples);
+        self.log.reserve(setup.samples);
         if let Some(rows) = &mut self.rows {
             rows.reserve_exact(setup.samples);
         }
@@ -269,13 +309,17 @@ impl Observer for Recorder {
 
     #[inline(always)]
     fn observe_sample(&mut self, r: &Record, state: &LawState) {
-        self.e.push(r.e_true());
-        self.zeta.push(r.zeta_true(self.slope));
-        self.u.push(r.u);
-        self.theta_dot.push(r.x[1]);
-        self.link_error.push(r.reference.0 - r.x[2]);
-        self.since.push(r.since_segment);
-        self.segment.push(r.segment);
+        self.log.push(
+            [
+                r.e_true(),
+                r.zeta_true(self.slope),
+                r.u,
+                r.x[1],
+                r.reference.0 - r.x[2],
+            ],
+            r.since_segment,
+            r.segment,
+        );
         if self.rbf {
             let p = r.out.width_projections as u64;
             if p > 0 && self.first_projection.is_none() {
@@ -333,13 +377,7 @@ impl Observer for Recorder {
 pub struct LaneRecorder {
     ts: f64,
     slope: LaneValues,
-    e: Vec<LaneValues>,
-    zeta: Vec<LaneValues>,
-    u: Vec<LaneValues>,
-    theta_dot: Vec<LaneValues>,
-    link_error: Vec<LaneValues>,
-    since: Vec<f64>,
-    segment: Vec<u64>,
+    log: SignalLog<LaneValues>,
     rbf: bool,
     projections: LaneValues,
     first_projection: [Option<f64>; LANES],
@@ -350,17 +388,7 @@ pub struct LaneRecorder {
 impl LaneRecorder {
     /// Empties the recorder for the next batch, keeping its buffers.
     fn reuse(&mut self) {
-        for v in [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-        ] {
-            v.clear();
-        }
-        self.since.clear();
-        self.segment.clear();
+        self.log.clear();
         self.projections = LaneValues::splat(0.0);
         self.first_projection = [None; LANES];
         self.silent = LaneValues::splat(0.0);
@@ -369,20 +397,9 @@ impl LaneRecorder {
 
     /// The metrics and diagnostics of each lane's run, given how each ended.
     fn finish(&self, outcomes: &[Outcome]) -> Vec<Finished> {
-        let n = self.e.len();
         let finished = outcomes.iter().any(|o| o.diverged.is_none());
-        let metrics = (finished && n > 0).then(|| {
-            metrics::compute_lanes(&Signals {
-                ts: self.ts,
-                e: &self.e,
-                zeta: &self.zeta,
-                u: &self.u,
-                theta_dot: &self.theta_dot,
-                link_error: &self.link_error,
-                since_segment: &self.since,
-                segment: &self.segment,
-            })
-        });
+        let metrics = (finished && self.log.len() > 0)
+            .then(|| metrics::compute_lanes(&self.log.signals(self.ts)));
         outcomes
             .iter()
             .enumerate()
@@ -424,17 +441,7 @@ impl LaneObserver for LaneRecorder {
         self.ts = setup.ts;
         self.slope.0[lane] = law.slope();
         self.rbf = matches!(law, Law::Rbf(_));
-        for v in [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-        ] {
-            v.reserve_exact(setup.samples);
-        }
-        self.since.reserve_exact(setup.samples);
-        self.segment.reserve_exact(setup.samples);
+        self.log.reserve(setup.samples);
     }
 
     #[inline(always)]
@@ -442,14 +449,12 @@ impl LaneObserver for LaneRecorder {
         let reference = LaneValues::splat(r.reference.0);
         // As `Record::e_true` and `Record::zeta_true`, lane by lane.
         let e = reference - r.x[0];
-        self.e.push(e);
-        self.zeta
-            .push(LaneValues::splat(r.reference.1) - r.x[1] + self.slope * e);
-        self.u.push(r.u);
-        self.theta_dot.push(r.x[1]);
-        self.link_error.push(reference - r.x[2]);
-        self.since.push(r.since_segment);
-        self.segment.push(r.segment);
+        let zeta = LaneValues::splat(r.reference.1) - r.x[1] + self.slope * e;
+        self.log.push(
+            [e, zeta, r.u, r.x[1], reference - r.x[2]],
+            r.since_segment,
+            r.segment,
+        );
         if self.rbf {
             let active = LaneValues::from_fn(|i| if r.active[i] { 1.0 } else { 0.0 });
             self.projections = self.projections + r.out.width_projections * active;
