@@ -1,10 +1,10 @@
 //! Independent runs advanced together, one per SIMD lane.
 //!
-//! [`simulate_batch`] runs up to [`LANES`] closed loops of one shape (the same controller
-//! family, sensor, disturbance kind, reference, sample time and length) with their own
-//! numbers (plants, gains, initial weights, disturbance seeds) in [`Lanes`]. The controllers'
-//! and the plant's arithmetic is the very source of the single run, written over
-//! [`Real`], so each lane computes what [`simulate`] computes for its run, operation for
+//! [`simulate_batch`] runs up to [`LANES`] closed loops of one shape (see [`share_lanes`]:
+//! the same controller type, sensor, disturbance kind, reference, sample time and length)
+//! with their own numbers (plants, gains, initial weights, disturbance seeds) in [`Lanes`].
+//! The controllers' and the plant's arithmetic is the very source of the single run, written
+//! over [`Real`], so each lane computes what [`simulate`] computes for its run, operation for
 //! operation: a run's numbers do not depend on the batch or the lane it lands in.
 
 use crate::disturbance::{Disturbance, DisturbanceSignal};
@@ -358,7 +358,7 @@ pub fn simulate_lanes<B: LaneObserver>(
 
 /// Runs each `(setup, law)` of `runs` and reports to its own observer, as [`simulate`] would
 /// one by one, with the same numbers: in batches of [`LANES`] runs in SIMD lanes where the
-/// runs share one shape (same controller family and neuron count, sensor model, disturbance
+/// runs share one shape (same controller type and neuron count, sensor model, disturbance
 /// kind, reference, sample time and length, no delay, a linear plant integrated by RK4 or
 /// `exact`), else one by one (and a lone run on its own). Outcomes in the order of `runs`.
 pub fn simulate_batch<O: Observer>(
