@@ -156,15 +156,20 @@ struct SignalLog<T> {
 }
 
 impl<T: Copy> SignalLog<T> {
-    /// Empties the log, keeping its buffers.
-    fn clear(&mut self) {
-        for v in [
+    /// The signals that differ from run to run (lane to lane).
+    fn per_run(&mut self) -> [&mut Vec<T>; 5] {
+        [
             &mut self.e,
             &mut self.zeta,
             &mut self.u,
             &mut self.theta_dot,
             &mut self.link_error,
-        ] {
+        ]
+    }
+
+    /// Empties the log, keeping its buffers.
+    fn clear(&mut self) {
+        for v in self.per_run() {
             v.clear();
         }
         self.since.clear();
@@ -173,13 +178,7 @@ impl<T: Copy> SignalLog<T> {
 
     /// Room for `samples` samples, so that logging never allocates.
     fn reserve(&mut self, samples: usize) {
-        for v in [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-        ] {
+        for v in self.per_run() {
             v.reserve_exact(samples);
         }
         self.since.reserve_exact(samples);
