@@ -224,6 +224,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_recorded_disturbance_plays_out_as_the_random_one() {
+        let random = Disturbance::Random {
+            std: 0.1,
+            cutoff_hz: 2.0,
+            seed: 3,
+        };
+        let ts = 1e-3;
+        let recorded = random.recorded(ts, 1000);
+        assert!(recorded.validate(ts, 1000).is_ok());
+        assert!(recorded.validate(ts, 1001).is_err(), "too short for 1001 samples");
+        let (mut a, mut b) = (random.signal(ts), recorded.signal(ts));
+        for k in 0..1000 {
+            a.begin_sample(k);
+            b.begin_sample(k);
+            assert_eq!(a.at_sample().to_bits(), b.at_sample().to_bits(), "sample {k}");
+            assert_eq!(a.at(k as f64 * ts + 0.4 * ts), b.at(k as f64 * ts + 0.4 * ts));
+            assert!(b.is_held());
+        }
+        assert_eq!(b.recorded().map(<[f64]>::len), Some(1000));
+        let tones = Disturbance::Multisine(vec![]);
+        assert_eq!(tones.recorded(ts, 10), tones, "only a random disturbance is recorded");
+    }
+
+    #[test]
     fn random_disturbance_has_the_stated_std_and_correlation() {
         let d = Disturbance::Random {
             std: 0.5,
