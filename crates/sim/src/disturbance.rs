@@ -233,18 +233,32 @@ mod tests {
         let ts = 1e-3;
         let recorded = random.recorded(ts, 1000);
         assert!(recorded.validate(ts, 1000).is_ok());
-        assert!(recorded.validate(ts, 1001).is_err(), "too short for 1001 samples");
+        assert!(
+            recorded.validate(ts, 1001).is_err(),
+            "too short for 1001 samples"
+        );
         let (mut a, mut b) = (random.signal(ts), recorded.signal(ts));
         for k in 0..1000 {
             a.begin_sample(k);
             b.begin_sample(k);
-            assert_eq!(a.at_sample().to_bits(), b.at_sample().to_bits(), "sample {k}");
-            assert_eq!(a.at(k as f64 * ts + 0.4 * ts), b.at(k as f64 * ts + 0.4 * ts));
+            assert_eq!(
+                a.at_sample().to_bits(),
+                b.at_sample().to_bits(),
+                "sample {k}"
+            );
+            assert_eq!(
+                a.at(k as f64 * ts + 0.4 * ts),
+                b.at(k as f64 * ts + 0.4 * ts)
+            );
             assert!(b.is_held());
         }
         assert_eq!(b.recorded().map(<[f64]>::len), Some(1000));
         let tones = Disturbance::Multisine(vec![]);
-        assert_eq!(tones.recorded(ts, 10), tones, "only a random disturbance is recorded");
+        assert_eq!(
+            tones.recorded(ts, 10),
+            tones,
+            "only a random disturbance is recorded"
+        );
     }
 
     #[test]
