@@ -52,11 +52,6 @@ struct Batch<'a> {
     disturbances: Vec<DisturbanceSignal<'a>>,
 }
 
-/// `N` of the same `T` from a slice of `LANES` (the slice is always full).
-fn lanes_of<T>(items: &[T]) -> [&T; LANES] {
-    core::array::from_fn(|i| &items[i])
-}
-
 impl<'a> Batch<'a> {
     /// The lanes of `runs` (exactly `LANES` of them), or `None` if they differ in shape.
     fn gather(runs: &[(&'a Setup, &Law)]) -> Result<Option<Self>, SimError> {
@@ -77,7 +72,7 @@ impl<'a> Batch<'a> {
                 None => return Ok(None),
             }
         }
-        let Some(affine) = Affine::gather(lanes_of(&maps)) else {
+        let Some(affine) = Affine::gather(core::array::from_fn(|i| &maps[i])) else {
             return Ok(None);
         };
         let mut sensors = Vec::with_capacity(LANES);
@@ -96,42 +91,29 @@ impl<'a> Batch<'a> {
             }
             _ => return Ok(None),
         };
-        let zero = L::splat(0.0);
+        // `share_lanes` held for every run: one law type, one neuron count, one shape.
         let (laws, net) = match first_law {
             Law::Model(_) => {
-                let ctrls: Vec<&ModelController> = runs
-                    .iter()
-                    .filter_map(|(_, l)| match l {
-                        Law::Model(c) => Some(c),
-                        _ => None,
-                    })
-                    .collect();
-                if ctrls.len() != LANES {
-                    return Ok(None);
-                }
-                let Some(c) = ModelController::gather(core::array::from_fn(|i| ctrls[i])) else {
+                let c = |i: usize| match runs[i].1 {
+                    Law::Model(c) => c,
+                    _ => unreachable!("share_lanes: one law type"),
+                };
+                let Some(c) = ModelController::gather(core::array::from_fn(c)) else {
                     return Ok(None);
                 };
                 (Laws::Model(c), [vec![], vec![], vec![], vec![]])
             }
-            Law::Rbf(first_rbf) => {
-                let n = first_rbf.initial_network().len();
-                let ctrls: Vec<_> = runs
-                    .iter()
-                    .filter_map(|(_, l)| match l {
-                        Law::Rbf(c) if c.initial_network().len() == n => Some(c),
-                        _ => None,
-                    })
-                    .collect();
-                if ctrls.len() != LANES {
-                    return Ok(None);
-                }
-                let Some(law) = RbfLaw::gather(core::array::from_fn(|i| ctrls[i].law())) else {
+            Law::Rbf(_) => {
+                let c = |i: usize| match runs[i].1 {
+                    Law::Rbf(c) => c,
+                    _ => unreachable!("share_lanes: one law type"),
+                };
+                let Some(law) = RbfLaw::gather(core::array::from_fn(|i| c(i).law())) else {
                     return Ok(None);
                 };
-                let nets: Vec<_> = ctrls.iter().map(|c| c.initial_network()).collect();
+                let nets: [_; LANES] = core::array::from_fn(|i| c(i).initial_network());
                 let column = |part: usize| -> Vec<L> {
-                    (0..n)
+                    (0..nets[0].len())
                         .map(|j| {
                             Lanes::from_fn(|i| {
                                 let net = nets[i];
@@ -141,8 +123,7 @@ impl<'a> Batch<'a> {
                         })
                         .collect()
                 };
-                let net = [column(0), column(1), column(2), column(3)];
-                (Laws::Rbf(law), net)
+                (Laws::Rbf(law), [column(0), column(1), column(2), column(3)])
             }
             Law::OpenLoop { .. } => return Ok(None),
         };
@@ -153,7 +134,7 @@ impl<'a> Batch<'a> {
             limit: first
                 .torque_limit
                 .map(|_| Lanes::from_fn(|i| setups[i].torque_limit.unwrap_or(0.0))),
-            v: zero,
+            v: L::splat(0.0),
             net,
             disturbances: setups.iter().map(|s| s.disturbance.signal(s.ts)).collect(),
         }))
@@ -189,19 +170,23 @@ pub fn share_lanes((a, law_a): (&Setup, &Law), (b, law_b): (&Setup, &Law)) -> bo
             IntegratorKind::Rk4 | IntegratorKind::Exact
         ) && s.plant.linear().is_some()
     };
-    let sensor = |s: &Setup| match s.sensor {
-        Sensor::Ideal => Some(None),
-        Sensor::Encoder {
-            velocity: VelocityModel::FilteredDifference { .. },
-            ..
-        } => Some(Some(())),
-        Sensor::Encoder { .. } => None,
-    };
+    // Ideal sensors, or encoders with a filtered difference (their counts may differ).
+    let sensors = matches!(
+        (&a.sensor, &b.sensor),
+        (Sensor::Ideal, Sensor::Ideal)
+            | (
+                Sensor::Encoder {
+                    velocity: VelocityModel::FilteredDifference { .. },
+                    ..
+                },
+                Sensor::Encoder {
+                    velocity: VelocityModel::FilteredDifference { .. },
+                    ..
+                },
+            )
+    );
     let laws = match (law_a, law_b) {
-        (Law::Model(x), Law::Model(y)) => {
-            x.compensates_model() == y.compensates_model()
-                && ModelController::gather([x, y]).is_some()
-        }
+        (Law::Model(x), Law::Model(y)) => ModelController::gather([x, y]).is_some(),
         (Law::Rbf(x), Law::Rbf(y)) => {
             x.initial_network().len() == y.initial_network().len()
                 && RbfLaw::gather([x.law(), y.law()]).is_some()
@@ -218,8 +203,7 @@ pub fn share_lanes((a, law_a): (&Setup, &Law), (b, law_b): (&Setup, &Law)) -> bo
         && same_disturbance_kind(&a.disturbance, &b.disturbance)
         && lanes_integrator(a)
         && lanes_integrator(b)
-        && sensor(a).is_some()
-        && sensor(a) == sensor(b)
+        && sensors
 }
 
 fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
