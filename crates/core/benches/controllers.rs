@@ -30,49 +30,40 @@ fn samples() -> Vec<Sample> {
         .collect()
 }
 
-/// Runs `f` compiled for the processor's best vector extensions (a struct, not a closure:
-/// only an `#[inline(always)]` method is inlined into pulp's target-feature function).
-struct Dispatched<F>(F);
+/// 1024 updates (a second of a run at 1 kHz) from the initial state; the sum of `u`.
+#[inline(always)]
+fn updates<C: Controller>(ctrl: &C, samples: &[Sample]) -> f64 {
+    let mut state = ctrl.initial_state();
+    let mut acc = 0.0;
+    for s in samples {
+        acc += ctrl.update(&mut state, black_box(s)).u;
+    }
+    acc
+}
 
-impl<R, F: FnOnce() -> R> pulp::WithSimd for Dispatched<F> {
-    type Output = R;
+/// [`updates`] compiled for the processor's best vector extensions and chosen at run time,
+/// as the simulator runs a controller: the loop is inlined into pulp's target-feature
+/// function, which a closure called from there would not be.
+struct Updates<'a, C>(&'a C, &'a [Sample]);
+
+impl<C: Controller> pulp::WithSimd for Updates<'_, C> {
+    type Output = f64;
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> R {
-        (self.0)()
+    fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
+        updates(self.0, self.1)
     }
 }
 
-fn dispatched<R>(f: impl FnOnce() -> R) -> R {
-    pulp::Arch::new().dispatch(Dispatched(f))
-}
-
-/// Times 1024 updates (a second of a run at 1 kHz, from the initial state) and reports the
-/// time per update; with `simd`, inside a run-time dispatch to the processor's best vector
-/// extensions, as the simulator runs it.
+/// Times 1024 updates and reports the time per update, compiled for the baseline x86-64
+/// (SSE2) and dispatched at run time to the processor's best vector extensions.
 fn bench<C: Controller>(c: &mut Criterion, name: &str, ctrl: &C) {
     let samples = samples();
     let mut g = c.benchmark_group("update");
     g.throughput(criterion::Throughput::Elements(1024));
-    for simd in [false, true] {
-        let label = if simd {
-            format!("{name}, dispatched")
-        } else {
-            name.to_string()
-        };
-        g.bench_function(label, |b| {
-            b.iter(|| {
-                let run = || {
-                    let mut state = ctrl.initial_state();
-                    let mut acc = 0.0;
-                    for s in &samples {
-                        acc += ctrl.update(&mut state, black_box(s)).u;
-                    }
-                    acc
-                };
-                black_box(if simd { dispatched(run) } else { run() })
-            })
-        });
-    }
+    g.bench_function(name, |b| b.iter(|| black_box(updates(ctrl, &samples))));
+    g.bench_function(format!("{name}, dispatched"), |b| {
+        b.iter(|| black_box(pulp::Arch::new().dispatch(Updates(ctrl, &samples))))
+    });
     g.finish();
 }
 
@@ -201,24 +192,10 @@ fn exps(c: &mut Criterion) {
     });
     let block: [f64; 16] = core::array::from_fn(|i| -(i as f64) * 0.37);
     c.bench_function("exp/exp_neg block of 16", |b| {
-        b.iter(|| {
-            let mut v = black_box(block);
-            for x in v.iter_mut() {
-                *x = supertwist_core::exp_neg(*x);
-            }
-            v
-        })
+        b.iter(|| exps_of(black_box(block)))
     });
     c.bench_function("exp/exp_neg block of 16, dispatched", |b| {
-        b.iter(|| {
-            dispatched(|| {
-                let mut v = black_box(block);
-                for x in v.iter_mut() {
-                    *x = supertwist_core::exp_neg(*x);
-                }
-                v
-            })
-        })
+        b.iter(|| pulp::Arch::new().dispatch(Exps(black_box(block))))
     });
     c.bench_function("exp/exp_neg x9", |b| {
         b.iter(|| {
@@ -229,6 +206,25 @@ fn exps(c: &mut Criterion) {
             s
         })
     });
+}
+
+#[inline(always)]
+fn exps_of(mut v: [f64; 16]) -> [f64; 16] {
+    for x in v.iter_mut() {
+        *x = supertwist_core::exp_neg(*x);
+    }
+    v
+}
+
+/// [`exps_of`] dispatched at run time to the best vector extensions.
+struct Exps([f64; 16]);
+
+impl pulp::WithSimd for Exps {
+    type Output = [f64; 16];
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> [f64; 16] {
+        exps_of(self.0)
+    }
 }
 
 criterion_group!(benches, controllers, exps);

@@ -47,7 +47,35 @@ pub trait Real:
     fn pow2_of_shifted(t: Self) -> Self;
     /// `self` where `x >= floor`, 0 where `x < floor`.
     fn zero_below(self, x: Self, floor: f64) -> Self;
+
+    /// What a loop over a network's neurons works on: one run's neurons [`NEURON_CHUNK`] at a
+    /// time for `f64` (so that one run fills the vector registers too), one neuron of every
+    /// run for [`Lanes`].
+    type Chunk: Real;
+    /// Neurons per [`Self::Chunk`].
+    const CHUNK: usize;
+    /// `self` in every neuron of a chunk.
+    fn widen(self) -> Self::Chunk;
+    /// The chunk of the first [`Self::CHUNK`] neurons of `values` (which has that many).
+    fn load(values: &[Self]) -> Self::Chunk;
+    /// Writes `chunk` into the first [`Self::CHUNK`] neurons of `values`.
+    fn store(chunk: Self::Chunk, values: &mut [Self]);
+    /// `self + c_0 + c_1 + … + c_(len-1)`, in neuron order (a float sum is never reordered).
+    fn add_in_order(self, chunk: Self::Chunk, len: usize) -> Self;
+    /// `self.max(c_0).max(c_1)…`, in neuron order.
+    fn max_in_order(self, chunk: Self::Chunk, len: usize) -> Self;
 }
+
+/// Neurons per chunk of a single run's network loop: four `f64` fill one AVX2 register (or
+/// two SSE2 ones) on the processors that have vectors; one elsewhere, so that a board without
+/// them computes no padding.
+#[cfg(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64"))]
+pub const NEURON_CHUNK: usize = 4;
+/// Neurons per chunk of a single run's network loop: four `f64` fill one AVX2 register (or
+/// two SSE2 ones) on the processors that have vectors; one elsewhere, so that a board without
+/// them computes no padding.
+#[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
+pub const NEURON_CHUNK: usize = 1;
 
 impl Real for f64 {
     const LANES: usize = 1;
@@ -104,6 +132,37 @@ impl Real for f64 {
     #[inline(always)]
     fn zero_below(self, x: Self, floor: f64) -> Self {
         if x < floor { 0.0 } else { self }
+    }
+
+    type Chunk = Lanes<NEURON_CHUNK>;
+    const CHUNK: usize = NEURON_CHUNK;
+    #[inline(always)]
+    fn widen(self) -> Self::Chunk {
+        Lanes::splat(self)
+    }
+    #[inline(always)]
+    fn load(values: &[Self]) -> Self::Chunk {
+        let mut chunk = Lanes::splat(0.0);
+        if let Some(whole) = values.first_chunk::<NEURON_CHUNK>() {
+            chunk.0 = *whole;
+        }
+        chunk
+    }
+    #[inline(always)]
+    fn store(chunk: Self::Chunk, values: &mut [Self]) {
+        if let Some(whole) = values.first_chunk_mut::<NEURON_CHUNK>() {
+            *whole = chunk.0;
+        }
+    }
+    #[inline(always)]
+    fn add_in_order(self, chunk: Self::Chunk, len: usize) -> Self {
+        chunk.0[..len].iter().fold(self, |acc, c| acc + c)
+    }
+    #[inline(always)]
+    fn max_in_order(self, chunk: Self::Chunk, len: usize) -> Self {
+        chunk.0[..len]
+            .iter()
+            .fold(self, |acc, &c| Real::max(acc, c))
     }
 }
 
@@ -242,6 +301,29 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn zero_below(self, x: Self, floor: f64) -> Self {
         self.zip(x, |a, x| a.zero_below(x, floor))
+    }
+
+    type Chunk = Self;
+    const CHUNK: usize = 1;
+    #[inline(always)]
+    fn widen(self) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn load(values: &[Self]) -> Self {
+        values[0]
+    }
+    #[inline(always)]
+    fn store(chunk: Self, values: &mut [Self]) {
+        values[0] = chunk;
+    }
+    #[inline(always)]
+    fn add_in_order(self, chunk: Self, _len: usize) -> Self {
+        self + chunk
+    }
+    #[inline(always)]
+    fn max_in_order(self, chunk: Self, _len: usize) -> Self {
+        self.max(chunk)
     }
 }
 

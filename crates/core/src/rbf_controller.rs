@@ -1,4 +1,5 @@
 use crate::error::{ConfigError, non_negative, positive};
+use crate::lanes::NEURON_CHUNK;
 use crate::math::exp_neg_of;
 use crate::{
     Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
@@ -102,9 +103,6 @@ pub struct RbfLaw<T = f64> {
     width_min: T,
     center_bound: Option<T>,
 }
-
-/// Neurons per block of the update's passes (stack arrays; any count of neurons works).
-const BLOCK: usize = 16;
 
 /// `rbf-sta`: an [`RbfController`] with super-twisting switching.
 pub type RbfSta<S> = RbfController<S>;
@@ -222,70 +220,72 @@ impl<T: Real> RbfLaw<T> {
     /// One sample of [`Controller::update`] in number type `T`: `phi_j` and `f_hat` from the
     /// current parameters, `u`, then `v` and each neuron's parameters (`w`, `b`, `c0`, `c1`,
     /// of one length) advanced from its own current values. The laws of neuron `j` need only
-    /// `zeta`, `x` and neuron `j`, so the neurons are processed in blocks with stack scratch
-    /// only.
+    /// `zeta`, `x` and neuron `j`, so the neurons go through in chunks ([`Real::Chunk`]: four
+    /// neurons of one run, or one neuron of a batch's runs), each chunk straight-line,
+    /// branch-free arithmetic on full vectors.
     #[inline(always)]
     pub fn step(&self, v: &mut T, [w, b, c0, c1]: [&mut [T]; 4], s: &Input<T>) -> Step<T> {
         let (e, e_dot) = s.errors();
         let zeta = e_dot + self.k * e;
-        let (gw, gb, gc) = (self.gain_w * zeta, self.gain_b * zeta, self.gain_c * zeta);
-        let (width_min, leak) = (self.width_min, self.leak);
-        let zero = T::splat(0.0);
-        let mut f_hat = zero;
-        let mut max_phi = zero;
-        let mut width_projections = zero;
-        // Blocks of neurons in three plain passes (distances, exponentials, laws): each pass is
-        // a loop of independent, branch-free neurons that the compiler vectorizes.
+        let mut f_hat = T::splat(0.0);
+        let mut max_phi = T::splat(0.0);
+        let mut width_projections = T::splat(0.0);
+        // Whole chunks in a loop, whole-vector loads, arithmetic and stores; then the rest of
+        // one run's neurons (at most three) one by one.
         let n = w.len();
+        let whole = n - n % T::CHUNK;
+        let laws = self.chunk_laws(e, e_dot, zeta, T::widen);
         let mut start = 0;
-        while start < n {
-            // In lanes, one neuron at a time: each value already fills a vector, and a loop
-            // over neurons would only be vectorized again with shuffles between lanes.
-            let m = (n - start).min(if T::LANES > 1 { 1 } else { BLOCK });
-            let (w, b) = (&mut w[start..start + m], &mut b[start..start + m]);
-            let (c0, c1) = (&mut c0[start..start + m], &mut c1[start..start + m]);
-            let mut d0 = [zero; BLOCK];
-            let mut d1 = [zero; BLOCK];
-            let mut d2 = [zero; BLOCK];
-            let mut inv_b = [zero; BLOCK];
-            let mut phi = [zero; BLOCK];
-            let mut projected = [zero; BLOCK];
-            for j in 0..m {
-                d0[j] = e - c0[j];
-                d1[j] = e_dot - c1[j];
-                d2[j] = d0[j] * d0[j] + d1[j] * d1[j];
-                inv_b[j] = T::splat(1.0) / b[j];
-                phi[j] = T::splat(-0.5) * d2[j] * (inv_b[j] * inv_b[j]);
-            }
-            for p in phi[..m].iter_mut() {
-                *p = exp_neg_of(*p);
-            }
-            // The sums stay in neuron order (a float reduction is never reordered), in a loop
-            // of their own so that the laws' loop below has no reduction and vectorizes.
-            for j in 0..m {
-                f_hat = f_hat + w[j] * phi[j];
-                max_phi = max_phi.max(phi[j]);
-            }
-            for j in 0..m {
-                let w_old = w[j];
-                // Forward Euler of 4.13-4.15, every right-hand side from this sample's values.
-                w[j] = w_old - gw * phi[j] - leak * w_old;
-                let pull = w_old * phi[j] * (inv_b[j] * inv_b[j]);
-                let b_new = b[j] - gb * pull * d2[j] * inv_b[j];
-                projected[j] = b_new.lt_flag(width_min);
-                b[j] = b_new.max(width_min);
-                c0[j] = c0[j] - gc * pull * d0[j];
-                c1[j] = c1[j] - gc * pull * d1[j];
-            }
-            for p in &projected[..m] {
-                width_projections = width_projections + *p;
-            }
-            if let Some(bound) = self.center_bound {
-                for c in c0.iter_mut().chain(c1.iter_mut()) {
-                    *c = c.clamp(-bound, bound);
+        while start < whole {
+            let at = start..start + T::CHUNK;
+            let [w, b, c0, c1] = [
+                &mut w[at.clone()],
+                &mut b[at.clone()],
+                &mut c0[at.clone()],
+                &mut c1[at],
+            ];
+            let old = [T::load(w), T::load(b), T::load(c0), T::load(c1)];
+            let new = laws.advance(old);
+            f_hat = f_hat.add_in_order(new.w_phi, T::CHUNK);
+            max_phi = max_phi.max_in_order(new.phi, T::CHUNK);
+            width_projections = width_projections.add_in_order(new.projected, T::CHUNK);
+            T::store(new.params[0], w);
+            T::store(new.params[1], b);
+            T::store(new.params[2], c0);
+            T::store(new.params[3], c1);
+            start += T::CHUNK;
+        }
+        if whole < n {
+            // The last few neurons in a chunk of their own, padded with a harmless neuron
+            // (computed, never kept), through a buffer so that it too is whole vectors.
+            let len = n - whole;
+            let pad = [0.0, 1.0, 0.0, 0.0].map(T::splat);
+            let mut tail = pad.map(|p| [p; NEURON_CHUNK]);
+            let params = [
+                &mut w[whole..],
+                &mut b[whole..],
+                &mut c0[whole..],
+                &mut c1[whole..],
+            ];
+            for (t, p) in tail.iter_mut().zip(&params) {
+                for i in 0..NEURON_CHUNK {
+                    if i < len {
+                        t[i] = p[i];
+                    }
                 }
             }
-            start += m;
+            let new = laws.advance(tail.map(|t| T::load(&t)));
+            f_hat = f_hat.add_in_order(new.w_phi, len);
+            max_phi = max_phi.max_in_order(new.phi, len);
+            width_projections = width_projections.add_in_order(new.projected, len);
+            for ((t, p), c) in tail.iter_mut().zip(params).zip(new.params) {
+                T::store(c, t);
+                for i in 0..NEURON_CHUNK {
+                    if i < len {
+                        p[i] = t[i];
+                    }
+                }
+            }
         }
         let u_swi = self.switching.term(zeta, *v);
         let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
@@ -298,6 +298,79 @@ impl<T: Real> RbfLaw<T> {
             f_hat,
             width_projections,
             silent: max_phi.lt_flag(T::splat(SILENT_ACTIVATION)),
+        }
+    }
+}
+
+/// What the laws of a chunk of neurons take from the sample, in every neuron of the chunk:
+/// the network's input `x = [e, e_dot]` and the laws' gains, times `zeta` where they take it.
+struct ChunkLaws<C> {
+    x: [C; 2],
+    gw: C,
+    gb: C,
+    gc: C,
+    leak: C,
+    width_min: C,
+    bound: Option<C>,
+}
+
+/// A chunk of neurons advanced by one sample.
+struct Advanced<C> {
+    /// `[w, b, c0, c1]` after the update.
+    params: [C; 4],
+    /// `W_j phi_j`, the terms of `f_hat`.
+    w_phi: C,
+    phi: C,
+    /// 1.0 where the width projection acted.
+    projected: C,
+}
+
+impl<T: Real> RbfLaw<T> {
+    /// [`ChunkLaws`] in chunk type `C` (`widen` puts a value into every neuron of a chunk).
+    #[inline(always)]
+    fn chunk_laws<C: Real>(&self, e: T, e_dot: T, zeta: T, widen: impl Fn(T) -> C) -> ChunkLaws<C> {
+        ChunkLaws {
+            x: [widen(e), widen(e_dot)],
+            gw: widen(self.gain_w * zeta),
+            gb: widen(self.gain_b * zeta),
+            gc: widen(self.gain_c * zeta),
+            leak: widen(self.leak),
+            width_min: widen(self.width_min),
+            bound: self.center_bound.map(&widen),
+        }
+    }
+}
+
+impl<C: Real> ChunkLaws<C> {
+    /// `phi` of a chunk of neurons (`[w, b, c0, c1]`), its terms of the sums, and its
+    /// parameters advanced by forward Euler of 4.13-4.15, every right-hand side from this
+    /// sample's values.
+    #[inline(always)]
+    fn advance(&self, [w, b, c0, c1]: [C; 4]) -> Advanced<C> {
+        let d0 = self.x[0] - c0;
+        let d1 = self.x[1] - c1;
+        let d2 = d0 * d0 + d1 * d1;
+        let inv_b = C::splat(1.0) / b;
+        let inv_b2 = inv_b * inv_b;
+        let phi = exp_neg_of(C::splat(-0.5) * d2 * inv_b2);
+        let pull = w * phi * inv_b2;
+        let b_new = b - self.gb * pull * d2 * inv_b;
+        let mut c0_new = c0 - self.gc * pull * d0;
+        let mut c1_new = c1 - self.gc * pull * d1;
+        if let Some(bound) = self.bound {
+            c0_new = c0_new.clamp(-bound, bound);
+            c1_new = c1_new.clamp(-bound, bound);
+        }
+        Advanced {
+            params: [
+                w - self.gw * phi - self.leak * w,
+                b_new.max(self.width_min),
+                c0_new,
+                c1_new,
+            ],
+            w_phi: w * phi,
+            phi,
+            projected: b_new.lt_flag(self.width_min),
         }
     }
 }

@@ -211,3 +211,89 @@ fn runtime_sized_network_matches_const_generic_one() {
     }
     assert_eq!(sa.net.weights.to_vec(), sb.net.weights);
 }
+
+/// The update neuron by neuron, as the laws read (4.13-4.15 by forward Euler, then the width
+/// floor and the center clamp), in the operations `RbfLaw::step` documents: the reference
+/// for its chunked loop.
+fn update_by_neuron(
+    net: &mut Network<Vec<f64>>,
+    [k, gw, gb, gc, leak, width_min, bound]: [f64; 7],
+    x: [f64; 2],
+) -> (f64, u32) {
+    let zeta = x[1] + k * x[0];
+    let (mut f_hat, mut projections) = (0.0, 0);
+    for j in 0..net.len() {
+        let (w, b) = (net.weights[j], net.widths[j]);
+        let (d0, d1) = (x[0] - net.centers[0][j], x[1] - net.centers[1][j]);
+        let d2 = d0 * d0 + d1 * d1;
+        let inv_b = 1.0 / b;
+        let phi = supertwist_core::exp_neg(-0.5 * d2 * (inv_b * inv_b));
+        f_hat += w * phi;
+        let pull = w * phi * (inv_b * inv_b);
+        let b_new = b - gb * zeta * pull * d2 * inv_b;
+        projections += u32::from(b_new < width_min);
+        net.weights[j] = w - gw * zeta * phi - leak * w;
+        net.widths[j] = b_new.max(width_min);
+        net.centers[0][j] = (net.centers[0][j] - gc * zeta * pull * d0).clamp(-bound, bound);
+        net.centers[1][j] = (net.centers[1][j] - gc * zeta * pull * d1).clamp(-bound, bound);
+    }
+    (f_hat, projections)
+}
+
+/// The update goes through the neurons in vector-wide chunks and a padded last chunk; for
+/// every network size (every length of that last chunk) it gives bit for bit the numbers of
+/// the neuron-by-neuron update, projections and clamps included.
+#[test]
+fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
+    let ts = 1e-3;
+    let (eta_w, eta_b, eta_c, sigma, width_min, bound) = (0.01, 0.001, 0.002, 0.5, 0.35, 0.45);
+    let laws = AdaptiveLaws {
+        sigma,
+        width_min,
+        center_bound: Some(bound),
+        ..AdaptiveLaws::paper(eta_w, eta_b, eta_c)
+    };
+    let gains = [
+        10.0,
+        ts / eta_w,
+        ts / eta_b,
+        ts / eta_c,
+        ts * sigma,
+        width_min,
+        bound,
+    ];
+    for n in 1..=13 {
+        let weights: Vec<f64> = (0..n).map(|j| 0.1 * ((j as f64) * 1.7).sin()).collect();
+        let mut net = Network::try_grid(weights, 0.4, 0.4).unwrap();
+        // Widths just above the floor, so that some projections act.
+        for (j, b) in net.widths.iter_mut().enumerate() {
+            *b = width_min + 1e-4 * (j % 3) as f64;
+        }
+        let ctrl = RbfController::try_new(
+            10.0,
+            Switching::first_order(15.0).unwrap(),
+            NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+            laws,
+            net.clone(),
+            ts,
+        )
+        .unwrap();
+        let mut state = ctrl.initial_state();
+        let mut projections = 0;
+        for step in 0..200 {
+            let t = step as f64 * 0.01;
+            let x = [0.5 * (3.0 * t).sin(), 4.0 * (2.0 * t).cos()];
+            let out = ctrl.update(&mut state, &sample_at(x));
+            let (f_hat, p) = update_by_neuron(&mut net, gains, x);
+            assert_eq!(
+                out.f_hat.to_bits(),
+                f_hat.to_bits(),
+                "{n} neurons, step {step}"
+            );
+            assert_eq!(out.width_projections, p, "{n} neurons, step {step}");
+            assert_eq!(state.net, net, "{n} neurons, step {step}");
+            projections += p;
+        }
+        assert!(projections > 0, "{n} neurons: the floor never acted");
+    }
+}

@@ -176,30 +176,69 @@ pub fn steady_state_windows(segment: &[u64]) -> Vec<core::ops::Range<usize>> {
 /// Percentile `p` (0–100) by linear interpolation between order statistics (numpy's
 /// default). `sorted` must be sorted and non-empty.
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let pos = p / 100.0 * (sorted.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+    let (lo, hi, w) = percentile_position(sorted.len(), p);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * w
 }
 
-/// [`percentile`] of values in any order, by selection in O(n) instead of a sort; reorders
-/// `values`. The same order statistics, so the same result.
-pub fn percentile_of(values: &mut [f64], p: f64) -> f64 {
-    let pos = p / 100.0 * (values.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    let (_, at_lo, above) = values.select_nth_unstable_by(lo, f64::total_cmp);
-    let at_lo = *at_lo;
-    let at_hi = if hi == lo {
-        at_lo
-    } else {
-        above
-            .iter()
-            .copied()
-            .min_by(f64::total_cmp)
-            .unwrap_or(at_lo)
-    };
-    at_lo + (at_hi - at_lo) * (pos - lo as f64)
+/// Where percentile `p` of `n` values falls: the indices of the order statistics it
+/// interpolates between, and the weight of the upper one.
+fn percentile_position(n: usize, p: f64) -> (usize, usize, f64) {
+    let pos = p / 100.0 * (n - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    (lo, hi, pos - lo as f64)
+}
+
+/// `f64` ordered by [`f64::total_cmp`], for a heap.
+#[derive(Clone, Copy, PartialEq)]
+struct Ordered(f64);
+
+impl Eq for Ordered {}
+
+impl PartialOrd for Ordered {
+    fn partial_cmp(&self, other: &Self) -> Option<core::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Ordered {
+    fn cmp(&self, other: &Self) -> core::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+/// The `k` smallest of `values` under `key` (`key` reversing the order gives the largest),
+/// largest first, by one pass with a heap of `k`: `O(n log k)`, and for values in no
+/// particular order close to one comparison per value when `k` is small.
+fn smallest<K: Ord + Copy>(values: &[f64], k: usize, key: impl Fn(f64) -> K) -> Vec<K> {
+    let mut heap = std::collections::BinaryHeap::with_capacity(k);
+    for &v in values {
+        let v = key(v);
+        if heap.len() < k {
+            heap.push(v);
+        } else if let Some(mut top) = heap.peek_mut()
+            && v < *top
+        {
+            *top = v;
+        }
+    }
+    heap.into_sorted_vec().into_iter().rev().collect()
+}
+
+/// [`percentile`] at `p_lo <= 50` and at `p_hi >= 50` of values in any order: the same order
+/// statistics, so the same results, from the two tails alone (for the chattering
+/// amplitude's P1 and P99, the 1 % at each end).
+pub fn tail_percentiles(values: &[f64], p_lo: f64, p_hi: f64) -> (f64, f64) {
+    let n = values.len();
+    let interpolate = |lo: f64, hi: f64, w: f64| lo + (hi - lo) * w;
+    // The lower one: order statistics `lo` and `hi`, the last two of the `hi + 1` smallest.
+    let (lo, hi, w) = percentile_position(n, p_lo);
+    let low = smallest(values, hi + 1, Ordered);
+    let bottom = interpolate(low[hi - lo].0, low[0].0, w);
+    // The upper one: the `n - lo` largest, in ascending order statistics `lo`, `lo + 1`, ….
+    let (lo, hi, w) = percentile_position(n, p_hi);
+    let high = smallest(values, n - lo, |v| core::cmp::Reverse(Ordered(v)));
+    let top = interpolate(high[0].0.0, high[hi - lo].0.0, w);
+    (bottom, top)
 }
 
 /// Half-width `m` of the chattering filter's centered moving average: `round(0.01 / Ts)`.
@@ -239,32 +278,51 @@ fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize, s
 
 /// Computes every metric. The signals must be non-empty and of one length.
 pub fn compute(s: &Signals) -> Metrics {
-    compute_lanes(s)[0]
+    let [m] = compute_lanes(s, [true]);
+    m.expect("the one lane is wanted")
 }
 
-/// The metrics of every lane of `s`: of one run for `f64` signals, of a batch's runs for
-/// [`supertwist_sim::LaneValues`] ones, each lane's computed as [`compute`] computes one
-/// run's, to the bit. The signals must be non-empty and of one length.
-pub fn compute_lanes<T: Real>(s: &Signals<T>) -> Vec<Metrics> {
+/// The metrics of the `wanted` lanes of `s` (`None` for the others): of one run for `f64`
+/// signals, of a batch's runs for [`supertwist_sim::LaneValues`] ones, each lane's computed
+/// as [`compute`] computes one run's, to the bit. The signals must be non-empty and of one
+/// length.
+pub fn compute_lanes<T: Real, const N: usize>(
+    s: &Signals<T>,
+    wanted: [bool; N],
+) -> [Option<Metrics>; N] {
+    assert_eq!(N, T::LANES, "one flag per lane");
     let n = s.e.len();
     debug_assert!(n > 0);
     let ts = s.ts;
     let duration = n as f64 * ts;
     let c = T::splat;
-    // As `Iterator::sum`: from -0.0, in index order.
-    fn sum<T: Real>(n: usize, f: impl Fn(usize) -> T) -> T {
-        (0..n).fold(T::splat(-0.0), |acc, k| acc + f(k))
+    // The sums over the run in one pass, each as `Iterator::sum` adds (from -0.0, in index
+    // order): independent chains, so they overlap in the pipeline.
+    let (e, u, theta_dot, link_error) = (s.e, &s.u[..n], &s.theta_dot[..n], &s.link_error[..n]);
+    let since = &s.since_segment[..n];
+    let [
+        mut ise,
+        mut iae,
+        mut itae,
+        mut effort,
+        mut work,
+        mut link_ise,
+        mut variation,
+    ] = [c(-0.0); 7];
+    let mut max_abs_u = c(0.0);
+    for k in 0..n {
+        let (e, u) = (e[k], u[k]);
+        ise = ise + e * e;
+        iae = iae + e.abs();
+        itae = itae + c(since[k]) * e.abs();
+        effort = effort + u * u;
+        work = work + (u * theta_dot[k]).abs();
+        link_ise = link_ise + link_error[k] * link_error[k];
+        max_abs_u = max_abs_u.max(u.abs());
+        if k > 0 {
+            variation = variation + (u - s.u[k - 1]).abs();
+        }
     }
-    let ise = sum(n, |k| s.e[k] * s.e[k]);
-    let iae = sum(n, |k| s.e[k].abs());
-    let itae = sum(n, |k| c(s.since_segment[k]) * s.e[k].abs());
-    let control_effort = sum(n, |k| s.u[k] * s.u[k]);
-    let mechanical_work = sum(n, |k| (s.u[k] * s.theta_dot[k]).abs());
-    let link_ise = sum(n, |k| s.link_error[k] * s.link_error[k]);
-    let max_abs_u = s.u.iter().fold(c(0.0), |m, u| m.max(u.abs()));
-    let variation =
-        s.u.windows(2)
-            .fold(c(-0.0), |acc, w| acc + (w[1] - w[0]).abs());
 
     let windows = steady_state_windows(s.segment);
     let m = smoothing_half_width(ts);
@@ -292,34 +350,34 @@ pub fn compute_lanes<T: Real>(s: &Signals<T>) -> Vec<Metrics> {
     let squares = high_pass.iter().fold(c(-0.0), |acc, x| acc + *x * *x);
     let window_time = window_samples as f64 * ts;
     let mut lane = Vec::with_capacity(high_pass.len());
-    (0..T::LANES)
-        .map(|i| {
-            lane.clear();
-            lane.extend(high_pass.iter().map(|h| h.lane(i)));
-            let top = percentile_of(&mut lane, 99.0);
-            let chattering_amplitude = (top - percentile_of(&mut lane, 1.0)) / 2.0;
-            let control_effort = control_effort.lane(i) * ts;
-            let ise = ise.lane(i) * ts;
-            Metrics {
-                ise,
-                mse: ise / duration,
-                iae: iae.lane(i) * ts,
-                itae: itae.lane(i) * ts,
-                control_effort,
-                mechanical_work: mechanical_work.lane(i) * ts,
-                link_ise: link_ise.lane(i) * ts,
-                rms_u: (control_effort / duration).sqrt(),
-                max_abs_u: max_abs_u.lane(i),
-                control_variation: variation.lane(i) / duration,
-                chattering_amplitude,
-                chattering_rms: (squares.lane(i) / high_pass.len() as f64).sqrt(),
-                switching_rate: reversals.lane(i) / window_time,
-                steady_state_error_deg: (abs_e.lane(i) / window_samples as f64).to_degrees(),
-                max_steady_state_error_deg: max_e.lane(i).to_degrees(),
-                sliding_sup: max_zeta.lane(i),
-            }
+    core::array::from_fn(|i| {
+        if !wanted[i] {
+            return None;
+        }
+        lane.clear();
+        lane.extend(high_pass.iter().map(|h| h.lane(i)));
+        let (bottom, top) = tail_percentiles(&lane, 1.0, 99.0);
+        let control_effort = effort.lane(i) * ts;
+        let ise = ise.lane(i) * ts;
+        Some(Metrics {
+            ise,
+            mse: ise / duration,
+            iae: iae.lane(i) * ts,
+            itae: itae.lane(i) * ts,
+            control_effort,
+            mechanical_work: work.lane(i) * ts,
+            link_ise: link_ise.lane(i) * ts,
+            rms_u: (control_effort / duration).sqrt(),
+            max_abs_u: max_abs_u.lane(i),
+            control_variation: variation.lane(i) / duration,
+            chattering_amplitude: (top - bottom) / 2.0,
+            chattering_rms: (squares.lane(i) / high_pass.len() as f64).sqrt(),
+            switching_rate: reversals.lane(i) / window_time,
+            steady_state_error_deg: (abs_e.lane(i) / window_samples as f64).to_degrees(),
+            max_steady_state_error_deg: max_e.lane(i).to_degrees(),
+            sliding_sup: max_zeta.lane(i),
         })
-        .collect()
+    })
 }
 
 #[cfg(test)]
@@ -462,15 +520,51 @@ mod tests {
     fn percentile_interpolates_like_numpy() {
         let v = [1.0, 2.0, 3.0, 4.0, 10.0];
         assert_eq!(percentile(&v, 50.0), 3.0);
-        for p in [0.0, 1.0, 33.3, 50.0, 99.0, 100.0] {
-            let mut shuffled = [v[3], v[0], v[4], v[2], v[1]];
-            assert_eq!(
-                percentile_of(&mut shuffled, p),
-                percentile(&v, p),
-                "p = {p}"
-            );
-        }
         close(percentile(&v, 99.0), 4.0 + 6.0 * 0.96, 1e-12);
         close(percentile(&v, 1.0), 1.04, 1e-12);
+    }
+
+    /// The percentiles from the tails alone are those of the sorted values, to the bit, for
+    /// every size, with ties, signed zeros and values in any order.
+    #[test]
+    fn tail_percentiles_are_the_sorted_ones() {
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for n in (1..60).chain([99, 100, 101, 199, 1000, 10_001]) {
+            let values: Vec<f64> = (0..n)
+                .map(|_| match next() % 8 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    2 => 1.5,
+                    _ => (next() % 2001) as f64 / 100.0 - 10.0,
+                })
+                .collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            for (lo, hi) in [
+                (1.0, 99.0),
+                (0.0, 100.0),
+                (25.0, 75.0),
+                (50.0, 50.0),
+                (3.3, 96.1),
+            ] {
+                let (bottom, top) = tail_percentiles(&values, lo, hi);
+                assert_eq!(
+                    bottom.to_bits(),
+                    percentile(&sorted, lo).to_bits(),
+                    "n {n} p {lo}"
+                );
+                assert_eq!(
+                    top.to_bits(),
+                    percentile(&sorted, hi).to_bits(),
+                    "n {n} p {hi}"
+                );
+            }
+        }
     }
 }

@@ -516,10 +516,10 @@ fn table2_figure(data: &OutputData) -> Figure {
                     paper_pts.push((x, p / s));
                 }
                 if let (Some(o), Some(s)) = (ours(data, kind, *j).and_then(|m| m.get(key)), our_sta)
+                    && s > 0.0
+                    && o > 0.0
                 {
-                    if s > 0.0 && o > 0.0 {
-                        our_pts.push((x, o / s));
-                    }
+                    our_pts.push((x, o / s));
                 }
             }
         }

@@ -326,14 +326,14 @@ impl Observer for Recorder {
             }
             self.projections += p;
             self.silent += r.out.silent as u64;
-            if let (Some(log), Some(net)) = (&mut self.network, state.network()) {
-                if r.k % 10 == 0 || r.since_segment < 0.05 {
-                    log.data.push(r.t + self.ts); // the state after this sample's update
-                    log.data.extend_from_slice(&net.weights);
-                    log.data.extend_from_slice(&net.widths);
-                    log.data.extend_from_slice(&net.centers[0]);
-                    log.data.extend_from_slice(&net.centers[1]);
-                }
+            if let (Some(log), Some(net)) = (&mut self.network, state.network())
+                && (r.k.is_multiple_of(10) || r.since_segment < 0.05)
+            {
+                log.data.push(r.t + self.ts); // the state after this sample's update
+                log.data.extend_from_slice(&net.weights);
+                log.data.extend_from_slice(&net.widths);
+                log.data.extend_from_slice(&net.centers[0]);
+                log.data.extend_from_slice(&net.centers[1]);
             }
         }
         if let Some(rows) = &mut self.rows {
@@ -396,9 +396,10 @@ impl LaneRecorder {
 
     /// The metrics and diagnostics of each lane's run, given how each ended.
     fn finish(&self, outcomes: &[Outcome]) -> Vec<Finished> {
-        let finished = outcomes.iter().any(|o| o.diverged.is_none());
-        let metrics = (finished && self.log.len() > 0)
-            .then(|| metrics::compute_lanes(&self.log.signals(self.ts)));
+        let wanted: [bool; LANES] =
+            core::array::from_fn(|i| outcomes.get(i).is_some_and(|o| o.diverged.is_none()));
+        let metrics = (wanted.contains(&true) && self.log.len() > 0)
+            .then(|| metrics::compute_lanes(&self.log.signals(self.ts), wanted));
         outcomes
             .iter()
             .enumerate()
@@ -423,8 +424,7 @@ impl LaneRecorder {
                 Finished {
                     metrics: metrics
                         .as_ref()
-                        .filter(|_| outcome.diverged.is_none())
-                        .map(|m| m[i])
+                        .and_then(|m| m[i])
                         .filter(Metrics::is_finite),
                     diagnostics,
                     rows: None,

@@ -743,15 +743,15 @@ impl Observer for Drift {
         if let Some(net) = s.network() {
             self.max_w = self.max_w.max(net.weight_norm());
         }
-        if r.k % self.every == 0 {
-            if let Some(net) = s.network() {
-                self.rows.push((
-                    r.t,
-                    net.weight_norm(),
-                    net.min_width(),
-                    net.max_abs_center(),
-                ));
-            }
+        if r.k.is_multiple_of(self.every)
+            && let Some(net) = s.network()
+        {
+            self.rows.push((
+                r.t,
+                net.weight_norm(),
+                net.min_width(),
+                net.max_abs_center(),
+            ));
         }
     }
 }

@@ -137,14 +137,13 @@ proptest! {
         sets in prop::collection::vec((0..PATHS.len(), 0..VALUES.len()), 1..4),
     ) {
         let sets: Vec<String> = sets.iter().map(|&(p, v)| format!("{}={}", PATHS[p], VALUES[v])).collect();
-        if let Ok(text) = apply_overrides(BUILTINS[which].toml, "x.toml", &sets) {
-            if let Ok(s) = parse_scenario(&text, "x.toml") {
-                if let Ok(jobs) = build(&s, "x.toml", 0, &[]) {
-                    // What builds must be runnable: every value has been checked.
-                    for j in &jobs {
-                        j.setup.validate_with(&j.law).unwrap();
-                    }
-                }
+        if let Ok(text) = apply_overrides(BUILTINS[which].toml, "x.toml", &sets)
+            && let Ok(s) = parse_scenario(&text, "x.toml")
+            && let Ok(jobs) = build(&s, "x.toml", 0, &[])
+        {
+            // What builds must be runnable: every value has been checked.
+            for j in &jobs {
+                j.setup.validate_with(&j.law).unwrap();
             }
         }
     }

@@ -414,6 +414,8 @@ fn run_batch<B: LaneObserver>(
     let keep_states = observer.needs_state();
     let held = b.disturbances[0].is_held();
     let multisine = matches!(setup.disturbance, Disturbance::Multisine(_));
+    // No disturbance is 0 at every sample: nothing to play out.
+    let none = matches!(setup.disturbance, Disturbance::None);
     // A recorded disturbance is read, not played out.
     let recorded: Option<Vec<&[f64]>> = b.disturbances.iter().map(|d| d.recorded()).collect();
     let mut x = [L::splat(0.0); 4];
@@ -421,7 +423,7 @@ fn run_batch<B: LaneObserver>(
         let t = k as f64 * ts;
         if multisine {
             b.disturbances[0].begin_sample(k);
-        } else if recorded.is_none() {
+        } else if recorded.is_none() && !none {
             for d in b.disturbances.iter_mut() {
                 d.begin_sample(k);
             }
@@ -456,6 +458,7 @@ fn run_batch<B: LaneObserver>(
         };
         let segment = reference.segment(t);
         let d = match &recorded {
+            _ if none => L::splat(0.0),
             Some(values) => L::from_fn(|i| values[i][k]),
             None => L::from_fn(|i| {
                 let signal = if multisine {

@@ -53,7 +53,7 @@ impl Reference {
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {
         match *self {
             Reference::Square { amplitude, .. } => {
-                let r = if self.segment(t) % 2 == 0 {
+                let r = if self.segment(t).is_multiple_of(2) {
                     amplitude
                 } else {
                     -amplitude
