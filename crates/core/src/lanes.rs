@@ -4,7 +4,7 @@
 //! fused multiply-add, no reassociation), so a run gives bit for bit the same numbers in a
 //! lane of a batch as on its own, whatever batch or lane it lands in.
 
-use core::ops::{Add, Div, Mul, Neg, Sub};
+use core::ops::{Add, Div, Mul, Neg, Range, Sub};
 
 /// The number type of a controller's arithmetic: `f64`, or [`Lanes`] of them.
 ///
@@ -60,10 +60,11 @@ pub trait Real:
     fn load(values: &[Self]) -> Self::Chunk;
     /// Writes `chunk` into the first [`Self::CHUNK`] neurons of `values`.
     fn store(chunk: Self::Chunk, values: &mut [Self]);
-    /// `self + c_0 + c_1 + … + c_(len-1)`, in neuron order (a float sum is never reordered).
-    fn add_in_order(self, chunk: Self::Chunk, len: usize) -> Self;
-    /// `self.max(c_0).max(c_1)…`, in neuron order.
-    fn max_in_order(self, chunk: Self::Chunk, len: usize) -> Self;
+    /// `self + c_i + c_(i+1) + …` over the chunk's neurons `lanes`, in neuron order (a float
+    /// sum is never reordered).
+    fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
+    /// `self.max(c_i).max(c_(i+1))…` over the chunk's neurons `lanes`, in neuron order.
+    fn max_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
 }
 
 /// Neurons per chunk of a single run's network loop: four `f64` fill one AVX2 register (or
@@ -155,12 +156,12 @@ impl Real for f64 {
         }
     }
     #[inline(always)]
-    fn add_in_order(self, chunk: Self::Chunk, len: usize) -> Self {
-        chunk.0[..len].iter().fold(self, |acc, c| acc + c)
+    fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self {
+        chunk.0[lanes].iter().fold(self, |acc, c| acc + c)
     }
     #[inline(always)]
-    fn max_in_order(self, chunk: Self::Chunk, len: usize) -> Self {
-        chunk.0[..len]
+    fn max_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self {
+        chunk.0[lanes]
             .iter()
             .fold(self, |acc, &c| Real::max(acc, c))
     }
@@ -318,11 +319,11 @@ impl<const N: usize> Real for Lanes<N> {
         values[0] = chunk;
     }
     #[inline(always)]
-    fn add_in_order(self, chunk: Self, _len: usize) -> Self {
+    fn add_in_order(self, chunk: Self, _lanes: Range<usize>) -> Self {
         self + chunk
     }
     #[inline(always)]
-    fn max_in_order(self, chunk: Self, _len: usize) -> Self {
+    fn max_in_order(self, chunk: Self, _lanes: Range<usize>) -> Self {
         self.max(chunk)
     }
 }

@@ -5,6 +5,7 @@ use crate::{
     Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
     Sample, Step, Switching,
 };
+use core::ops::Range;
 
 /// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
 /// safeguards the paper lacks.
@@ -224,69 +225,59 @@ impl<T: Real> RbfLaw<T> {
     /// neurons of one run, or one neuron of a batch's runs), each chunk straight-line,
     /// branch-free arithmetic on full vectors.
     #[inline(always)]
-    pub fn step(&self, v: &mut T, [w, b, c0, c1]: [&mut [T]; 4], s: &Input<T>) -> Step<T> {
+    pub fn step(&self, v: &mut T, mut params: [&mut [T]; 4], s: &Input<T>) -> Step<T> {
         let (e, e_dot) = s.errors();
         let zeta = e_dot + self.k * e;
-        let mut f_hat = T::splat(0.0);
-        let mut max_phi = T::splat(0.0);
-        let mut width_projections = T::splat(0.0);
-        // Whole chunks in a loop, whole-vector loads, arithmetic and stores; then the rest of
-        // one run's neurons (at most three) one by one.
-        let n = w.len();
-        let whole = n - n % T::CHUNK;
+        let mut sums = Sums {
+            f_hat: T::splat(0.0),
+            max_phi: T::splat(0.0),
+            width_projections: T::splat(0.0),
+        };
         let laws = self.chunk_laws(e, e_dot, zeta, T::widen);
+        let n = params[0].len();
+        let chunk = T::CHUNK;
+        let whole = n - n % chunk;
+        // The network's last chunk, `n - chunk .. n`, when the whole chunks leave one to three
+        // neurons over: read before any is updated, it overlaps the last whole chunk, whose
+        // neurons it updates again from the same values to the same results.
+        let last = if whole < n && n >= chunk {
+            Some(load(&neurons(&mut params, n - chunk..n)))
+        } else {
+            None
+        };
+        // Whole chunks: whole-vector loads, arithmetic and stores.
         let mut start = 0;
         while start < whole {
-            let at = start..start + T::CHUNK;
-            let [w, b, c0, c1] = [
-                &mut w[at.clone()],
-                &mut b[at.clone()],
-                &mut c0[at.clone()],
-                &mut c1[at],
-            ];
-            let old = [T::load(w), T::load(b), T::load(c0), T::load(c1)];
-            let new = laws.advance(old);
-            f_hat = f_hat.add_in_order(new.w_phi, T::CHUNK);
-            max_phi = max_phi.max_in_order(new.phi, T::CHUNK);
-            width_projections = width_projections.add_in_order(new.projected, T::CHUNK);
-            T::store(new.params[0], w);
-            T::store(new.params[1], b);
-            T::store(new.params[2], c0);
-            T::store(new.params[3], c1);
-            start += T::CHUNK;
+            let at = neurons(&mut params, start..start + chunk);
+            let new = laws.advance(load(&at));
+            sums.add(&new, 0..chunk);
+            store(new.params, at);
+            start += chunk;
         }
-        if whole < n {
-            // The last few neurons in a chunk of their own, padded with a harmless neuron
+        if let Some(old) = last {
+            let new = laws.advance(old);
+            sums.add(&new, chunk - (n - whole)..chunk);
+            store(new.params, neurons(&mut params, n - chunk..n));
+        } else if whole < n {
+            // A network smaller than one chunk: a chunk padded with harmless neurons
             // (computed, never kept), through a buffer so that it too is whole vectors.
             let len = n - whole;
-            let pad = [0.0, 1.0, 0.0, 0.0].map(T::splat);
-            let mut tail = pad.map(|p| [p; NEURON_CHUNK]);
-            let params = [
-                &mut w[whole..],
-                &mut b[whole..],
-                &mut c0[whole..],
-                &mut c1[whole..],
-            ];
-            for (t, p) in tail.iter_mut().zip(&params) {
-                for i in 0..NEURON_CHUNK {
-                    if i < len {
-                        t[i] = p[i];
-                    }
-                }
+            let mut padded = [0.0, 1.0, 0.0, 0.0].map(|p| [T::splat(p); NEURON_CHUNK]);
+            for (t, p) in padded.iter_mut().zip(&params) {
+                t[..len].copy_from_slice(p);
             }
-            let new = laws.advance(tail.map(|t| T::load(&t)));
-            f_hat = f_hat.add_in_order(new.w_phi, len);
-            max_phi = max_phi.max_in_order(new.phi, len);
-            width_projections = width_projections.add_in_order(new.projected, len);
-            for ((t, p), c) in tail.iter_mut().zip(params).zip(new.params) {
-                T::store(c, t);
-                for i in 0..NEURON_CHUNK {
-                    if i < len {
-                        p[i] = t[i];
-                    }
-                }
+            let new = laws.advance(load(&padded.each_mut().map(|t| &mut t[..])));
+            sums.add(&new, 0..len);
+            for ((t, p), value) in padded.iter_mut().zip(params).zip(new.params) {
+                T::store(value, t);
+                p.copy_from_slice(&t[..len]);
             }
         }
+        let Sums {
+            f_hat,
+            max_phi,
+            width_projections,
+        } = sums;
         let u_swi = self.switching.term(zeta, *v);
         let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
         *v = self.switching.integrate(*v, zeta, self.ts);
@@ -312,6 +303,51 @@ struct ChunkLaws<C> {
     leak: C,
     width_min: C,
     bound: Option<C>,
+}
+
+/// Neurons `at` of each of the four parameters.
+#[inline(always)]
+fn neurons<'a, T>(params: &'a mut [&mut [T]; 4], at: Range<usize>) -> [&'a mut [T]; 4] {
+    let [w, b, c0, c1] = params;
+    [
+        &mut w[at.clone()],
+        &mut b[at.clone()],
+        &mut c0[at.clone()],
+        &mut c1[at],
+    ]
+}
+
+/// The first chunk of each of the four parameters.
+#[inline(always)]
+fn load<T: Real>([w, b, c0, c1]: &[&mut [T]; 4]) -> [T::Chunk; 4] {
+    [T::load(w), T::load(b), T::load(c0), T::load(c1)]
+}
+
+/// Writes `values` into the first chunk of each of the four parameters.
+#[inline(always)]
+fn store<T: Real>(values: [T::Chunk; 4], [w, b, c0, c1]: [&mut [T]; 4]) {
+    let [vw, vb, vc0, vc1] = values;
+    T::store(vw, w);
+    T::store(vb, b);
+    T::store(vc0, c0);
+    T::store(vc1, c1);
+}
+
+/// The sums over the neurons, in neuron order.
+struct Sums<T> {
+    f_hat: T,
+    max_phi: T,
+    width_projections: T,
+}
+
+impl<T: Real> Sums<T> {
+    /// Adds the chunk's neurons `lanes`, in order.
+    #[inline(always)]
+    fn add(&mut self, new: &Advanced<T::Chunk>, lanes: Range<usize>) {
+        self.f_hat = self.f_hat.add_in_order(new.w_phi, lanes.clone());
+        self.max_phi = self.max_phi.max_in_order(new.phi, lanes.clone());
+        self.width_projections = self.width_projections.add_in_order(new.projected, lanes);
+    }
 }
 
 /// A chunk of neurons advanced by one sample.

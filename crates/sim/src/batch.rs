@@ -436,7 +436,8 @@ fn run_batch<B: LaneObserver>(
                 [theta, f.step(s, theta), quantize(outputs[2], *q)]
             }
         };
-        let (r, r_dot, r_ddot) = reference.eval(t);
+        let at = reference.sample(t);
+        let (r, r_dot, r_ddot) = at.r;
         let input = Input {
             r: L::splat(r),
             r_dot: L::splat(r_dot),
@@ -456,7 +457,6 @@ fn run_batch<B: LaneObserver>(
             Some(limit) => step.u.clamp(-limit, limit),
             None => step.u,
         };
-        let segment = reference.segment(t);
         let d = match &recorded {
             _ if none => L::splat(0.0),
             Some(values) => L::from_fn(|i| values[i][k]),
@@ -479,8 +479,8 @@ fn run_batch<B: LaneObserver>(
                 k,
                 t,
                 reference: (r, r_dot, r_ddot),
-                segment,
-                since_segment: t - reference.segment_start(segment),
+                segment: at.segment,
+                since_segment: at.since_segment,
                 x: outputs,
                 y,
                 out: step,

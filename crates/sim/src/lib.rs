@@ -19,7 +19,7 @@ pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};
 pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
-pub use reference::Reference;
+pub use reference::{Reference, ReferenceSample};
 pub use run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
 pub use sensor::{Sensor, SensorState, VelocityModel};
 pub use signal::Signal;

@@ -231,7 +231,8 @@ fn simulate_here<O: Observer>(
         disturbance.begin_sample(k);
         let outputs = plant.outputs(&x);
         let y = sensor.measure(&outputs);
-        let (r, r_dot, r_ddot) = setup.reference.eval(t);
+        let at = setup.reference.sample(t);
+        let (r, r_dot, r_ddot) = at.r;
         let out = law.update(
             &mut state,
             &Sample {
@@ -252,13 +253,12 @@ fn simulate_here<O: Observer>(
             let slot = k % pending.len();
             core::mem::replace(&mut pending[slot], limited)
         };
-        let segment = setup.reference.segment(t);
         let record = Record {
             k,
             t,
             reference: (r, r_dot, r_ddot),
-            segment,
-            since_segment: t - setup.reference.segment_start(segment),
+            segment: at.segment,
+            since_segment: at.since_segment,
             x: outputs,
             y,
             out,
