@@ -1,5 +1,6 @@
 use crate::error::{ConfigError, finite, positive};
 use crate::math::exp_neg;
+use crate::{Lanes, Real};
 
 /// Below this activation a neuron counts as silent (SPEC §5 `dead_fraction`).
 pub const SILENT_ACTIVATION: f64 = 1e-6;
@@ -169,9 +170,35 @@ impl<S: Neurons> Network<S> {
         crate::math::sqrt(self.weights.as_ref().iter().map(|w| w * w).sum())
     }
 
-    /// Every parameter finite and within `±limit` (the simulator's divergence test).
+    /// Every parameter finite and within `±limit` (the simulator's divergence test, at
+    /// every sample): four parameters at a time in whole vectors, branch-free, the last four
+    /// of each kind overlapping the others (looking at a parameter twice changes nothing).
+    #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
-        let ok = |s: &S| s.as_ref().iter().all(|x| x.abs() <= limit);
-        ok(&self.weights) && ok(&self.widths) && self.centers.iter().all(ok)
+        let n = self.len();
+        let kinds = [
+            &self.weights,
+            &self.widths,
+            &self.centers[0],
+            &self.centers[1],
+        ];
+        if n < 4 {
+            return kinds
+                .iter()
+                .all(|s| s.as_ref().iter().all(|x| x.abs() <= limit));
+        }
+        let kinds = kinds.map(|s| s.as_ref());
+        let mut ok = Lanes::<4>::splat(1.0);
+        let mut start = 0;
+        while start < n {
+            let at = start.min(n - 4);
+            for s in kinds {
+                if let Some(four) = s.get(at..).and_then(|s| s.first_chunk::<4>()) {
+                    ok = ok * Lanes(*four).within_flag(limit);
+                }
+            }
+            start += 4;
+        }
+        ok == Lanes::splat(1.0)
     }
 }

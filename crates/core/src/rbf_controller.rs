@@ -121,6 +121,7 @@ pub struct RbfState<S> {
 
 impl<S: Neurons> RbfState<S> {
     /// Every value finite and within `±limit`.
+    #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
         self.v.abs() <= limit && self.net.is_bounded(limit)
     }

@@ -297,3 +297,31 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
         assert!(projections > 0, "{n} neurons: the floor never acted");
     }
 }
+
+/// The divergence test looks at every parameter, whatever the network's size and wherever
+/// the bad value sits (it goes four at a time, overlapping at the end).
+#[test]
+fn a_network_out_of_bounds_anywhere_is_caught() {
+    for n in 1..=13 {
+        let net = Network::try_grid(vec![0.1; n], 2.0, 0.4).unwrap();
+        assert!(net.is_bounded(1e6), "{n} neurons");
+        for kind in 0..4 {
+            for j in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, -2e6] {
+                    let mut net = net.clone();
+                    let slot = match kind {
+                        0 => &mut net.weights[j],
+                        1 => &mut net.widths[j],
+                        2 => &mut net.centers[0][j],
+                        _ => &mut net.centers[1][j],
+                    };
+                    *slot = bad;
+                    assert!(
+                        !net.is_bounded(1e6),
+                        "{n} neurons, kind {kind}, neuron {j}: {bad}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -156,7 +156,7 @@ impl<'a> DisturbanceSignal<'a> {
 
     /// Called once at the start of sample `k`: draws the held random value, or evaluates
     /// every tone's phase at `t_k`.
-    #[inline]
+    #[inline(always)]
     pub fn begin_sample(&mut self, k: usize) {
         self.k = k;
         if let Disturbance::Multisine(tones) = self.source {

@@ -83,6 +83,7 @@ impl Law {
 
 impl LawState {
     /// Every value finite and within `±limit`.
+    #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
         match self {
             LawState::Model(s) => s.v.abs() <= limit,

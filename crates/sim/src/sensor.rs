@@ -85,7 +85,7 @@ pub(crate) fn quantize<T: Real>(angle: T, q: T) -> T {
 
 impl SensorState {
     /// Reads the plant's `[theta, theta_dot, phi, phi_dot]`.
-    #[inline]
+    #[inline(always)]
     pub fn measure(&mut self, y: &[f64; 4]) -> Measured {
         match self {
             SensorState::Ideal => Measured {
