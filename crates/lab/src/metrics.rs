@@ -188,56 +188,81 @@ fn percentile_position(n: usize, p: f64) -> (usize, usize, f64) {
     (lo, hi, pos - lo as f64)
 }
 
-/// `f64` ordered by [`f64::total_cmp`], for a heap.
-#[derive(Clone, Copy, PartialEq)]
-struct Ordered(f64);
-
-impl Eq for Ordered {}
-
-impl PartialOrd for Ordered {
-    fn partial_cmp(&self, other: &Self) -> Option<core::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
+/// The bits of an `f64` as an integer in [`f64::total_cmp`]'s order (the transform
+/// `total_cmp` makes); its own inverse.
+#[inline(always)]
+fn total_order_key(bits: i64) -> i64 {
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
-impl Ord for Ordered {
-    fn cmp(&self, other: &Self) -> core::cmp::Ordering {
-        self.0.total_cmp(&other.0)
-    }
+/// The `k` smallest keys offered, in a max-heap of `k` whose top is kept at hand: a key below
+/// it replaces it, so keys in no particular order cost about one comparison each when `k` is
+/// small.
+struct Smallest {
+    k: usize,
+    heap: std::collections::BinaryHeap<i64>,
+    top: i64,
 }
 
-/// The `k` smallest of `values` under `key` (`key` reversing the order gives the largest),
-/// largest first, by one pass with a heap of `k`: `O(n log k)`, and for values in no
-/// particular order close to one comparison per value when `k` is small.
-fn smallest<K: Ord + Copy>(values: &[f64], k: usize, key: impl Fn(f64) -> K) -> Vec<K> {
-    let mut heap = std::collections::BinaryHeap::with_capacity(k);
-    for &v in values {
-        let v = key(v);
-        if heap.len() < k {
-            heap.push(v);
-        } else if let Some(mut top) = heap.peek_mut()
-            && v < *top
-        {
-            *top = v;
+impl Smallest {
+    fn new(k: usize) -> Self {
+        Smallest {
+            k,
+            heap: std::collections::BinaryHeap::with_capacity(k),
+            top: i64::MAX,
         }
     }
-    heap.into_sorted_vec().into_iter().rev().collect()
+
+    #[inline(always)]
+    fn offer(&mut self, key: i64) {
+        if self.heap.len() < self.k {
+            self.heap.push(key);
+            if self.heap.len() == self.k {
+                self.top = self.heap.peek().copied().unwrap_or(i64::MAX);
+            }
+        } else if key < self.top {
+            if let Some(mut top) = self.heap.peek_mut() {
+                *top = key;
+            }
+            self.top = self.heap.peek().copied().unwrap_or(i64::MAX);
+        }
+    }
+
+    /// The `k` kept, largest first.
+    fn descending(self) -> Vec<i64> {
+        let mut kept = self.heap.into_sorted_vec();
+        kept.reverse();
+        kept
+    }
 }
 
 /// [`percentile`] at `p_lo <= 50` and at `p_hi >= 50` of values in any order: the same order
-/// statistics, so the same results, from the two tails alone (for the chattering
-/// amplitude's P1 and P99, the 1 % at each end).
-pub fn tail_percentiles(values: &[f64], p_lo: f64, p_hi: f64) -> (f64, f64) {
+/// statistics (under [`f64::total_cmp`]), so the same results, from the two tails alone (for
+/// the chattering amplitude's P1 and P99, the 1 % at each end), in one pass.
+pub fn tail_percentiles(
+    values: impl ExactSizeIterator<Item = f64>,
+    p_lo: f64,
+    p_hi: f64,
+) -> (f64, f64) {
     let n = values.len();
-    let interpolate = |lo: f64, hi: f64, w: f64| lo + (hi - lo) * w;
+    let value = |key: i64| f64::from_bits(total_order_key(key) as u64);
+    let interpolate = |lo: i64, hi: i64, w: f64| value(lo) + (value(hi) - value(lo)) * w;
     // The lower one: order statistics `lo` and `hi`, the last two of the `hi + 1` smallest.
-    let (lo, hi, w) = percentile_position(n, p_lo);
-    let low = smallest(values, hi + 1, Ordered);
-    let bottom = interpolate(low[hi - lo].0, low[0].0, w);
-    // The upper one: the `n - lo` largest, in ascending order statistics `lo`, `lo + 1`, ….
-    let (lo, hi, w) = percentile_position(n, p_hi);
-    let high = smallest(values, n - lo, |v| core::cmp::Reverse(Ordered(v)));
-    let top = interpolate(high[0].0.0, high[hi - lo].0.0, w);
+    let (lo_1, hi_1, w_1) = percentile_position(n, p_lo);
+    // The upper one: the `n - lo` largest, kept as the smallest of the reversed keys `!key`.
+    let (lo_2, hi_2, w_2) = percentile_position(n, p_hi);
+    let mut low = Smallest::new(hi_1 + 1);
+    let mut high = Smallest::new(n - lo_2);
+    for v in values {
+        let key = total_order_key(v.to_bits() as i64);
+        low.offer(key);
+        high.offer(!key);
+    }
+    let low = low.descending();
+    let high: Vec<i64> = high.descending().into_iter().map(|k| !k).collect();
+    let bottom = interpolate(low[hi_1 - lo_1], low[0], w_1);
+    // `high` ascends: statistics `lo_2`, `lo_2 + 1`, ….
+    let top = interpolate(high[0], high[hi_2 - lo_2], w_2);
     (bottom, top)
 }
 
@@ -320,7 +345,7 @@ pub fn compute_lanes<T: Real, const N: usize>(
         link_ise = link_ise + link_error[k] * link_error[k];
         max_abs_u = max_abs_u.max(u.abs());
         if k > 0 {
-            variation = variation + (u - s.u[k - 1]).abs();
+            variation = variation + (u - s.u[..n][k - 1]).abs();
         }
     }
 
@@ -337,26 +362,27 @@ pub fn compute_lanes<T: Real, const N: usize>(
         for (h, mean) in high_pass[first..].iter_mut().zip(&local_mean) {
             *h = *h - *mean;
         }
-        for k in w.clone() {
-            abs_e = abs_e + s.e[k].abs();
-            max_e = max_e.max(s.e[k].abs());
-            max_zeta = max_zeta.max(s.zeta[k].abs());
-            if k > w.start {
-                reversals = reversals + (s.zeta[k - 1].sign() * s.zeta[k].sign()).lt_flag(c(0.0));
+        let mut last_sign: Option<T> = None;
+        for (e, zeta) in s.e[w.clone()].iter().zip(&s.zeta[w.clone()]) {
+            let e = e.abs();
+            abs_e = abs_e + e;
+            max_e = max_e.max(e);
+            max_zeta = max_zeta.max(zeta.abs());
+            let sign = zeta.sign();
+            if let Some(last) = last_sign {
+                reversals = reversals + (last * sign).lt_flag(c(0.0));
             }
+            last_sign = Some(sign);
         }
         window_samples += w.len();
     }
     let squares = high_pass.iter().fold(c(-0.0), |acc, x| acc + *x * *x);
     let window_time = window_samples as f64 * ts;
-    let mut lane = Vec::with_capacity(high_pass.len());
     core::array::from_fn(|i| {
         if !wanted[i] {
             return None;
         }
-        lane.clear();
-        lane.extend(high_pass.iter().map(|h| h.lane(i)));
-        let (bottom, top) = tail_percentiles(&lane, 1.0, 99.0);
+        let (bottom, top) = tail_percentiles(high_pass.iter().map(|h| h.lane(i)), 1.0, 99.0);
         let control_effort = effort.lane(i) * ts;
         let ise = ise.lane(i) * ts;
         Some(Metrics {
@@ -553,7 +579,7 @@ mod tests {
                 (50.0, 50.0),
                 (3.3, 96.1),
             ] {
-                let (bottom, top) = tail_percentiles(&values, lo, hi);
+                let (bottom, top) = tail_percentiles(values.iter().copied(), lo, hi);
                 assert_eq!(
                     bottom.to_bits(),
                     percentile(&sorted, lo).to_bits(),
