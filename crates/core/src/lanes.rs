@@ -63,8 +63,12 @@ pub trait Real:
     /// `self + c_i + c_(i+1) + …` over the chunk's neurons `lanes`, in neuron order (a float
     /// sum is never reordered).
     fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
-    /// `self.max(c_i).max(c_(i+1))…` over the chunk's neurons `lanes`, in neuron order.
-    fn max_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
+    /// 1.0 in the chunk's neurons `lanes`, 0.0 in the others.
+    fn lane_mask(lanes: Range<usize>) -> Self::Chunk;
+    /// The sum of a chunk's neurons (for whole numbers, which add exactly in any order).
+    fn sum_of(chunk: Self::Chunk) -> Self;
+    /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
+    fn product_of(chunk: Self::Chunk) -> Self;
 }
 
 /// Neurons per chunk of a single run's network loop: four `f64` fill one AVX2 register (or
@@ -160,10 +164,16 @@ impl Real for f64 {
         chunk.0[lanes].iter().fold(self, |acc, c| acc + c)
     }
     #[inline(always)]
-    fn max_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self {
-        chunk.0[lanes]
-            .iter()
-            .fold(self, |acc, &c| Real::max(acc, c))
+    fn lane_mask(lanes: Range<usize>) -> Self::Chunk {
+        Lanes::from_fn(|i| if lanes.contains(&i) { 1.0 } else { 0.0 })
+    }
+    #[inline(always)]
+    fn sum_of(chunk: Self::Chunk) -> Self {
+        chunk.0.iter().sum()
+    }
+    #[inline(always)]
+    fn product_of(chunk: Self::Chunk) -> Self {
+        chunk.0.iter().product()
     }
 }
 
@@ -323,8 +333,16 @@ impl<const N: usize> Real for Lanes<N> {
         self + chunk
     }
     #[inline(always)]
-    fn max_in_order(self, chunk: Self, _lanes: Range<usize>) -> Self {
-        self.max(chunk)
+    fn lane_mask(_lanes: Range<usize>) -> Self {
+        Self::splat(1.0)
+    }
+    #[inline(always)]
+    fn sum_of(chunk: Self) -> Self {
+        chunk
+    }
+    #[inline(always)]
+    fn product_of(chunk: Self) -> Self {
+        chunk
     }
 }
 

@@ -231,8 +231,8 @@ impl<T: Real> RbfLaw<T> {
         let zeta = e_dot + self.k * e;
         let mut sums = Sums {
             f_hat: T::splat(0.0),
-            max_phi: T::splat(0.0),
-            width_projections: T::splat(0.0),
+            projections: T::Chunk::splat(0.0),
+            quiet: T::Chunk::splat(1.0),
         };
         let laws = self.chunk_laws(e, e_dot, zeta, T::widen);
         let n = params[0].len();
@@ -251,13 +251,13 @@ impl<T: Real> RbfLaw<T> {
         while start < whole {
             let at = neurons(&mut params, start..start + chunk);
             let new = laws.advance(load(&at));
-            sums.add(&new, 0..chunk);
+            sums.add_whole(&new);
             store(new.params, at);
             start += chunk;
         }
         if let Some(old) = last {
             let new = laws.advance(old);
-            sums.add(&new, chunk - (n - whole)..chunk);
+            sums.add_part(&new, chunk - (n - whole)..chunk);
             store(new.params, neurons(&mut params, n - chunk..n));
         } else if whole < n {
             // A network smaller than one chunk: a chunk padded with harmless neurons
@@ -268,17 +268,13 @@ impl<T: Real> RbfLaw<T> {
                 t[..len].copy_from_slice(p);
             }
             let new = laws.advance(load(&padded.each_mut().map(|t| &mut t[..])));
-            sums.add(&new, 0..len);
+            sums.add_part(&new, 0..len);
             for ((t, p), value) in padded.iter_mut().zip(params).zip(new.params) {
                 T::store(value, t);
                 p.copy_from_slice(&t[..len]);
             }
         }
-        let Sums {
-            f_hat,
-            max_phi,
-            width_projections,
-        } = sums;
+        let f_hat = sums.f_hat;
         let u_swi = self.switching.term(zeta, *v);
         let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
         *v = self.switching.integrate(*v, zeta, self.ts);
@@ -288,8 +284,8 @@ impl<T: Real> RbfLaw<T> {
             e_dot,
             zeta,
             f_hat,
-            width_projections,
-            silent: max_phi.lt_flag(T::splat(SILENT_ACTIVATION)),
+            width_projections: T::sum_of(sums.projections),
+            silent: T::product_of(sums.quiet),
         }
     }
 }
@@ -334,20 +330,35 @@ fn store<T: Real>(values: [T::Chunk; 4], [w, b, c0, c1]: [&mut [T]; 4]) {
     T::store(vc1, c1);
 }
 
-/// The sums over the neurons, in neuron order.
-struct Sums<T> {
+/// What the update gathers over the neurons.
+struct Sums<T: Real> {
+    /// `f_hat`, added in neuron order (a float sum is never reordered).
     f_hat: T,
-    max_phi: T,
-    width_projections: T,
+    /// Width projections, per neuron of a chunk: whole numbers, exact in any order.
+    projections: T::Chunk,
+    /// 1.0 while every activation so far is below [`SILENT_ACTIVATION`] (a NaN is not).
+    quiet: T::Chunk,
 }
 
 impl<T: Real> Sums<T> {
-    /// Adds the chunk's neurons `lanes`, in order.
+    /// Takes in every neuron of a whole chunk.
     #[inline(always)]
-    fn add(&mut self, new: &Advanced<T::Chunk>, lanes: Range<usize>) {
-        self.f_hat = self.f_hat.add_in_order(new.w_phi, lanes.clone());
-        self.max_phi = self.max_phi.max_in_order(new.phi, lanes.clone());
-        self.width_projections = self.width_projections.add_in_order(new.projected, lanes);
+    fn add_whole(&mut self, new: &Advanced<T::Chunk>) {
+        self.f_hat = self.f_hat.add_in_order(new.w_phi, 0..T::CHUNK);
+        self.projections = self.projections + new.projected;
+        self.quiet = self.quiet * new.phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
+    }
+
+    /// Takes in the chunk's neurons `lanes` only.
+    #[inline(always)]
+    fn add_part(&mut self, new: &Advanced<T::Chunk>, lanes: Range<usize>) {
+        let mask = T::lane_mask(lanes.clone());
+        self.f_hat = self.f_hat.add_in_order(new.w_phi, lanes);
+        self.projections = self.projections + new.projected * mask;
+        // Outside `lanes` an activation counts as 0, which is quiet: there sit padding (always
+        // finite) or neurons a whole chunk has already taken in.
+        let phi = new.phi * mask;
+        self.quiet = self.quiet * phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
     }
 }
 

@@ -219,9 +219,9 @@ fn update_by_neuron(
     net: &mut Network<Vec<f64>>,
     [k, gw, gb, gc, leak, width_min, bound]: [f64; 7],
     x: [f64; 2],
-) -> (f64, u32) {
+) -> (f64, u32, bool) {
     let zeta = x[1] + k * x[0];
-    let (mut f_hat, mut projections) = (0.0, 0);
+    let (mut f_hat, mut projections, mut silent) = (0.0, 0, true);
     for j in 0..net.len() {
         let (w, b) = (net.weights[j], net.widths[j]);
         let (d0, d1) = (x[0] - net.centers[0][j], x[1] - net.centers[1][j]);
@@ -229,6 +229,7 @@ fn update_by_neuron(
         let inv_b = 1.0 / b;
         let phi = supertwist_core::exp_neg(-0.5 * d2 * (inv_b * inv_b));
         f_hat += w * phi;
+        silent &= phi < supertwist_core::SILENT_ACTIVATION;
         let pull = w * phi * (inv_b * inv_b);
         let b_new = b - gb * zeta * pull * d2 * inv_b;
         projections += u32::from(b_new < width_min);
@@ -237,12 +238,12 @@ fn update_by_neuron(
         net.centers[0][j] = (net.centers[0][j] - gc * zeta * pull * d0).clamp(-bound, bound);
         net.centers[1][j] = (net.centers[1][j] - gc * zeta * pull * d1).clamp(-bound, bound);
     }
-    (f_hat, projections)
+    (f_hat, projections, silent)
 }
 
-/// The update goes through the neurons in vector-wide chunks and a padded last chunk; for
-/// every network size (every length of that last chunk) it gives bit for bit the numbers of
-/// the neuron-by-neuron update, projections and clamps included.
+/// The update goes through the neurons in vector-wide chunks, the last one overlapping or
+/// padded; for every network size it gives bit for bit the numbers of the neuron-by-neuron
+/// update, projections, clamps and silent samples included.
 #[test]
 fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
     let ts = 1e-3;
@@ -279,22 +280,28 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
         )
         .unwrap();
         let mut state = ctrl.initial_state();
-        let mut projections = 0;
+        let (mut projections, mut silent_samples) = (0, 0);
         for step in 0..200 {
             let t = step as f64 * 0.01;
             let x = [0.5 * (3.0 * t).sin(), 4.0 * (2.0 * t).cos()];
             let out = ctrl.update(&mut state, &sample_at(x));
-            let (f_hat, p) = update_by_neuron(&mut net, gains, x);
+            let (f_hat, p, silent) = update_by_neuron(&mut net, gains, x);
             assert_eq!(
                 out.f_hat.to_bits(),
                 f_hat.to_bits(),
                 "{n} neurons, step {step}"
             );
             assert_eq!(out.width_projections, p, "{n} neurons, step {step}");
+            assert_eq!(out.silent, silent, "{n} neurons, step {step}");
+            silent_samples += u32::from(silent);
             assert_eq!(state.net, net, "{n} neurons, step {step}");
             projections += p;
         }
         assert!(projections > 0, "{n} neurons: the floor never acted");
+        assert!(
+            (1..200).contains(&silent_samples),
+            "{n} neurons: {silent_samples} silent samples"
+        );
     }
 }
 
