@@ -336,16 +336,16 @@ pub fn compute_lanes<T: Real, const N: usize>(
     ] = [c(-0.0); 7];
     let mut max_abs_u = c(0.0);
     for k in 0..n {
-        let (e, u) = (e[k], u[k]);
-        ise = ise + e * e;
-        iae = iae + e.abs();
-        itae = itae + c(since[k]) * e.abs();
-        effort = effort + u * u;
-        work = work + (u * theta_dot[k]).abs();
+        let (e_k, u_k) = (e[k], u[k]);
+        ise = ise + e_k * e_k;
+        iae = iae + e_k.abs();
+        itae = itae + c(since[k]) * e_k.abs();
+        effort = effort + u_k * u_k;
+        work = work + (u_k * theta_dot[k]).abs();
         link_ise = link_ise + link_error[k] * link_error[k];
-        max_abs_u = max_abs_u.max(u.abs());
+        max_abs_u = max_abs_u.max(u_k.abs());
         if k > 0 {
-            variation = variation + (u - s.u[..n][k - 1]).abs();
+            variation = variation + (u_k - u[k - 1]).abs();
         }
     }
 

@@ -369,6 +369,31 @@ pub fn simulate_batch<O: Observer>(
     Ok(outcomes)
 }
 
+/// How a batch's disturbance is played out, sample by sample (the lanes share its kind).
+enum Play<'r> {
+    /// None: 0 at every sample.
+    Zero,
+    /// One multisine, the same tones in every lane: evaluated once for all.
+    Tones,
+    /// A random disturbance per lane, drawn as the run goes.
+    Drawn,
+    /// Recorded values, read.
+    Read(Vec<&'r [f64]>),
+}
+
+impl<'r> Play<'r> {
+    fn of(kind: &Disturbance, signals: &[DisturbanceSignal<'r>]) -> Self {
+        match kind {
+            Disturbance::None => Play::Zero,
+            Disturbance::Multisine(_) => Play::Tones,
+            Disturbance::Random { .. } => Play::Drawn,
+            Disturbance::Recorded(_) => {
+                Play::Read(signals.iter().filter_map(|s| s.recorded()).collect())
+            }
+        }
+    }
+}
+
 /// [`run_batch`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
 /// set and runs on the best one the processor has (a closure would not be inlined there).
 struct RunBatch<'b, 'r, B> {
@@ -413,20 +438,18 @@ fn run_batch<B: LaneObserver>(
     }
     let keep_states = observer.needs_state();
     let held = b.disturbances[0].is_held();
-    let multisine = matches!(setup.disturbance, Disturbance::Multisine(_));
-    // No disturbance is 0 at every sample: nothing to play out.
-    let none = matches!(setup.disturbance, Disturbance::None);
-    // A recorded disturbance is read, not played out.
-    let recorded: Option<Vec<&[f64]>> = b.disturbances.iter().map(|d| d.recorded()).collect();
+    let play = Play::of(&setup.disturbance, &b.disturbances);
     let mut x = [L::splat(0.0); 4];
     for k in 0..samples {
         let t = k as f64 * ts;
-        if multisine {
-            b.disturbances[0].begin_sample(k);
-        } else if recorded.is_none() && !none {
-            for d in b.disturbances.iter_mut() {
-                d.begin_sample(k);
+        match play {
+            Play::Tones => b.disturbances[0].begin_sample(k),
+            Play::Drawn => {
+                for d in b.disturbances.iter_mut() {
+                    d.begin_sample(k);
+                }
             }
+            Play::Zero | Play::Read(_) => {}
         }
         let outputs = setup.plant.outputs(&x);
         let y = match &mut b.sensors {
@@ -457,17 +480,11 @@ fn run_batch<B: LaneObserver>(
             Some(limit) => step.u.clamp(-limit, limit),
             None => step.u,
         };
-        let d = match &recorded {
-            _ if none => L::splat(0.0),
-            Some(values) => L::from_fn(|i| values[i][k]),
-            None => L::from_fn(|i| {
-                let signal = if multisine {
-                    &b.disturbances[0]
-                } else {
-                    &b.disturbances[i]
-                };
-                signal.at_sample()
-            }),
+        let d = match &play {
+            Play::Zero => L::splat(0.0),
+            Play::Tones => L::splat(b.disturbances[0].at_sample()),
+            Play::Drawn => L::from_fn(|i| b.disturbances[i].at_sample()),
+            Play::Read(values) => L::from_fn(|i| values[i][k]),
         };
         if keep_states {
             for i in 0..real {

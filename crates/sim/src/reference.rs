@@ -62,9 +62,17 @@ impl Reference {
     /// `(r, r_dot, r_ddot)` at `t`.
     #[inline]
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {
-        match *self {
+        self.sample(t).r
+    }
+
+    /// The reference at `t`, the segment that holds `t` and the time into it, the segment
+    /// found once.
+    #[inline]
+    pub fn sample(&self, t: f64) -> ReferenceSample {
+        let segment = self.segment(t);
+        let r = match *self {
             Reference::Square { amplitude, .. } => {
-                let r = if self.segment(t).is_multiple_of(2) {
+                let r = if segment.is_multiple_of(2) {
                     amplitude
                 } else {
                     -amplitude
@@ -80,27 +88,9 @@ impl Reference {
                 let (s, c) = (w * t).sin_cos();
                 (amplitude * s, amplitude * w * c, -amplitude * w * w * s)
             }
-        }
-    }
-
-    /// [`Self::eval`], [`Self::segment`] and the time into that segment, at `t`, with the
-    /// segment found once.
-    #[inline]
-    pub fn sample(&self, t: f64) -> ReferenceSample {
-        let segment = self.segment(t);
-        let (r, r_dot, r_ddot) = match *self {
-            Reference::Square { amplitude, .. } => {
-                let r = if segment.is_multiple_of(2) {
-                    amplitude
-                } else {
-                    -amplitude
-                };
-                (r, 0.0, 0.0)
-            }
-            _ => self.eval(t),
         };
         ReferenceSample {
-            r: (r, r_dot, r_ddot),
+            r,
             segment,
             since_segment: t - self.segment_start(segment),
         }
@@ -131,35 +121,44 @@ impl Reference {
 mod tests {
     use super::*;
 
-    /// `sample` is `eval`, `segment` and `segment_start` taken together, for every kind,
-    /// around the square wave's jumps too.
+    /// The square wave jumps every half period, with the segment and the time into it
+    /// counted from each jump; the sine carries its exact derivatives; a step is constant.
     #[test]
-    fn a_sample_is_eval_segment_and_its_start() {
-        let kinds = [
-            Reference::Square {
-                amplitude: 0.35,
-                frequency: 0.1,
-            },
-            Reference::Step { amplitude: -0.2 },
-            Reference::Sine {
-                amplitude: 0.3,
-                frequency: 0.7,
-            },
-        ];
-        for reference in kinds {
-            for k in 0..30_000 {
-                let t = k as f64 * 1e-3;
-                let at = reference.sample(t);
-                let segment = reference.segment(t);
-                assert_eq!(at.r, reference.eval(t), "{reference:?} at {t}");
-                assert_eq!(at.segment, segment);
-                assert_eq!(at.since_segment, t - reference.segment_start(segment));
-            }
+    fn a_sample_gives_the_value_its_segment_and_the_time_into_it() {
+        let square = Reference::Square {
+            amplitude: 0.35,
+            frequency: 0.1,
+        };
+        for k in 0..30_000 {
+            let t = k as f64 * 1e-3;
+            let at = square.sample(t);
+            let half = (k / 5_000) as u64; // a jump every 5 s
+            assert_eq!(at.segment, half, "t = {t}");
+            let sign = if half.is_multiple_of(2) { 1.0 } else { -1.0 };
+            assert_eq!(at.r, (0.35 * sign, 0.0, 0.0), "t = {t}");
+            assert!(
+                (at.since_segment - (t - 5.0 * half as f64)).abs() < 1e-12,
+                "t = {t}"
+            );
         }
-        let square = kinds[0].sample(5.0);
-        assert_eq!(
-            (square.r.0, square.segment, square.since_segment),
-            (-0.35, 1, 0.0)
-        );
+        let sine = Reference::Sine {
+            amplitude: 0.3,
+            frequency: 0.7,
+        };
+        let w = 2.0 * PI * 0.7;
+        for t in [0.0, 0.1, 1.3, 7.77] {
+            let at = sine.sample(t);
+            let want = (
+                0.3 * (w * t).sin(),
+                0.3 * w * (w * t).cos(),
+                -0.3 * w * w * (w * t).sin(),
+            );
+            assert!((at.r.0 - want.0).abs() < 1e-15 && (at.r.1 - want.1).abs() < 1e-14);
+            assert!((at.r.2 - want.2).abs() < 1e-13);
+            assert_eq!((at.segment, at.since_segment), (0, t));
+            assert_eq!(sine.eval(t), at.r);
+        }
+        let step = Reference::Step { amplitude: -0.2 };
+        assert_eq!(step.sample(3.0).r, (-0.2, 0.0, 0.0));
     }
 }
