@@ -30,13 +30,15 @@ fn samples() -> Vec<Sample> {
         .collect()
 }
 
-/// 1024 updates (a second of a run at 1 kHz) from the initial state; the sum of `u`.
+/// 1024 updates (a second of a run at 1 kHz) from the initial state; the sum of `u`. Every
+/// update's whole output is kept (`black_box`), as a simulation keeps it: an update whose
+/// `f_hat`, projections and silent flag went unused would be compiled without them.
 #[inline(always)]
 fn updates<C: Controller>(ctrl: &C, samples: &[Sample]) -> f64 {
     let mut state = ctrl.initial_state();
     let mut acc = 0.0;
     for s in samples {
-        acc += ctrl.update(&mut state, black_box(s)).u;
+        acc += black_box(ctrl.update(&mut state, black_box(s))).u;
     }
     acc
 }
@@ -140,7 +142,7 @@ impl<const N: usize> pulp::WithSimd for &LaneRun<'_, N> {
             let step = self
                 .law
                 .step(&mut v, [&mut w, &mut wb, &mut c0, &mut c1], black_box(s));
-            acc = acc + step.u;
+            acc = acc + black_box(step).u;
         }
         acc
     }

@@ -45,7 +45,7 @@ pub trait Real:
     fn within_flag(self, limit: f64) -> Self;
     /// `2^n` from `t = n + 1.5·2^52` holding the integer `n` in its low mantissa bits.
     fn pow2_of_shifted(t: Self) -> Self;
-    /// `self` where `x >= floor`, 0 where `x < floor`.
+    /// `self` where `x >= floor`, 0 where `x < floor`; `self` finite.
     fn zero_below(self, x: Self, floor: f64) -> Self;
 
     /// What a loop over a network's neurons works on: one run's neurons [`NEURON_CHUNK`] at a
@@ -136,7 +136,9 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn zero_below(self, x: Self, floor: f64) -> Self {
-        if x < floor { 0.0 } else { self }
+        // A product with a flag, not a choice: given the choice, LLVM computes `self` (an
+        // exponential) behind a branch for each lane and no longer vectorizes it.
+        self * if x < floor { 0.0 } else { 1.0 }
     }
 
     type Chunk = Lanes<NEURON_CHUNK>;
@@ -391,7 +393,16 @@ mod tests {
         same(x.within_flag(1e6), &|a, _| {
             if a.abs() <= 1e6 { 1.0 } else { 0.0 }
         });
-        same(x.zero_below(y, 0.5), &|a, b| if b < 0.5 { 0.0 } else { a });
+        same(x.zero_below(y, 0.5), &|a, b| Real::zero_below(a, b, 0.5));
+        // For a finite value: the value, or +-0 below the floor.
+        for (a, b) in xs.iter().zip(ys).filter(|(a, _)| a.is_finite()) {
+            let z = Real::zero_below(*a, b, 0.5);
+            assert!(if b < 0.5 {
+                z == 0.0
+            } else {
+                z.to_bits() == a.to_bits()
+            });
+        }
         let lo = Lanes::splat(-1.0);
         let hi = Lanes::splat(1.0);
         same(x.clamp(lo, hi), &|a, _| a.clamp(-1.0, 1.0));

@@ -187,17 +187,17 @@ impl<S: Neurons> Network<S> {
                 .iter()
                 .all(|s| s.as_ref().iter().all(|x| x.abs() <= limit));
         }
-        let kinds = kinds.map(|s| s.as_ref());
         let mut ok = Lanes::<4>::splat(1.0);
-        let mut start = 0;
-        while start < n {
-            let at = start.min(n - 4);
-            for s in kinds {
-                if let Some(four) = s.get(at..).and_then(|s| s.first_chunk::<4>()) {
-                    ok = ok * Lanes(*four).within_flag(limit);
-                }
+        for s in kinds.map(|s| s.as_ref()) {
+            let (whole, rest) = s.as_chunks::<4>();
+            for four in whole {
+                ok = ok * Lanes(*four).within_flag(limit);
             }
-            start += 4;
+            if !rest.is_empty()
+                && let Some(last) = s.last_chunk::<4>()
+            {
+                ok = ok * Lanes(*last).within_flag(limit);
+            }
         }
         ok == Lanes::splat(1.0)
     }

@@ -246,18 +246,56 @@ impl<T: Real> RbfLaw<T> {
         } else {
             None
         };
-        // Whole chunks: whole-vector loads, arithmetic and stores.
-        let mut start = 0;
-        while start < whole {
-            let at = neurons(&mut params, start..start + chunk);
-            let new = laws.advance(load(&at));
-            sums.add_whole(&new);
-            store(new.params, at);
-            start += chunk;
+        // Whole chunks: whole-vector loads, arithmetic and stores. One run's neurons go
+        // `BLOCK` chunks at a time, the chunks' terms of the sums kept in memory and added up
+        // after each block: carried from chunk to chunk in registers, they would have LLVM
+        // vectorize the loop at half width or not at all (measured: twice the instructions).
+        // A batch's chunks are single neurons, whose sums are whole vectors: carried along.
+        // Each chunk is four slices of `chunk` values, so that no access is checked.
+        let [w, b, c0, c1] = &mut params;
+        let mut chunks = w
+            .chunks_exact_mut(chunk)
+            .zip(b.chunks_exact_mut(chunk))
+            .zip(c0.chunks_exact_mut(chunk))
+            .zip(c1.chunks_exact_mut(chunk))
+            .map(|(((w, b), c0), c1)| [w, b, c0, c1]);
+        if chunk == 1 {
+            for at in chunks {
+                let new = laws.advance(load(&at));
+                sums.add_whole(&new.terms);
+                store(new.params, at);
+            }
+        } else {
+            // Each kind of term in an array of its own: an array of `Terms` would be
+            // initialized by copying its first element, which stalls on the stores.
+            let mut w_phi = [T::Chunk::splat(0.0); BLOCK];
+            let mut phi = [T::Chunk::splat(0.0); BLOCK];
+            let mut projected = [T::Chunk::splat(0.0); BLOCK];
+            loop {
+                let mut count = 0;
+                for at in chunks.by_ref().take(BLOCK) {
+                    let new = laws.advance(load(&at));
+                    w_phi[count] = new.terms.w_phi;
+                    phi[count] = new.terms.phi;
+                    projected[count] = new.terms.projected;
+                    store(new.params, at);
+                    count += 1;
+                }
+                for i in 0..count {
+                    sums.add_whole(&Terms {
+                        w_phi: w_phi[i],
+                        phi: phi[i],
+                        projected: projected[i],
+                    });
+                }
+                if count < BLOCK {
+                    break;
+                }
+            }
         }
         if let Some(old) = last {
             let new = laws.advance(old);
-            sums.add_part(&new, chunk - (n - whole)..chunk);
+            sums.add_part(&new.terms, chunk - (n - whole)..chunk);
             store(new.params, neurons(&mut params, n - chunk..n));
         } else if whole < n {
             // A network smaller than one chunk: a chunk padded with harmless neurons
@@ -268,7 +306,7 @@ impl<T: Real> RbfLaw<T> {
                 t[..len].copy_from_slice(p);
             }
             let new = laws.advance(load(&padded.each_mut().map(|t| &mut t[..])));
-            sums.add_part(&new, 0..len);
+            sums.add_part(&new.terms, 0..len);
             for ((t, p), value) in padded.iter_mut().zip(params).zip(new.params) {
                 T::store(value, t);
                 p.copy_from_slice(&t[..len]);
@@ -343,7 +381,7 @@ struct Sums<T: Real> {
 impl<T: Real> Sums<T> {
     /// Takes in every neuron of a whole chunk.
     #[inline(always)]
-    fn add_whole(&mut self, new: &Advanced<T::Chunk>) {
+    fn add_whole(&mut self, new: &Terms<T::Chunk>) {
         self.f_hat = self.f_hat.add_in_order(new.w_phi, 0..T::CHUNK);
         self.projections = self.projections + new.projected;
         self.quiet = self.quiet * new.phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
@@ -351,7 +389,7 @@ impl<T: Real> Sums<T> {
 
     /// Takes in the chunk's neurons `lanes` only.
     #[inline(always)]
-    fn add_part(&mut self, new: &Advanced<T::Chunk>, lanes: Range<usize>) {
+    fn add_part(&mut self, new: &Terms<T::Chunk>, lanes: Range<usize>) {
         let mask = T::lane_mask(lanes.clone());
         self.f_hat = self.f_hat.add_in_order(new.w_phi, lanes);
         self.projections = self.projections + new.projected * mask;
@@ -362,10 +400,19 @@ impl<T: Real> Sums<T> {
     }
 }
 
+/// Whole chunks a step advances before it adds up their [`Terms`].
+const BLOCK: usize = 2;
+
 /// A chunk of neurons advanced by one sample.
 struct Advanced<C> {
     /// `[w, b, c0, c1]` after the update.
     params: [C; 4],
+    terms: Terms<C>,
+}
+
+/// What a chunk of neurons adds to the step's [`Sums`].
+#[derive(Clone, Copy)]
+struct Terms<C> {
     /// `W_j phi_j`, the terms of `f_hat`.
     w_phi: C,
     phi: C,
@@ -416,9 +463,11 @@ impl<C: Real> ChunkLaws<C> {
                 c0_new,
                 c1_new,
             ],
-            w_phi: w * phi,
-            phi,
-            projected: b_new.lt_flag(self.width_min),
+            terms: Terms {
+                w_phi: w * phi,
+                phi,
+                projected: b_new.lt_flag(self.width_min),
+            },
         }
     }
 }
