@@ -63,8 +63,6 @@ pub trait Real:
     /// `self + c_i + c_(i+1) + …` over the chunk's neurons `lanes`, in neuron order (a float
     /// sum is never reordered).
     fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
-    /// 1.0 in the chunk's neurons `lanes`, 0.0 in the others.
-    fn lane_mask(lanes: Range<usize>) -> Self::Chunk;
     /// The sum of a chunk's neurons (for whole numbers, which add exactly in any order).
     fn sum_of(chunk: Self::Chunk) -> Self;
     /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
@@ -164,10 +162,6 @@ impl Real for f64 {
     #[inline(always)]
     fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self {
         chunk.0[lanes].iter().fold(self, |acc, c| acc + c)
-    }
-    #[inline(always)]
-    fn lane_mask(lanes: Range<usize>) -> Self::Chunk {
-        Lanes::from_fn(|i| if lanes.contains(&i) { 1.0 } else { 0.0 })
     }
     #[inline(always)]
     fn sum_of(chunk: Self::Chunk) -> Self {
@@ -333,10 +327,6 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn add_in_order(self, chunk: Self, _lanes: Range<usize>) -> Self {
         self + chunk
-    }
-    #[inline(always)]
-    fn lane_mask(_lanes: Range<usize>) -> Self {
-        Self::splat(1.0)
     }
     #[inline(always)]
     fn sum_of(chunk: Self) -> Self {

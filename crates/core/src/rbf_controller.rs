@@ -1,11 +1,9 @@
 use crate::error::{ConfigError, non_negative, positive};
-use crate::lanes::NEURON_CHUNK;
 use crate::math::exp_neg_of;
 use crate::{
     Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
     Sample, Step, Switching,
 };
-use core::ops::Range;
 
 /// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
 /// safeguards the paper lacks.
@@ -233,19 +231,13 @@ impl<T: Real> RbfLaw<T> {
             f_hat: T::splat(0.0),
             projections: T::Chunk::splat(0.0),
             quiet: T::Chunk::splat(1.0),
+            tail_projections: T::splat(0.0),
+            tail_quiet: T::splat(1.0),
         };
         let laws = self.chunk_laws(e, e_dot, zeta, T::widen);
         let n = params[0].len();
         let chunk = T::CHUNK;
         let whole = n - n % chunk;
-        // The network's last chunk, `n - chunk .. n`, when the whole chunks leave one to three
-        // neurons over: read before any is updated, it overlaps the last whole chunk, whose
-        // neurons it updates again from the same values to the same results.
-        let last = if whole < n && n >= chunk {
-            Some(load(&neurons(&mut params, n - chunk..n)))
-        } else {
-            None
-        };
         // Whole chunks: whole-vector loads, arithmetic and stores. One run's neurons go
         // `BLOCK` chunks at a time, the chunks' terms of the sums kept in memory and added up
         // after each block: carried from chunk to chunk in registers, they would have LLVM
@@ -293,24 +285,15 @@ impl<T: Real> RbfLaw<T> {
                 }
             }
         }
-        if let Some(old) = last {
-            let new = laws.advance(old);
-            sums.add_part(&new.terms, chunk - (n - whole)..chunk);
-            store(new.params, neurons(&mut params, n - chunk..n));
-        } else if whole < n {
-            // A network smaller than one chunk: a chunk padded with harmless neurons
-            // (computed, never kept), through a buffer so that it too is whole vectors.
-            let len = n - whole;
-            let mut padded = [0.0, 1.0, 0.0, 0.0].map(|p| [T::splat(p); NEURON_CHUNK]);
-            for (t, p) in padded.iter_mut().zip(&params) {
-                t[..len].copy_from_slice(p);
-            }
-            let new = laws.advance(load(&padded.each_mut().map(|t| &mut t[..])));
-            sums.add_part(&new.terms, 0..len);
-            for ((t, p), value) in padded.iter_mut().zip(params).zip(new.params) {
-                T::store(value, t);
-                p.copy_from_slice(&t[..len]);
-            }
+        // The one to three neurons after the whole chunks, one at a time: the same operations
+        // on single values. (Their own chunk, overlapping the last whole one or padded, cost
+        // as much arithmetic and more in masks and shuffles.)
+        let one = self.chunk_laws(e, e_dot, zeta, |x| x);
+        let [w, b, c0, c1] = params;
+        for j in whole..n {
+            let new = one.advance([w[j], b[j], c0[j], c1[j]]);
+            sums.add_one(&new.terms);
+            [w[j], b[j], c0[j], c1[j]] = new.params;
         }
         let f_hat = sums.f_hat;
         let u_swi = self.switching.term(zeta, *v);
@@ -322,8 +305,8 @@ impl<T: Real> RbfLaw<T> {
             e_dot,
             zeta,
             f_hat,
-            width_projections: T::sum_of(sums.projections),
-            silent: T::product_of(sums.quiet),
+            width_projections: T::sum_of(sums.projections) + sums.tail_projections,
+            silent: T::product_of(sums.quiet) * sums.tail_quiet,
         }
     }
 }
@@ -338,18 +321,6 @@ struct ChunkLaws<C> {
     leak: C,
     width_min: C,
     bound: Option<C>,
-}
-
-/// Neurons `at` of each of the four parameters.
-#[inline(always)]
-fn neurons<'a, T>(params: &'a mut [&mut [T]; 4], at: Range<usize>) -> [&'a mut [T]; 4] {
-    let [w, b, c0, c1] = params;
-    [
-        &mut w[at.clone()],
-        &mut b[at.clone()],
-        &mut c0[at.clone()],
-        &mut c1[at],
-    ]
 }
 
 /// The first chunk of each of the four parameters.
@@ -376,6 +347,9 @@ struct Sums<T: Real> {
     projections: T::Chunk,
     /// 1.0 while every activation so far is below [`SILENT_ACTIVATION`] (a NaN is not).
     quiet: T::Chunk,
+    /// [`Sums::projections`] and [`Sums::quiet`] of the neurons after the whole chunks.
+    tail_projections: T,
+    tail_quiet: T,
 }
 
 impl<T: Real> Sums<T> {
@@ -387,16 +361,12 @@ impl<T: Real> Sums<T> {
         self.quiet = self.quiet * new.phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
     }
 
-    /// Takes in the chunk's neurons `lanes` only.
+    /// Takes in one neuron after the whole chunks.
     #[inline(always)]
-    fn add_part(&mut self, new: &Terms<T::Chunk>, lanes: Range<usize>) {
-        let mask = T::lane_mask(lanes.clone());
-        self.f_hat = self.f_hat.add_in_order(new.w_phi, lanes);
-        self.projections = self.projections + new.projected * mask;
-        // Outside `lanes` an activation counts as 0, which is quiet: there sit padding (always
-        // finite) or neurons a whole chunk has already taken in.
-        let phi = new.phi * mask;
-        self.quiet = self.quiet * phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
+    fn add_one(&mut self, new: &Terms<T>) {
+        self.f_hat = self.f_hat + new.w_phi;
+        self.tail_projections = self.tail_projections + new.projected;
+        self.tail_quiet = self.tail_quiet * new.phi.lt_flag(T::splat(SILENT_ACTIVATION));
     }
 }
 
