@@ -124,7 +124,9 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     let s2 = q(8) + q(10) * r2;
     let s3 = q(12);
     let p = (s0 + s1 * r4) + (s2 + s3 * r4) * r8;
-    (p * T::pow2_of_shifted(t)).zero_below(x, EXP_FLOOR)
+    // The floor's 0/1 flag on `2^n`, which is ready long before `p`: one multiplication less
+    // on the chain from the argument to the result, and the same product.
+    p * T::pow2_of_shifted(t).zero_below(x, EXP_FLOOR)
 }
 
 #[cfg(all(test, feature = "std"))]
