@@ -4,7 +4,7 @@
 //! fused multiply-add, no reassociation), so a run gives bit for bit the same numbers in a
 //! lane of a batch as on its own, whatever batch or lane it lands in.
 
-use core::ops::{Add, Div, Mul, Neg, Range, Sub};
+use core::ops::{Add, Div, Mul, Neg, Sub};
 
 /// The number type of a controller's arithmetic: `f64`, or [`Lanes`] of them.
 ///
@@ -60,9 +60,9 @@ pub trait Real:
     fn load(values: &[Self]) -> Self::Chunk;
     /// Writes `chunk` into the first [`Self::CHUNK`] neurons of `values`.
     fn store(chunk: Self::Chunk, values: &mut [Self]);
-    /// `self + c_i + c_(i+1) + …` over the chunk's neurons `lanes`, in neuron order (a float
-    /// sum is never reordered).
-    fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self;
+    /// `self + c_0 + c_1 + …` over the chunk's neurons, in neuron order (a float sum is never
+    /// reordered).
+    fn add_in_order(self, chunk: Self::Chunk) -> Self;
     /// The sum of a chunk's neurons (for whole numbers, which add exactly in any order).
     fn sum_of(chunk: Self::Chunk) -> Self;
     /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
@@ -160,8 +160,8 @@ impl Real for f64 {
         }
     }
     #[inline(always)]
-    fn add_in_order(self, chunk: Self::Chunk, lanes: Range<usize>) -> Self {
-        chunk.0[lanes].iter().fold(self, |acc, c| acc + c)
+    fn add_in_order(self, chunk: Self::Chunk) -> Self {
+        chunk.0.iter().fold(self, |acc, c| acc + c)
     }
     #[inline(always)]
     fn sum_of(chunk: Self::Chunk) -> Self {
@@ -325,7 +325,7 @@ impl<const N: usize> Real for Lanes<N> {
         values[0] = chunk;
     }
     #[inline(always)]
-    fn add_in_order(self, chunk: Self, _lanes: Range<usize>) -> Self {
+    fn add_in_order(self, chunk: Self) -> Self {
         self + chunk
     }
     #[inline(always)]

@@ -171,34 +171,24 @@ impl<S: Neurons> Network<S> {
     }
 
     /// Every parameter finite and within `±limit` (the simulator's divergence test, at
-    /// every sample): four parameters at a time in whole vectors, branch-free, the last four
-    /// of each kind overlapping the others (looking at a parameter twice changes nothing).
+    /// every sample): four parameters at a time in whole vectors, branch-free, and the one to
+    /// three after the last four one by one.
     #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
-        let n = self.len();
-        let kinds = [
+        let mut ok = Lanes::<4>::splat(1.0);
+        let mut rest_ok = true;
+        for s in [
             &self.weights,
             &self.widths,
             &self.centers[0],
             &self.centers[1],
-        ];
-        if n < 4 {
-            return kinds
-                .iter()
-                .all(|s| s.as_ref().iter().all(|x| x.abs() <= limit));
-        }
-        let mut ok = Lanes::<4>::splat(1.0);
-        for s in kinds.map(|s| s.as_ref()) {
-            let (whole, rest) = s.as_chunks::<4>();
+        ] {
+            let (whole, rest) = s.as_ref().as_chunks::<4>();
             for four in whole {
                 ok = ok * Lanes(*four).within_flag(limit);
             }
-            if !rest.is_empty()
-                && let Some(last) = s.last_chunk::<4>()
-            {
-                ok = ok * Lanes(*last).within_flag(limit);
-            }
+            rest_ok &= rest.iter().all(|x| x.abs() <= limit);
         }
-        ok == Lanes::splat(1.0)
+        rest_ok && ok == Lanes::splat(1.0)
     }
 }

@@ -356,7 +356,7 @@ impl<T: Real> Sums<T> {
     /// Takes in every neuron of a whole chunk.
     #[inline(always)]
     fn add_whole(&mut self, new: &Terms<T::Chunk>) {
-        self.f_hat = self.f_hat.add_in_order(new.w_phi, 0..T::CHUNK);
+        self.f_hat = self.f_hat.add_in_order(new.w_phi);
         self.projections = self.projections + new.projected;
         self.quiet = self.quiet * new.phi.lt_flag(T::Chunk::splat(SILENT_ACTIVATION));
     }

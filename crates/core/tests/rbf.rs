@@ -241,8 +241,8 @@ fn update_by_neuron(
     (f_hat, projections, silent)
 }
 
-/// The update goes through the neurons in vector-wide chunks, the last one overlapping or
-/// padded; for every network size it gives bit for bit the numbers of the neuron-by-neuron
+/// The update goes through the neurons in vector-wide chunks and the one to three after them
+/// one by one; for every network size it gives bit for bit the numbers of the neuron-by-neuron
 /// update, projections, clamps and silent samples included.
 #[test]
 fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
@@ -306,7 +306,7 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
 }
 
 /// The divergence test looks at every parameter, whatever the network's size and wherever
-/// the bad value sits (it goes four at a time, overlapping at the end).
+/// the bad value sits (it goes four at a time, the rest one by one).
 #[test]
 fn a_network_out_of_bounds_anywhere_is_caught() {
     for n in 1..=13 {
