@@ -1,8 +1,9 @@
 //! One source for one run and for many. The controllers' arithmetic is written once over
 //! [`Real`]: `f64` carries one run, [`Lanes`] carries `N` independent runs side by side, one
-//! per SIMD lane. Every operation of [`Lanes`] is the same IEEE operation lane by lane (no
-//! fused multiply-add, no reassociation), so a run gives bit for bit the same numbers in a
-//! lane of a batch as on its own, whatever batch or lane it lands in.
+//! per SIMD lane. Every operation of [`Lanes`] is the same correctly rounded IEEE operation
+//! lane by lane (a fused multiply-add only where the source says `mul_add`, never a
+//! reassociation), so a run gives bit for bit the same numbers in a lane of a batch as on its
+//! own, whatever batch or lane it lands in, and on any processor.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -24,6 +25,9 @@ pub trait Real:
     fn splat(x: f64) -> Self;
     /// The value of lane `i` (`i < LANES`).
     fn lane(&self, i: usize) -> f64;
+    /// `self * a + b` rounded once (IEEE fusedMultiplyAdd): one instruction where the
+    /// processor has it, a correctly rounded library call where not; the same bits either way.
+    fn mul_add(self, a: Self, b: Self) -> Self;
     /// `|x|`.
     fn abs(self) -> Self;
     /// Square root.
@@ -89,6 +93,10 @@ impl Real for f64 {
     #[inline(always)]
     fn lane(&self, _i: usize) -> f64 {
         *self
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        crate::math::fma(self, a, b)
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -260,6 +268,14 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn lane(&self, i: usize) -> f64 {
         self.0[i]
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut out = self.0;
+        for i in 0..N {
+            out[i] = crate::math::fma(out[i], a.0[i], b.0[i]);
+        }
+        Lanes(out)
     }
     #[inline(always)]
     fn abs(self) -> Self {

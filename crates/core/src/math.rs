@@ -21,6 +21,23 @@ pub(crate) fn sqrt(x: f64) -> f64 {
     x.sqrt()
 }
 
+/// `a b + c` rounded once (IEEE 754 fusedMultiplyAdd): one instruction where the processor
+/// has it (x86-64 with FMA inside the dispatched loops, aarch64), the C library's correctly
+/// rounded `fma` elsewhere; the same bits either way.
+#[cfg(feature = "std")]
+#[inline(always)]
+pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
+    a.mul_add(b, c)
+}
+
+/// `a b + c` rounded once, by the `libm` crate's correctly rounded software `fma`.
+
+#[cfg(not(feature = "std"))]
+#[inline(always)]
+pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
+    libm::fma(a, b, c)
+}
+
 #[cfg(not(feature = "std"))]
 #[inline(always)]
 pub(crate) fn sqrt(x: f64) -> f64 {
@@ -76,8 +93,9 @@ pub const EXP_FLOOR: f64 = -600.0;
 
 /// `e^x` for the Gaussian's argument `x <= 0`, to within 2 ulp, and exactly 0 below
 /// [`EXP_FLOOR`]. Branch-free so that the neuron loop vectorizes: `x = n ln 2 + r` with
-/// `|r| <= ln2/2`, `e^r` by its Taylor series to degree 13 (remainder below 1e-17), and
-/// `2^n` built in the exponent bits. Works the same with and without `std`.
+/// `|r| <= ln2/2`, `e^r` by its Taylor series to degree 13 (remainder below 1e-17) in fused
+/// multiply-adds, and `2^n` built in the exponent bits. The same bits with and without `std`
+/// and on every processor.
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
     exp_neg_of(x)
@@ -94,11 +112,12 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     let c = T::splat;
     let xc = x.max(c(EXP_FLOOR));
-    let t = xc * c(LOG2E) + c(SHIFT);
+    let t = xc.mul_add(c(LOG2E), c(SHIFT));
     let n = t - c(SHIFT);
-    let r = (xc - n * c(LN2_HI)) - n * c(LN2_LO);
-    // 1 + r + r²/2! + … + r^13/13! by Estrin's scheme: eight dependent steps instead of
-    // Horner's 28, so the neurons' exponentials overlap in the pipeline.
+    // `n LN2_HI` is exact; the fused steps round once each.
+    let r = (-n).mul_add(c(LN2_LO), (-n).mul_add(c(LN2_HI), xc));
+    // 1 + r + r²/2! + … + r^13/13! by Estrin's scheme in fused multiply-adds: four dependent
+    // steps instead of Horner's 13, so the neurons' exponentials overlap in the pipeline.
     const C: [f64; 14] = [
         1.0,
         1.0,
@@ -118,12 +137,12 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let q = |i: usize| c(C[i]) + c(C[i + 1]) * r;
-    let s0 = q(0) + q(2) * r2;
-    let s1 = q(4) + q(6) * r2;
-    let s2 = q(8) + q(10) * r2;
+    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
+    let s0 = q(2).mul_add(r2, q(0));
+    let s1 = q(6).mul_add(r2, q(4));
+    let s2 = q(10).mul_add(r2, q(8));
     let s3 = q(12);
-    let p = (s0 + s1 * r4) + (s2 + s3 * r4) * r8;
+    let p = s3.mul_add(r4, s2).mul_add(r8, s1.mul_add(r4, s0));
     // The floor's 0/1 flag on `2^n`, which is ready long before `p`: one multiplication less
     // on the chain from the argument to the result, and the same product.
     p * T::pow2_of_shifted(t).zero_below(x, EXP_FLOOR)

@@ -409,26 +409,32 @@ impl<T: Real> RbfLaw<T> {
 impl<C: Real> ChunkLaws<C> {
     /// `phi` of a chunk of neurons (`[w, b, c0, c1]`), its terms of the sums, and its
     /// parameters advanced by forward Euler of 4.13-4.15, every right-hand side from this
-    /// sample's values.
+    /// sample's values. Each law is `p - k phi` with its factor `k` formed from `w`, `b` and
+    /// the distances while the exponential is computed, and `phi` entering last, in one fused
+    /// multiply-add: the chain from a width back to itself (through `1/b` and `phi`) is one
+    /// step long after `phi`, not five.
     #[inline(always)]
     fn advance(&self, [w, b, c0, c1]: [C; 4]) -> Advanced<C> {
         let d0 = self.x[0] - c0;
         let d1 = self.x[1] - c1;
-        let d2 = d0 * d0 + d1 * d1;
+        let d2 = d1.mul_add(d1, d0 * d0);
         let inv_b = C::splat(1.0) / b;
         let inv_b2 = inv_b * inv_b;
-        let phi = exp_neg_of(C::splat(-0.5) * d2 * inv_b2);
-        let pull = w * phi * inv_b2;
-        let b_new = b - self.gb * pull * d2 * inv_b;
-        let mut c0_new = c0 - self.gc * pull * d0;
-        let mut c1_new = c1 - self.gc * pull * d1;
+        let phi = exp_neg_of(d2 * (C::splat(-0.5) * inv_b2));
+        // `W_j / b_j²`, the part of `∂f_hat/∂b_j` and `∂f_hat/∂c_ij` (over `phi_j`) common to both.
+        let w_b2 = w * inv_b2;
+        let kb = self.gb * w_b2 * d2 * inv_b;
+        let kc = self.gc * w_b2;
+        let b_new = (-kb).mul_add(phi, b);
+        let mut c0_new = (-(kc * d0)).mul_add(phi, c0);
+        let mut c1_new = (-(kc * d1)).mul_add(phi, c1);
         if let Some(bound) = self.bound {
             c0_new = c0_new.clamp(-bound, bound);
             c1_new = c1_new.clamp(-bound, bound);
         }
         Advanced {
             params: [
-                w - self.gw * phi - self.leak * w,
+                (-self.gw).mul_add(phi, (-self.leak).mul_add(w, w)),
                 b_new.max(self.width_min),
                 c0_new,
                 c1_new,

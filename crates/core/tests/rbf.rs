@@ -225,18 +225,22 @@ fn update_by_neuron(
     for j in 0..net.len() {
         let (w, b) = (net.weights[j], net.widths[j]);
         let (d0, d1) = (x[0] - net.centers[0][j], x[1] - net.centers[1][j]);
-        let d2 = d0 * d0 + d1 * d1;
+        let d2 = d1.mul_add(d1, d0 * d0);
         let inv_b = 1.0 / b;
-        let phi = supertwist_core::exp_neg(-0.5 * d2 * (inv_b * inv_b));
+        let phi = supertwist_core::exp_neg(d2 * (-0.5 * (inv_b * inv_b)));
         f_hat += w * phi;
         silent &= phi < supertwist_core::SILENT_ACTIVATION;
-        let pull = w * phi * (inv_b * inv_b);
-        let b_new = b - gb * zeta * pull * d2 * inv_b;
+        let w_b2 = w * (inv_b * inv_b);
+        let b_new = (-(gb * zeta * w_b2 * d2 * inv_b)).mul_add(phi, b);
         projections += u32::from(b_new < width_min);
-        net.weights[j] = w - gw * zeta * phi - leak * w;
+        net.weights[j] = (-(gw * zeta)).mul_add(phi, (-leak).mul_add(w, w));
         net.widths[j] = b_new.max(width_min);
-        net.centers[0][j] = (net.centers[0][j] - gc * zeta * pull * d0).clamp(-bound, bound);
-        net.centers[1][j] = (net.centers[1][j] - gc * zeta * pull * d1).clamp(-bound, bound);
+        for (i, d) in [d0, d1].into_iter().enumerate() {
+            let c = net.centers[i][j];
+            net.centers[i][j] = (-(gc * zeta * w_b2 * d))
+                .mul_add(phi, c)
+                .clamp(-bound, bound);
+        }
     }
     (f_hat, projections, silent)
 }

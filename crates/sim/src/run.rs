@@ -177,7 +177,8 @@ impl<O: Observer + ?Sized> Observer for &mut O {
 /// then the divergence test on the plant and controller states.
 ///
 /// The loop is compiled for each instruction set and runs on the best one the processor has
-/// (the numbers are the same on all: no fused multiply-add, no reordering).
+/// (the numbers are the same on all: no reordering, and a fused multiply-add only where the
+/// source asks for one, correctly rounded everywhere).
 pub fn simulate<O: Observer>(
     setup: &Setup,
     law: &Law,
