@@ -3,6 +3,7 @@
 use crate::build::Job;
 use crate::metrics::{self, Metrics, Signals};
 use serde::Serialize;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_core::Real;
 use supertwist_sim::{
@@ -200,6 +201,21 @@ impl<T: Copy> SignalLog<T> {
     /// Samples logged.
     fn len(&self) -> usize {
         self.e.len()
+    }
+
+    /// Bytes its buffers hold.
+    fn retained_bytes(&self) -> usize {
+        let per_run: usize = [
+            &self.e,
+            &self.zeta,
+            &self.u,
+            &self.theta_dot,
+            &self.link_error,
+        ]
+        .iter()
+        .map(|v| v.capacity())
+        .sum();
+        per_run * size_of::<T>() + (self.since.capacity() + self.segment.capacity()) * 8
     }
 
     /// The log as the metrics take it.
@@ -614,6 +630,15 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// Bytes its buffers hold.
+    fn retained_bytes(&self) -> usize {
+        self.recorders
+            .iter()
+            .map(|r| r.log.retained_bytes())
+            .sum::<usize>()
+            + self.lanes.log.retained_bytes()
+    }
+
     /// The first recorder.
     pub fn recorder(&mut self) -> &mut Recorder {
         &mut self.recorders(1)[0]
@@ -628,8 +653,41 @@ impl Workspace {
     }
 }
 
+/// Workspaces that [`parallel_map`]'s workers leave for the next call's workers. Sweeps, tunes
+/// and benchmarks map again and again, and a new workspace pays for its buffers at their first
+/// touch: some 900 page faults a `run_all` of `nominal`, 0.8 ms of its 7.6 ms on this
+/// project's machine. At most one a core is kept, each of at most [`SPARE_BYTES`], so that a
+/// long run's buffers are given back.
+static SPARE: Mutex<Vec<Workspace>> = Mutex::new(Vec::new());
+
+/// The largest workspace [`SPARE`] keeps: 64 MiB, some 380 000 samples of a batch's log
+/// (six minutes at 1 kHz).
+const SPARE_BYTES: usize = 64 << 20;
+
+/// A spare workspace if there is one, else a new one.
+fn take_workspace() -> Workspace {
+    SPARE
+        .lock()
+        .ok()
+        .and_then(|mut spare| spare.pop())
+        .unwrap_or_default()
+}
+
+/// Keeps `ws` for a later call, if it is small enough and room is left.
+fn give_back(ws: Workspace) {
+    let room = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if ws.retained_bytes() <= SPARE_BYTES
+        && let Ok(mut spare) = SPARE.lock()
+        && spare.len() < room
+    {
+        spare.push(ws);
+    }
+}
+
 /// `f(i, workspace)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread
 /// with its own reused [`Workspace`]; results in index order, whatever the thread count.
+/// Workspaces are reused from call to call (see [`SPARE`]); they hold no results, only
+/// buffers, so that a result never depends on which workspace computed it.
 pub fn parallel_map<T: Send>(
     n: usize,
     threads: usize,
@@ -648,10 +706,11 @@ pub fn parallel_map<T: Send>(
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();
-                    let mut ws = Workspace::default();
+                    let mut ws = take_workspace();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         if i >= n {
+                            give_back(ws);
                             break mine;
                         }
                         mine.push((i, f(i, &mut ws)));
