@@ -4,8 +4,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use supertwist_core::{
-    AdaptiveLaws, Controller, Input, Lanes, Measured, ModelController, Network, NominalModel,
-    RbfController, RbfLaw, Real, Sample, Switching,
+    AdaptiveLaws, Controller, Input, Lanes, Measured, ModelController, Network, Neurons,
+    NominalModel, Output, RbfController, RbfLaw, Real, Sample, Switching,
 };
 
 const WEIGHTS: [f64; 9] = [
@@ -30,39 +30,70 @@ fn samples() -> Vec<Sample> {
         .collect()
 }
 
+/// A controller's update as the simulator's dispatched loop makes it: compiled in the loop
+/// (`RbfController::update_inline`; `update` would dispatch again).
+trait InLoop: Controller {
+    fn in_loop(&self, state: &mut Self::State, s: &Sample) -> Output;
+}
+
+impl InLoop for ModelController {
+    #[inline(always)]
+    fn in_loop(&self, state: &mut Self::State, s: &Sample) -> Output {
+        self.update(state, s)
+    }
+}
+
+impl<S: Neurons> InLoop for RbfController<S> {
+    #[inline(always)]
+    fn in_loop(&self, state: &mut Self::State, s: &Sample) -> Output {
+        self.update_inline(state, s)
+    }
+}
+
 /// 1024 updates (a second of a run at 1 kHz) from the initial state; the sum of `u`. Every
 /// update's whole output is kept (`black_box`), as a simulation keeps it: an update whose
-/// `f_hat`, projections and silent flag went unused would be compiled without them.
+/// `f_hat`, projections and silent flag went unused would be compiled without them. `in_loop`
+/// picks [`InLoop::in_loop`] over `update`: a method called directly, since a function handed
+/// on as a value is not inlined into the dispatched loop.
 #[inline(always)]
-fn updates<C: Controller>(ctrl: &C, samples: &[Sample]) -> f64 {
+fn updates<C: InLoop>(ctrl: &C, samples: &[Sample], in_loop: bool) -> f64 {
     let mut state = ctrl.initial_state();
     let mut acc = 0.0;
     for s in samples {
-        acc += black_box(ctrl.update(&mut state, black_box(s))).u;
+        let out = if in_loop {
+            ctrl.in_loop(&mut state, black_box(s))
+        } else {
+            ctrl.update(&mut state, black_box(s))
+        };
+        acc += black_box(out).u;
     }
     acc
 }
 
 /// [`updates`] compiled for the processor's best vector extensions and chosen at run time,
 /// as the simulator runs a controller: the loop is inlined into pulp's target-feature
-/// function, which a closure called from there would not be.
+/// function, which a closure handed to `dispatch` would not be.
 struct Updates<'a, C>(&'a C, &'a [Sample]);
 
-impl<C: Controller> pulp::WithSimd for Updates<'_, C> {
+impl<C: InLoop> pulp::WithSimd for Updates<'_, C> {
     type Output = f64;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
-        updates(self.0, self.1)
+        updates(self.0, self.1, true)
     }
 }
 
-/// Times 1024 updates and reports the time per update, compiled for the baseline x86-64
-/// (SSE2) and dispatched at run time to the processor's best vector extensions.
-fn bench<C: Controller>(c: &mut Criterion, name: &str, ctrl: &C) {
+/// Times 1024 updates and reports the time per update: called from code built for baseline
+/// x86-64 (SSE2), as a user's own loop would (`update`, which for the RBF controllers
+/// dispatches itself), and inside a loop dispatched to the processor's best vector
+/// extensions, as the simulator runs it.
+fn bench<C: InLoop>(c: &mut Criterion, name: &str, ctrl: &C) {
     let samples = samples();
     let mut g = c.benchmark_group("update");
     g.throughput(criterion::Throughput::Elements(1024));
-    g.bench_function(name, |b| b.iter(|| black_box(updates(ctrl, &samples))));
+    g.bench_function(name, |b| {
+        b.iter(|| black_box(updates(ctrl, &samples, false)))
+    });
     g.bench_function(format!("{name}, dispatched"), |b| {
         b.iter(|| black_box(pulp::Arch::new().dispatch(Updates(ctrl, &samples))))
     });

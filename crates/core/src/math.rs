@@ -21,9 +21,10 @@ pub(crate) fn sqrt(x: f64) -> f64 {
     x.sqrt()
 }
 
-/// `a b + c` rounded once (IEEE 754 fusedMultiplyAdd): one instruction where the processor
-/// has it (x86-64 with FMA inside the dispatched loops, aarch64), the C library's correctly
-/// rounded `fma` elsewhere; the same bits either way.
+/// `a b + c` rounded once (IEEE 754 fusedMultiplyAdd): one instruction where the code is
+/// compiled for a processor that has it (x86-64 inside the dispatched loops and
+/// [`crate::RbfController`]'s update, aarch64), a correctly rounded library `fma` elsewhere;
+/// the same bits either way.
 #[cfg(feature = "std")]
 #[inline(always)]
 pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {

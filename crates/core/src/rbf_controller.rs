@@ -185,6 +185,14 @@ impl<S: Neurons> RbfController<S> {
     pub fn switching(&self) -> Switching {
         self.law.switching
     }
+
+    /// [`Controller::update`] compiled where it is called, for a loop that is itself compiled
+    /// for the processor's best instructions (as the simulator's is): `update` would choose
+    /// them again at every sample, and not be inlined into the loop.
+    #[inline(always)]
+    pub fn update_inline(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
+        update_here(&self.law, state, s)
+    }
 }
 
 impl RbfLaw {
@@ -458,21 +466,61 @@ impl<S: Neurons> Controller for RbfController<S> {
         }
     }
 
-    /// [`RbfLaw::step`] on this state's network.
+    /// [`RbfLaw::step`] on this state's network. With `std`, compiled also for the
+    /// processor's best vector instructions and run in them ([`pulp`] dispatch): code built
+    /// for baseline x86-64 has no FMA instruction and would call a library function for each
+    /// fused multiply-add (some 600 ns an update of nine neurons, against under 60). Inside a
+    /// loop already dispatched, as the simulator's, the choice is made again, at the cost of a
+    /// few instructions.
     #[inline(always)]
     fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
-        let net = &mut state.net;
-        let [c0, c1] = &mut net.centers;
-        let params = [
-            net.weights.as_mut(),
-            net.widths.as_mut(),
-            c0.as_mut(),
-            c1.as_mut(),
-        ];
-        self.law.step(&mut state.v, params, &s.input()).output()
+        #[cfg(feature = "std")]
+        {
+            pulp::Arch::new().dispatch(Update {
+                law: &self.law,
+                state,
+                s,
+            })
+        }
+        #[cfg(not(feature = "std"))]
+        {
+            self.update_inline(state, s)
+        }
     }
 
     fn slope(&self) -> f64 {
         self.law.k
+    }
+}
+
+/// One update of an [`RbfController`], wherever it is compiled.
+#[inline(always)]
+fn update_here<S: Neurons>(law: &RbfLaw, state: &mut RbfState<S>, s: &Sample) -> Output {
+    let net = &mut state.net;
+    let [c0, c1] = &mut net.centers;
+    let params = [
+        net.weights.as_mut(),
+        net.widths.as_mut(),
+        c0.as_mut(),
+        c1.as_mut(),
+    ];
+    law.step(&mut state.v, params, &s.input()).output()
+}
+
+/// [`update_here`] as an operation for [`pulp::Arch::dispatch`] (a closure would not be
+/// inlined into the code compiled for each instruction set).
+#[cfg(feature = "std")]
+struct Update<'a, S> {
+    law: &'a RbfLaw,
+    state: &'a mut RbfState<S>,
+    s: &'a Sample,
+}
+
+#[cfg(feature = "std")]
+impl<S: Neurons> pulp::WithSimd for Update<'_, S> {
+    type Output = Output;
+    #[inline(always)]
+    fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Output {
+        update_here(self.law, self.state, self.s)
     }
 }

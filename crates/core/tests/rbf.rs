@@ -336,3 +336,34 @@ fn a_network_out_of_bounds_anywhere_is_caught() {
         }
     }
 }
+
+/// `update` runs in the processor's best instructions (one `vfmadd` per fused multiply-add
+/// on x86-64 with FMA); `update_inline`, compiled here for baseline x86-64, calls the library's
+/// correctly rounded `fma`. The two give the same bits, sample after sample.
+#[test]
+fn dispatched_and_inline_updates_give_the_same_bits() {
+    let weights: Vec<f64> = (0..9).map(|j| 0.1 * ((j as f64) * 1.3).cos()).collect();
+    let ctrl = RbfController::try_new(
+        10.0,
+        Switching::super_twisting(1.0, 110.0).unwrap(),
+        NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+        AdaptiveLaws::paper(0.01, 0.001, 0.002),
+        Network::try_grid(weights, 0.5, 0.4).unwrap(),
+        1e-3,
+    )
+    .unwrap();
+    let (mut a, mut b) = (ctrl.initial_state(), ctrl.initial_state());
+    for k in 0..2000 {
+        let t = k as f64 * 1e-3;
+        let s = sample_at([0.4 * (5.0 * t).sin(), 3.0 * (4.0 * t).cos()]);
+        let (oa, ob) = (ctrl.update(&mut a, &s), ctrl.update_inline(&mut b, &s));
+        assert_eq!(oa.u.to_bits(), ob.u.to_bits(), "sample {k}");
+        assert_eq!(oa, ob, "sample {k}");
+    }
+    assert_eq!(a, b);
+    assert_ne!(
+        a.net,
+        ctrl.initial_network().clone(),
+        "the network did adapt"
+    );
+}

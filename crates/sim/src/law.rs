@@ -51,12 +51,15 @@ impl Law {
         }
     }
 
-    /// One sample at time `t` (see [`Controller::update`]).
+    /// One sample at time `t` (see [`Controller::update`]), compiled where it is called: an
+    /// RBF law's fused multiply-adds want a loop compiled for the processor's best
+    /// instructions, as [`crate::simulate`]'s is (see [`RbfController::update_inline`]).
     #[inline(always)]
     pub fn update(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
         match (self, state) {
             (Law::Model(c), LawState::Model(st)) => c.update(st, s),
-            (Law::Rbf(c), LawState::Rbf(st)) => c.update(st, s),
+            // The simulator's loop is dispatched already (see `simulate`).
+            (Law::Rbf(c), LawState::Rbf(st)) => c.update_inline(st, s),
             (Law::OpenLoop { signal, slope }, LawState::OpenLoop(cursor)) => {
                 let (e, e_dot) = s.errors();
                 Output {
