@@ -429,7 +429,7 @@ impl<C: Real> ChunkLaws<C> {
         let inv_b = C::splat(1.0) / b;
         let inv_b2 = inv_b * inv_b;
         let phi = exp_neg_of(d2 * (C::splat(-0.5) * inv_b2));
-        // `W_j / b_j²`, the part of `∂f_hat/∂b_j` and `∂f_hat/∂c_ij` (over `phi_j`) common to both.
+        // `W_j / b_j²`: the factor that `∂f_hat/∂b_j` and `∂f_hat/∂c_ij` share besides `phi_j`.
         let w_b2 = w * inv_b2;
         let kb = self.gb * w_b2 * d2 * inv_b;
         let kc = self.gc * w_b2;
@@ -469,9 +469,9 @@ impl<S: Neurons> Controller for RbfController<S> {
     /// [`RbfLaw::step`] on this state's network. With `std`, compiled also for the
     /// processor's best vector instructions and run in them ([`pulp`] dispatch): code built
     /// for baseline x86-64 has no FMA instruction and would call a library function for each
-    /// fused multiply-add (some 600 ns an update of nine neurons, against under 60). Inside a
-    /// loop already dispatched, as the simulator's, the choice is made again, at the cost of a
-    /// few instructions.
+    /// fused multiply-add (some 600 ns an update of nine neurons, against under 60). A loop
+    /// that is dispatched itself, as the simulator's, calls
+    /// [`RbfController::update_inline`] instead.
     #[inline(always)]
     fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
         #[cfg(feature = "std")]
