@@ -52,9 +52,9 @@ pub trait Real:
     /// `self` where `x >= floor`, 0 where `x < floor`; `self` finite.
     fn zero_below(self, x: Self, floor: f64) -> Self;
 
-    /// What a loop over a network's neurons works on: one run's neurons four at a
-    /// time for `f64` (so that one run fills the vector registers too), one neuron of every
-    /// run for [`Lanes`].
+    /// What a loop over a network's neurons works on: one run's neurons four at a time for
+    /// `f64` on processors with vectors (so that one run fills the vector registers too; one
+    /// at a time elsewhere), one neuron of every run for [`Lanes`].
     type Chunk: Real;
     /// Neurons per [`Self::Chunk`].
     const CHUNK: usize;
