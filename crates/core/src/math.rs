@@ -32,7 +32,6 @@ pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// `a b + c` rounded once, by the `libm` crate's correctly rounded software `fma`.
-
 #[cfg(not(feature = "std"))]
 #[inline(always)]
 pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {

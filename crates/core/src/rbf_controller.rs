@@ -191,7 +191,15 @@ impl<S: Neurons> RbfController<S> {
     /// them again at every sample, and not be inlined into the loop.
     #[inline(always)]
     pub fn update_inline(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
-        update_here(&self.law, state, s)
+        let net = &mut state.net;
+        let [c0, c1] = &mut net.centers;
+        let params = [
+            net.weights.as_mut(),
+            net.widths.as_mut(),
+            c0.as_mut(),
+            c1.as_mut(),
+        ];
+        self.law.step(&mut state.v, params, &s.input()).output()
     }
 }
 
@@ -477,7 +485,7 @@ impl<S: Neurons> Controller for RbfController<S> {
         #[cfg(feature = "std")]
         {
             pulp::Arch::new().dispatch(Update {
-                law: &self.law,
+                ctrl: self,
                 state,
                 s,
             })
@@ -493,25 +501,11 @@ impl<S: Neurons> Controller for RbfController<S> {
     }
 }
 
-/// One update of an [`RbfController`], wherever it is compiled.
-#[inline(always)]
-fn update_here<S: Neurons>(law: &RbfLaw, state: &mut RbfState<S>, s: &Sample) -> Output {
-    let net = &mut state.net;
-    let [c0, c1] = &mut net.centers;
-    let params = [
-        net.weights.as_mut(),
-        net.widths.as_mut(),
-        c0.as_mut(),
-        c1.as_mut(),
-    ];
-    law.step(&mut state.v, params, &s.input()).output()
-}
-
-/// [`update_here`] as an operation for [`pulp::Arch::dispatch`] (a closure would not be
-/// inlined into the code compiled for each instruction set).
+/// [`RbfController::update_inline`] as an operation for [`pulp::Arch::dispatch`] (a closure
+/// would not be inlined into the code compiled for each instruction set).
 #[cfg(feature = "std")]
 struct Update<'a, S> {
-    law: &'a RbfLaw,
+    ctrl: &'a RbfController<S>,
     state: &'a mut RbfState<S>,
     s: &'a Sample,
 }
@@ -521,6 +515,6 @@ impl<S: Neurons> pulp::WithSimd for Update<'_, S> {
     type Output = Output;
     #[inline(always)]
     fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Output {
-        update_here(self.law, self.state, self.s)
+        self.ctrl.update_inline(self.state, self.s)
     }
 }

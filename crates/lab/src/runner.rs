@@ -215,7 +215,9 @@ impl<T: Copy> SignalLog<T> {
         .iter()
         .map(|v| v.capacity())
         .sum();
-        per_run * size_of::<T>() + (self.since.capacity() + self.segment.capacity()) * 8
+        per_run * size_of::<T>()
+            + self.since.capacity() * size_of::<f64>()
+            + self.segment.capacity() * size_of::<u64>()
     }
 
     /// The log as the metrics take it.
@@ -656,8 +658,8 @@ impl Workspace {
 /// Workspaces that [`parallel_map`]'s workers leave for the next call's workers. Sweeps, tunes
 /// and benchmarks map again and again, and a new workspace pays for its buffers at their first
 /// touch: some 900 page faults a `run_all` of `nominal`, 0.8 ms of its 7.6 ms on this
-/// project's machine. At most one a core is kept, each of at most [`SPARE_BYTES`], so that a
-/// long run's buffers are given back.
+/// project's machine. At most as many are kept as the last call had workers, each of at most
+/// [`SPARE_BYTES`], so that a long run's buffers are given back.
 static SPARE: Mutex<Vec<Workspace>> = Mutex::new(Vec::new());
 
 /// The largest workspace [`SPARE`] keeps: 64 MiB, some 380 000 samples of a batch's log
@@ -673,12 +675,11 @@ fn take_workspace() -> Workspace {
         .unwrap_or_default()
 }
 
-/// Keeps `ws` for a later call, if it is small enough and room is left.
-fn give_back(ws: Workspace) {
-    let room = std::thread::available_parallelism().map_or(1, |n| n.get());
+/// Keeps `ws` for a later call, if it is small enough and fewer than `workers` are kept.
+fn give_back(ws: Workspace, workers: usize) {
     if ws.retained_bytes() <= SPARE_BYTES
         && let Ok(mut spare) = SPARE.lock()
-        && spare.len() < room
+        && spare.len() < workers
     {
         spare.push(ws);
     }
@@ -710,7 +711,7 @@ pub fn parallel_map<T: Send>(
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         if i >= n {
-                            give_back(ws);
+                            give_back(ws, threads);
                             break mine;
                         }
                         mine.push((i, f(i, &mut ws)));

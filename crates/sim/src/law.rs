@@ -58,7 +58,6 @@ impl Law {
     pub fn update(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
         match (self, state) {
             (Law::Model(c), LawState::Model(st)) => c.update(st, s),
-            // The simulator's loop is dispatched already (see `simulate`).
             (Law::Rbf(c), LawState::Rbf(st)) => c.update_inline(st, s),
             (Law::OpenLoop { signal, slope }, LawState::OpenLoop(cursor)) => {
                 let (e, e_dot) = s.errors();
