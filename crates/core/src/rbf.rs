@@ -171,24 +171,33 @@ impl<S: Neurons> Network<S> {
     }
 
     /// Every parameter finite and within `±limit` (the simulator's divergence test, at
-    /// every sample): four parameters at a time in whole vectors, branch-free, and the one to
-    /// three after the last four one by one.
+    /// every sample). First whether the magnitudes add up to `limit` at most, four at a time
+    /// in whole vectors, two operations a value: a rounded sum of non-negative terms is at
+    /// least each of them, and a NaN makes it NaN. Only a network that this does not clear
+    /// is tested value by value.
     #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
-        let mut ok = Lanes::<4>::splat(1.0);
-        let mut rest_ok = true;
-        for s in [
+        let parts = [
             &self.weights,
             &self.widths,
             &self.centers[0],
             &self.centers[1],
-        ] {
-            let (whole, rest) = s.as_ref().as_chunks::<4>();
+        ];
+        let mut sum = Lanes::<4>::splat(0.0);
+        let mut rest = 0.0;
+        for s in parts {
+            let (whole, tail) = s.as_ref().as_chunks::<4>();
             for four in whole {
-                ok = ok * Lanes(*four).within_flag(limit);
+                sum = sum + Lanes(*four).abs();
             }
-            rest_ok &= rest.iter().all(|x| x.abs() <= limit);
+            for x in tail {
+                rest += x.abs();
+            }
         }
-        rest_ok && ok == Lanes::splat(1.0)
+        let total = (sum.0[0] + sum.0[1]) + (sum.0[2] + sum.0[3]) + rest;
+        total <= limit
+            || parts
+                .iter()
+                .all(|s| s.as_ref().iter().all(|x| x.abs() <= limit))
     }
 }

@@ -310,12 +310,15 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
 }
 
 /// The divergence test looks at every parameter, whatever the network's size and wherever
-/// the bad value sits (it goes four at a time, the rest one by one).
+/// the bad value sits (it goes four at a time, the rest one by one); values that add up past
+/// the limit, each within it, pass.
 #[test]
 fn a_network_out_of_bounds_anywhere_is_caught() {
     for n in 1..=13 {
         let net = Network::try_grid(vec![0.1; n], 2.0, 0.4).unwrap();
         assert!(net.is_bounded(1e6), "{n} neurons");
+        let large = Network::try_grid(vec![1e6; n], 1e6, 1e6).unwrap();
+        assert!(large.is_bounded(1e6), "{n} neurons of 1e6");
         for kind in 0..4 {
             for j in 0..n {
                 for bad in [f64::NAN, f64::INFINITY, -2e6] {

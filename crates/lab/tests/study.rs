@@ -103,6 +103,41 @@ fn a_diverging_lane_leaves_the_batch_alone() {
     assert_eq!(lanes[3].outcome.diverged, Some(0.002));
 }
 
+/// The batch's divergence test first clears a lane by the sum of its magnitudes; a lane whose
+/// values add up past the limit, each of them within it, is tested value by value and goes on.
+#[test]
+fn a_lane_of_large_values_within_the_limit_goes_on() {
+    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
+    let text = supertwist_lab::BUILTINS
+        .iter()
+        .find(|b| b.name == "paper")
+        .unwrap()
+        .toml;
+    // Centers spread over ±4e5: their magnitudes add up to several times the limit of 1e6.
+    let jobs: Vec<_> = [None, Some("4e5"), None, Some("4e5")]
+        .iter()
+        .map(|span| {
+            let mut sets = vec!["duration=0.5".to_string()];
+            if let Some(span) = span {
+                sets.push(format!("joints[0].controllers[2].rbf.center_span={span}"));
+            }
+            let s = parse_scenario(&apply_overrides(text, "t", &sets).unwrap(), "t").unwrap();
+            supertwist_lab::build(&s, "t", 0, &[]).unwrap().remove(2)
+        })
+        .collect();
+    let batch: Vec<_> = jobs.iter().collect();
+    let lanes = run_jobs_batched(&batch, &mut Workspace::default());
+    for (job, lane) in jobs.iter().zip(&lanes) {
+        let alone = run_job_with(job, false, &mut Recorder::new(false));
+        assert_eq!(lane.outcome, alone.outcome);
+        assert_eq!(lane.outcome.diverged, None);
+        assert_eq!(lane.metrics, alone.metrics);
+        assert_eq!(lane.diagnostics, alone.diagnostics);
+    }
+    let spread = lanes[1].diagnostics.as_ref().unwrap().max_abs_center;
+    assert!(spread > 3e5 && spread <= 1e6, "{spread}");
+}
+
 #[test]
 fn results_do_not_depend_on_threads_or_shards() {
     let st = short_study(9, false);

@@ -510,19 +510,21 @@ fn run_batch<B: LaneObserver>(
         let tau = if held { u + d } else { u };
         let (tones, phases) = b.disturbances[0].tones();
         b.affine.advance(&mut x, tau, tones, phases);
-        // The divergence test of `simulate`, as a flag per lane.
-        let mut ok = u.within_flag(f64::MAX) * b.v.within_flag(DIVERGENCE_LIMIT);
-        for v in &x {
-            ok = ok * v.within_flag(DIVERGENCE_LIMIT);
-        }
-        for part in &b.net {
-            for v in part {
-                ok = ok * v.within_flag(DIVERGENCE_LIMIT);
-            }
-        }
+        // The divergence test of `simulate`, per lane: first whether the magnitudes add up to
+        // the limit at most (rounded sums of non-negative terms are at least each term, and a
+        // NaN or an infinite torque makes the sum NaN), which clears a lane in two operations
+        // a value; only a lane it does not clear takes the test value by value.
+        let quick = bounded_sum(u, b.v, &x, &b.net).within_flag(DIVERGENCE_LIMIT);
+        let mut exact = None;
         let mut left = false;
         for i in 0..real {
-            if active[i] && ok.lane(i) == 0.0 {
+            if active[i]
+                && quick.lane(i) == 0.0
+                && exact
+                    .get_or_insert_with(|| within_limits(u, b.v, &x, &b.net))
+                    .lane(i)
+                    == 0.0
+            {
                 active[i] = false;
                 outcomes[i] = Outcome {
                     samples: k + 1,
@@ -544,4 +546,39 @@ fn run_batch<B: LaneObserver>(
         }
     }
     outcomes
+}
+
+/// `Σ |value|` over the plant state, the controller's state and the network, plus `0·u`
+/// (NaN where `u` is not finite), in four chains.
+#[inline(always)]
+fn bounded_sum(u: L, v: L, x: &[L; 4], net: &[Vec<L>; 4]) -> L {
+    let mut sums = [
+        u * L::splat(0.0) + v.abs(),
+        x[0].abs(),
+        x[1].abs(),
+        x[2].abs(),
+    ];
+    sums[0] = sums[0] + x[3].abs();
+    for part in net {
+        let (whole, rest) = part.as_chunks::<4>();
+        for four in whole {
+            for (s, p) in sums.iter_mut().zip(four) {
+                *s = *s + p.abs();
+            }
+        }
+        for (s, p) in sums.iter_mut().zip(rest) {
+            *s = *s + p.abs();
+        }
+    }
+    (sums[0] + sums[1]) + (sums[2] + sums[3])
+}
+
+/// 1.0 in the lanes where `u` is finite and every other value within [`DIVERGENCE_LIMIT`],
+/// else 0.0.
+fn within_limits(u: L, v: L, x: &[L; 4], net: &[Vec<L>; 4]) -> L {
+    let mut ok = u.within_flag(f64::MAX) * v.within_flag(DIVERGENCE_LIMIT);
+    for value in x.iter().chain(net.iter().flatten()) {
+        ok = ok * value.within_flag(DIVERGENCE_LIMIT);
+    }
+    ok
 }
