@@ -275,6 +275,7 @@ pub fn smoothing_half_width(ts: f64) -> usize {
 /// added in index order as `Iterator::sum` adds them. Built offset by offset over the whole
 /// window, so that each pass is a plain vectorizable loop; the sums are the same.
 /// Writes them into `sums`.
+#[inline(always)]
 fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize, sums: &mut Vec<T>) {
     let n = u.len();
     let (a, b) = (window.start, window.end);
@@ -310,11 +311,34 @@ pub fn compute(s: &Signals) -> Metrics {
 /// The metrics of the `wanted` lanes of `s` (`None` for the others): of one run for `f64`
 /// signals, of a batch's runs for [`supertwist_sim::LaneValues`] ones, each lane's computed
 /// as [`compute`] computes one run's, to the bit. The signals must be non-empty and of one
-/// length.
+/// length. Compiled for each instruction set and run on the best the processor has, as the
+/// simulator's loops are: a batch's four-lane values are then whole vectors, not pairs.
 pub fn compute_lanes<T: Real, const N: usize>(
     s: &Signals<T>,
     wanted: [bool; N],
 ) -> [Option<Metrics>; N] {
+    pulp::Arch::new().dispatch(ComputeLanes { s, wanted })
+}
+
+/// [`compute_lanes`] as an operation for [`pulp::Arch::dispatch`] (a closure would not be
+/// inlined there).
+struct ComputeLanes<'s, 'a, T, const N: usize> {
+    s: &'s Signals<'a, T>,
+    wanted: [bool; N],
+}
+
+impl<T: Real, const N: usize> pulp::WithSimd for ComputeLanes<'_, '_, T, N> {
+    type Output = [Option<Metrics>; N];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        metrics_of(self.s, self.wanted)
+    }
+}
+
+/// The body of [`compute_lanes`].
+#[inline(always)]
+fn metrics_of<T: Real, const N: usize>(s: &Signals<T>, wanted: [bool; N]) -> [Option<Metrics>; N] {
     assert_eq!(N, T::LANES, "one flag per lane");
     let n = s.e.len();
     debug_assert!(n > 0);
