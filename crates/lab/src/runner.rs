@@ -702,27 +702,29 @@ pub fn parallel_map<T: Send>(
     .min(n)
     .max(1);
     let next = AtomicUsize::new(0);
+    let work = || {
+        let mut mine = Vec::new();
+        let mut ws = take_workspace();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                give_back(ws, threads);
+                break mine;
+            }
+            mine.push((i, f(i, &mut ws)));
+        }
+    };
+    // The calling thread is one of the workers. Were it to wait for them instead, the last
+    // one spawned could start on the core of the first, while the caller's core idles until
+    // the scheduler moves it: on this project's machine that cost `nominal` some 2 ms of
+    // its 6 on two threads.
     let mut out: Vec<(usize, T)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    let mut ws = take_workspace();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n {
-                            give_back(ws, threads);
-                            break mine;
-                        }
-                        mine.push((i, f(i, &mut ws)));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().expect("a worker thread panicked"))
-            .collect()
+        let workers: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+        let mut all = work();
+        for w in workers {
+            all.extend(w.join().expect("a worker thread panicked"));
+        }
+        all
     });
     out.sort_by_key(|(i, _)| *i);
     out.into_iter().map(|(_, t)| t).collect()
