@@ -339,39 +339,165 @@ impl<T: Real, const N: usize> pulp::WithSimd for ComputeLanes<'_, '_, T, N> {
 /// The body of [`compute_lanes`].
 #[inline(always)]
 fn metrics_of<T: Real, const N: usize>(s: &Signals<T>, wanted: [bool; N]) -> [Option<Metrics>; N] {
+    let n = s.e.len();
+    let (u, theta_dot, link_error) = (&s.u[..n], &s.theta_dot[..n], &s.link_error[..n]);
+    let since = &s.since_segment[..n];
+    let mut sums = RunSums::new();
+    for k in 0..n {
+        sums.add(s.e[k], u[k], theta_dot[k], link_error[k], since[k]);
+    }
+    finish(
+        &sums,
+        &Logged {
+            ts: s.ts,
+            e: s.e,
+            zeta: s.zeta,
+            u: s.u,
+            segment: s.segment,
+        },
+        wanted,
+    )
+}
+
+/// What the metrics need beyond a run's [`RunSums`]: the signals of the steady-state
+/// windows (and, for the torque, the samples around them), here the whole run's.
+#[derive(Clone, Copy, Debug)]
+pub struct Logged<'a, T = f64> {
+    /// Sample time (s).
+    pub ts: f64,
+    /// `e_k` (rad).
+    pub e: &'a [T],
+    /// `zeta_k` (rad/s).
+    pub zeta: &'a [T],
+    /// Applied torque (N·m).
+    pub u: &'a [T],
+    /// Reference segment index of each sample.
+    pub segment: &'a [u64],
+}
+
+/// The sums of SPEC §5 over a whole run, taken in sample by sample as it goes, each as
+/// `Iterator::sum` adds (from -0.0, in index order): the same bits as from the logged signals,
+/// with no log of `theta_dot` and `r - phi`, nor of the time into the segment. Independent
+/// chains, so they overlap in the pipeline.
+#[derive(Clone, Copy, Debug)]
+pub struct RunSums<T> {
+    ise: T,
+    iae: T,
+    itae: T,
+    effort: T,
+    work: T,
+    link_ise: T,
+    variation: T,
+    max_abs_u: T,
+    /// The last sample's `u`, once there is one.
+    last_u: Option<T>,
+    samples: usize,
+}
+
+impl<T: Real> Default for RunSums<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real> RunSums<T> {
+    /// No samples yet.
+    pub fn new() -> Self {
+        let zero = T::splat(-0.0);
+        RunSums {
+            ise: zero,
+            iae: zero,
+            itae: zero,
+            effort: zero,
+            work: zero,
+            link_ise: zero,
+            variation: zero,
+            max_abs_u: T::splat(0.0),
+            last_u: None,
+            samples: 0,
+        }
+    }
+
+    /// Takes in one sample: `e`, the applied `u`, the true `theta_dot`, `r - phi` and the
+    /// time since the segment's start.
+    #[inline(always)]
+    pub fn add(&mut self, e: T, u: T, theta_dot: T, link_error: T, since: f64) {
+        self.ise = self.ise + e * e;
+        self.iae = self.iae + e.abs();
+        self.itae = self.itae + T::splat(since) * e.abs();
+        self.effort = self.effort + u * u;
+        self.work = self.work + (u * theta_dot).abs();
+        self.link_ise = self.link_ise + link_error * link_error;
+        self.max_abs_u = self.max_abs_u.max(u.abs());
+        if let Some(last) = self.last_u {
+            self.variation = self.variation + (u - last).abs();
+        }
+        self.last_u = Some(u);
+        self.samples += 1;
+    }
+
+    /// Samples taken in.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+}
+
+/// The metrics of the `wanted` lanes from a run's [`RunSums`] and its [`Logged`] signals, of
+/// one length, the samples the sums took in: as [`compute_lanes`] gives them from the
+/// whole signals, to the bit. Dispatched as [`compute_lanes`] is.
+pub fn compute_from<T: Real, const N: usize>(
+    sums: &RunSums<T>,
+    logged: &Logged<T>,
+    wanted: [bool; N],
+) -> [Option<Metrics>; N] {
+    pulp::Arch::new().dispatch(Finish {
+        sums,
+        logged,
+        wanted,
+    })
+}
+
+/// [`compute_from`] as an operation for [`pulp::Arch::dispatch`].
+struct Finish<'s, 'a, T, const N: usize> {
+    sums: &'s RunSums<T>,
+    logged: &'s Logged<'a, T>,
+    wanted: [bool; N],
+}
+
+impl<T: Real, const N: usize> pulp::WithSimd for Finish<'_, '_, T, N> {
+    type Output = [Option<Metrics>; N];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        finish(self.sums, self.logged, self.wanted)
+    }
+}
+
+/// The metrics from the run's sums and the windows' signals.
+#[inline(always)]
+fn finish<T: Real, const N: usize>(
+    sums: &RunSums<T>,
+    s: &Logged<T>,
+    wanted: [bool; N],
+) -> [Option<Metrics>; N] {
     assert_eq!(N, T::LANES, "one flag per lane");
     let n = s.e.len();
     debug_assert!(n > 0);
+    debug_assert_eq!(n, sums.samples);
     let ts = s.ts;
     let duration = n as f64 * ts;
     let c = T::splat;
-    // The sums over the run in one pass, each as `Iterator::sum` adds (from -0.0, in index
-    // order): independent chains, so they overlap in the pipeline.
-    let (e, u, theta_dot, link_error) = (s.e, &s.u[..n], &s.theta_dot[..n], &s.link_error[..n]);
-    let since = &s.since_segment[..n];
-    let [
-        mut ise,
-        mut iae,
-        mut itae,
-        mut effort,
-        mut work,
-        mut link_ise,
-        mut variation,
-    ] = [c(-0.0); 7];
-    let mut max_abs_u = c(0.0);
-    for k in 0..n {
-        let (e_k, u_k) = (e[k], u[k]);
-        ise = ise + e_k * e_k;
-        iae = iae + e_k.abs();
-        itae = itae + c(since[k]) * e_k.abs();
-        effort = effort + u_k * u_k;
-        work = work + (u_k * theta_dot[k]).abs();
-        link_ise = link_ise + link_error[k] * link_error[k];
-        max_abs_u = max_abs_u.max(u_k.abs());
-        if k > 0 {
-            variation = variation + (u_k - u[k - 1]).abs();
-        }
-    }
+    let RunSums {
+        ise,
+        iae,
+        itae,
+        effort,
+        work,
+        link_ise,
+        variation,
+        max_abs_u,
+        ..
+    } = *sums;
 
     let windows = steady_state_windows(s.segment);
     let m = smoothing_half_width(ts);
@@ -556,6 +682,60 @@ mod tests {
                 let (lo, hi) = (k.saturating_sub(m), (k + m).min(u.len() - 1));
                 let want = u[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
                 assert_eq!(h.to_bits(), want.to_bits(), "k {k} m {m}");
+            }
+        }
+    }
+
+    /// Four runs in lanes, their sums taken in sample by sample: each lane's metrics are
+    /// those of its run alone from the whole signals, to the bit.
+    #[test]
+    fn lanes_and_streamed_sums_give_the_metrics_of_one_run() {
+        use supertwist_core::Lanes;
+        let ts = 1e-3;
+        let runs: Vec<Owned> = (0..4)
+            .map(|lane| {
+                let mut s = Owned::zeros(3000, 700, ts);
+                for k in 0..3000 {
+                    let t = k as f64 * ts + lane as f64;
+                    s.e[k] = 0.01 * (7.0 * t).sin() * (-t).exp();
+                    s.zeta[k] = (31.0 * t).cos() - 0.2;
+                    s.u[k] = (3.0 * t).sin() + 0.1 * (k % 3) as f64 * (lane as f64 - 1.5);
+                    s.theta_dot[k] = (5.0 * t).cos();
+                    s.link_error[k] = 0.02 * (2.0 * t).sin();
+                }
+                s
+            })
+            .collect();
+        let lanes = |f: fn(&Owned) -> &Vec<f64>| -> Vec<Lanes<4>> {
+            (0..3000)
+                .map(|k| Lanes(core::array::from_fn(|i| f(&runs[i])[k])))
+                .collect()
+        };
+        let (e, zeta, u) = (lanes(|s| &s.e), lanes(|s| &s.zeta), lanes(|s| &s.u));
+        let mut sums = RunSums::new();
+        for k in 0..3000 {
+            let (theta_dot, link_error) = (
+                Lanes(core::array::from_fn(|i| runs[i].theta_dot[k])),
+                Lanes(core::array::from_fn(|i| runs[i].link_error[k])),
+            );
+            sums.add(e[k], u[k], theta_dot, link_error, runs[0].since[k]);
+        }
+        let logged = Logged {
+            ts,
+            e: &e,
+            zeta: &zeta,
+            u: &u,
+            segment: &runs[0].segment,
+        };
+        let streamed = compute_from(&sums, &logged, [true, false, true, true]);
+        assert_eq!(streamed[1], None, "a lane not wanted");
+        for (i, run) in runs.iter().enumerate() {
+            let alone = run.metrics();
+            assert!(alone.chattering_amplitude > 0.0 && alone.switching_rate > 0.0);
+            if let Some(m) = streamed[i] {
+                for ((key, have), (_, want)) in m.entries().into_iter().zip(alone.entries()) {
+                    assert_eq!(have.to_bits(), want.to_bits(), "lane {i} {key}");
+                }
             }
         }
     }

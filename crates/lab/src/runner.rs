@@ -1,7 +1,7 @@
 //! Runs jobs, in parallel, and turns each log into metrics and diagnostics.
 
 use crate::build::Job;
-use crate::metrics::{self, Metrics, Signals};
+use crate::metrics::{self, Logged, Metrics, RunSums};
 use serde::Serialize;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -143,37 +143,42 @@ pub struct Finished {
     pub network: Option<NetworkLog>,
 }
 
-/// What the metrics need of a run, sample by sample: the signals in `T` (`f64` for one run,
-/// lanes for a batch), the reference segment and the time into it (shared by the lanes).
-#[derive(Debug, Default)]
+/// What the metrics need of a run, sample by sample, in `T` (`f64` for one run, lanes for a
+/// batch): the run's sums, taken in as it goes, and the signals the steady-state windows are
+/// computed from, with the reference segment (shared by the lanes).
+#[derive(Debug)]
 struct SignalLog<T> {
+    sums: RunSums<T>,
     e: Vec<T>,
     zeta: Vec<T>,
     u: Vec<T>,
-    theta_dot: Vec<T>,
-    link_error: Vec<T>,
-    since: Vec<f64>,
     segment: Vec<u64>,
 }
 
-impl<T: Copy> SignalLog<T> {
+impl<T: Real> Default for SignalLog<T> {
+    fn default() -> Self {
+        SignalLog {
+            sums: RunSums::new(),
+            e: Vec::new(),
+            zeta: Vec::new(),
+            u: Vec::new(),
+            segment: Vec::new(),
+        }
+    }
+}
+
+impl<T: Real> SignalLog<T> {
     /// The signals that differ from run to run (lane to lane).
-    fn per_run(&mut self) -> [&mut Vec<T>; 5] {
-        [
-            &mut self.e,
-            &mut self.zeta,
-            &mut self.u,
-            &mut self.theta_dot,
-            &mut self.link_error,
-        ]
+    fn per_run(&mut self) -> [&mut Vec<T>; 3] {
+        [&mut self.e, &mut self.zeta, &mut self.u]
     }
 
     /// Empties the log, keeping its buffers.
     fn clear(&mut self) {
+        self.sums = RunSums::new();
         for v in self.per_run() {
             v.clear();
         }
-        self.since.clear();
         self.segment.clear();
     }
 
@@ -182,19 +187,17 @@ impl<T: Copy> SignalLog<T> {
         for v in self.per_run() {
             v.reserve_exact(samples);
         }
-        self.since.reserve_exact(samples);
         self.segment.reserve_exact(samples);
     }
 
-    /// Logs one sample: `e`, `zeta`, `u`, `theta_dot`, `link_error` and the segment.
+    /// Takes in one sample: `e`, `zeta`, `u`, `theta_dot`, `r - phi`, the time into the
+    /// segment and the segment.
     #[inline(always)]
     fn push(&mut self, [e, zeta, u, theta_dot, link_error]: [T; 5], since: f64, segment: u64) {
+        self.sums.add(e, u, theta_dot, link_error, since);
         self.e.push(e);
         self.zeta.push(zeta);
         self.u.push(u);
-        self.theta_dot.push(theta_dot);
-        self.link_error.push(link_error);
-        self.since.push(since);
         self.segment.push(segment);
     }
 
@@ -205,33 +208,23 @@ impl<T: Copy> SignalLog<T> {
 
     /// Bytes its buffers hold.
     fn retained_bytes(&self) -> usize {
-        let per_run: usize = [
-            &self.e,
-            &self.zeta,
-            &self.u,
-            &self.theta_dot,
-            &self.link_error,
-        ]
-        .iter()
-        .map(|v| v.capacity())
-        .sum();
-        per_run * size_of::<T>()
-            + self.since.capacity() * size_of::<f64>()
-            + self.segment.capacity() * size_of::<u64>()
+        let per_run: usize = [&self.e, &self.zeta, &self.u]
+            .iter()
+            .map(|v| v.capacity())
+            .sum();
+        per_run * size_of::<T>() + self.segment.capacity() * size_of::<u64>()
     }
 
-    /// The log as the metrics take it.
-    fn signals(&self, ts: f64) -> Signals<'_, T> {
-        Signals {
+    /// The metrics of the `wanted` lanes.
+    fn metrics<const N: usize>(&self, ts: f64, wanted: [bool; N]) -> [Option<Metrics>; N] {
+        let logged = Logged {
             ts,
             e: &self.e,
             zeta: &self.zeta,
             u: &self.u,
-            theta_dot: &self.theta_dot,
-            link_error: &self.link_error,
-            since_segment: &self.since,
             segment: &self.segment,
-        }
+        };
+        metrics::compute_from(&self.sums, &logged, wanted)
     }
 }
 
@@ -276,7 +269,8 @@ impl Recorder {
     pub fn finish(&mut self, outcome: &Outcome) -> Finished {
         let n = self.log.len();
         let metrics = (outcome.diverged.is_none() && n > 0)
-            .then(|| metrics::compute(&self.log.signals(self.ts)));
+            .then(|| self.log.metrics(self.ts, [true])[0])
+            .flatten();
         // A run that stayed bounded can still produce a non-finite metric only if the log was
         // empty; report that as missing rather than NaN.
         let metrics = metrics.filter(Metrics::is_finite);
@@ -417,7 +411,7 @@ impl LaneRecorder {
         let wanted: [bool; LANES] =
             core::array::from_fn(|i| outcomes.get(i).is_some_and(|o| o.diverged.is_none()));
         let metrics = (wanted.contains(&true) && self.log.len() > 0)
-            .then(|| metrics::compute_lanes(&self.log.signals(self.ts), wanted));
+            .then(|| self.log.metrics(self.ts, wanted));
         outcomes
             .iter()
             .enumerate()
