@@ -236,6 +236,83 @@ impl Smallest {
     }
 }
 
+/// The two tails of one run's values that [`percentile`] at `p_lo <= 50` and at `p_hi >= 50`
+/// reads (under [`f64::total_cmp`]), kept as values are offered in any order.
+struct Tails {
+    /// Order statistics `lo_1` and `hi_1` of the low percentile, `lo_2` and `hi_2` of the high
+    /// one, and their weights.
+    low_at: (usize, usize, f64),
+    high_at: (usize, usize, f64),
+    /// The `hi_1 + 1` smallest keys, and the `n - lo_2` largest as the smallest of `!key`.
+    low: Smallest,
+    high: Smallest,
+    /// A value above `below` and under `above` (compared as floats) enters neither tail: the
+    /// largest key kept in the low tail and the smallest in the high one, NaN while a tail
+    /// is not full (so that every value is offered then).
+    below: f64,
+    above: f64,
+}
+
+/// The value of a key in [`f64::total_cmp`]'s order.
+#[inline(always)]
+fn value_of(key: i64) -> f64 {
+    f64::from_bits(total_order_key(key) as u64)
+}
+
+impl Tails {
+    fn new(n: usize, p_lo: f64, p_hi: f64) -> Self {
+        let low_at = percentile_position(n, p_lo);
+        let high_at = percentile_position(n, p_hi);
+        let mut tails = Tails {
+            low_at,
+            high_at,
+            low: Smallest::new(low_at.1 + 1),
+            high: Smallest::new(n - high_at.0),
+            below: 0.0,
+            above: 0.0,
+        };
+        tails.update_bounds();
+        tails
+    }
+
+    fn update_bounds(&mut self) {
+        self.below = value_of(self.low.top);
+        self.above = value_of(!self.high.top);
+    }
+
+    /// Whether `v` certainly enters neither tail: strictly between the kept keys' values, so
+    /// above the low tail's largest and under the high tail's smallest in `total_cmp` too
+    /// (a NaN or a value equal to a bound is offered).
+    #[inline(always)]
+    fn passes_by(&self, v: f64) -> bool {
+        v > self.below && v < self.above
+    }
+
+    #[inline(always)]
+    fn offer(&mut self, v: f64) {
+        let key = total_order_key(v.to_bits() as i64);
+        self.low.offer(key);
+        self.high.offer(!key);
+        self.update_bounds();
+    }
+
+    /// The low and the high percentile.
+    fn percentiles(self) -> (f64, f64) {
+        let interpolate =
+            |lo: i64, hi: i64, w: f64| value_of(lo) + (value_of(hi) - value_of(lo)) * w;
+        let (lo_1, hi_1, w_1) = self.low_at;
+        let (lo_2, hi_2, w_2) = self.high_at;
+        // The low one: order statistics `lo_1` and `hi_1`, the last two of the `hi_1 + 1`
+        // smallest.
+        let low = self.low.descending();
+        // `high` ascends: statistics `lo_2`, `lo_2 + 1`, ….
+        let high: Vec<i64> = self.high.descending().into_iter().map(|k| !k).collect();
+        let bottom = interpolate(low[hi_1 - lo_1], low[0], w_1);
+        let top = interpolate(high[0], high[hi_2 - lo_2], w_2);
+        (bottom, top)
+    }
+}
+
 /// [`percentile`] at `p_lo <= 50` and at `p_hi >= 50` of values in any order: the same order
 /// statistics (under [`f64::total_cmp`]), so the same results, from the two tails alone (for
 /// the chattering amplitude's P1 and P99, the 1 % at each end), in one pass.
@@ -244,26 +321,51 @@ pub fn tail_percentiles(
     p_lo: f64,
     p_hi: f64,
 ) -> (f64, f64) {
-    let n = values.len();
-    let value = |key: i64| f64::from_bits(total_order_key(key) as u64);
-    let interpolate = |lo: i64, hi: i64, w: f64| value(lo) + (value(hi) - value(lo)) * w;
-    // The lower one: order statistics `lo` and `hi`, the last two of the `hi + 1` smallest.
-    let (lo_1, hi_1, w_1) = percentile_position(n, p_lo);
-    // The upper one: the `n - lo` largest, kept as the smallest of the reversed keys `!key`.
-    let (lo_2, hi_2, w_2) = percentile_position(n, p_hi);
-    let mut low = Smallest::new(hi_1 + 1);
-    let mut high = Smallest::new(n - lo_2);
+    let mut tails = Tails::new(values.len(), p_lo, p_hi);
     for v in values {
-        let key = total_order_key(v.to_bits() as i64);
-        low.offer(key);
-        high.offer(!key);
+        if !tails.passes_by(v) {
+            tails.offer(v);
+        }
     }
-    let low = low.descending();
-    let high: Vec<i64> = high.descending().into_iter().map(|k| !k).collect();
-    let bottom = interpolate(low[hi_1 - lo_1], low[0], w_1);
-    // `high` ascends: statistics `lo_2`, `lo_2 + 1`, ….
-    let top = interpolate(high[0], high[hi_2 - lo_2], w_2);
-    (bottom, top)
+    tails.percentiles()
+}
+
+/// [`tail_percentiles`] of each `wanted` lane of `values` (`None` for the others), in one
+/// pass: a sample goes by at the cost of two comparisons a lane when it enters no tail, as
+/// almost every sample does once the tails are full.
+fn tail_percentiles_lanes<T: Real, const N: usize>(
+    values: &[T],
+    p_lo: f64,
+    p_hi: f64,
+    wanted: [bool; N],
+) -> [Option<(f64, f64)>; N] {
+    let mut tails: [Option<Tails>; N] =
+        core::array::from_fn(|i| wanted[i].then(|| Tails::new(values.len(), p_lo, p_hi)));
+    // The lanes not wanted take every value as going by.
+    let mut below = [f64::NEG_INFINITY; N];
+    let mut above = [f64::INFINITY; N];
+    for (i, t) in tails.iter().enumerate() {
+        if let Some(t) = t {
+            (below[i], above[i]) = (t.below, t.above);
+        }
+    }
+    for x in values {
+        if (0..N).all(|i| {
+            let v = x.lane(i);
+            v > below[i] && v < above[i]
+        }) {
+            continue;
+        }
+        for (i, t) in tails.iter_mut().enumerate() {
+            if let Some(t) = t
+                && !t.passes_by(x.lane(i))
+            {
+                t.offer(x.lane(i));
+                (below[i], above[i]) = (t.below, t.above);
+            }
+        }
+    }
+    tails.map(|t| t.map(Tails::percentiles))
 }
 
 /// Half-width `m` of the chattering filter's centered moving average: `round(0.01 / Ts)`.
@@ -528,11 +630,12 @@ fn finish<T: Real, const N: usize>(
     }
     let squares = high_pass.iter().fold(c(-0.0), |acc, x| acc + *x * *x);
     let window_time = window_samples as f64 * ts;
+    let tails = tail_percentiles_lanes(&high_pass, 1.0, 99.0, wanted);
     core::array::from_fn(|i| {
         if !wanted[i] {
             return None;
         }
-        let (bottom, top) = tail_percentiles(high_pass.iter().map(|h| h.lane(i)), 1.0, 99.0);
+        let (bottom, top) = tails[i].expect("a wanted lane's tails");
         let control_effort = effort.lane(i) * ts;
         let ise = ise.lane(i) * ts;
         Some(Metrics {
@@ -755,7 +858,7 @@ mod tests {
     }
 
     /// The percentiles from the tails alone are those of the sorted values, to the bit, for
-    /// every size, with ties, signed zeros and values in any order.
+    /// every size, with ties, signed zeros and values in any order, alone and in lanes.
     #[test]
     fn tail_percentiles_are_the_sorted_ones() {
         let mut x = 0x9e37_79b9_7f4a_7c15_u64;
@@ -793,6 +896,34 @@ mod tests {
                     top.to_bits(),
                     percentile(&sorted, hi).to_bits(),
                     "n {n} p {hi}"
+                );
+            }
+            // In lanes: the values, reversed, negated and rotated, each lane its own.
+            let lanes: Vec<supertwist_core::Lanes<4>> = (0..n)
+                .map(|k| {
+                    supertwist_core::Lanes([
+                        values[k],
+                        values[n - 1 - k],
+                        -values[k],
+                        values[(k + n / 3) % n],
+                    ])
+                })
+                .collect();
+            let have = tail_percentiles_lanes(&lanes, 1.0, 99.0, [true, false, true, true]);
+            assert!(have[1].is_none());
+            for i in [0, 2, 3] {
+                let mut sorted: Vec<f64> = lanes.iter().map(|l| l.0[i]).collect();
+                sorted.sort_by(f64::total_cmp);
+                let (bottom, top) = have[i].unwrap();
+                assert_eq!(
+                    bottom.to_bits(),
+                    percentile(&sorted, 1.0).to_bits(),
+                    "n {n} lane {i}"
+                );
+                assert_eq!(
+                    top.to_bits(),
+                    percentile(&sorted, 99.0).to_bits(),
+                    "n {n} lane {i}"
                 );
             }
         }
