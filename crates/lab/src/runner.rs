@@ -470,12 +470,15 @@ impl LaneObserver for LaneRecorder {
             let active = LaneValues::from_fn(|i| if r.active[i] { 1.0 } else { 0.0 });
             self.projections = self.projections + r.out.width_projections * active;
             self.silent = self.silent + r.out.silent * active;
-            for i in 0..LANES {
-                if r.active[i]
-                    && self.first_projection[i].is_none()
-                    && r.out.width_projections.lane(i) > 0.0
-                {
-                    self.first_projection[i] = Some(r.t);
+            // The floor acts at few samples: one comparison of the lanes at the others.
+            if r.out.width_projections.0.iter().any(|&p| p > 0.0) {
+                for i in 0..LANES {
+                    if r.active[i]
+                        && self.first_projection[i].is_none()
+                        && r.out.width_projections.lane(i) > 0.0
+                    {
+                        self.first_projection[i] = Some(r.t);
+                    }
                 }
             }
         }
