@@ -66,39 +66,49 @@ fn lanes_give_the_numbers_of_one_by_one() {
     assert_eq!(sorted, alone);
 }
 
-/// A lane that diverges leaves its batch at its own time, reported as one by one, and the
-/// lanes beside it run on undisturbed.
-#[test]
-fn a_diverging_lane_leaves_the_batch_alone() {
-    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
+/// The paper's RBF-STA of joint 1 over 0.5 s, with `set` applied to it (a key under
+/// `joints[0].controllers[2].rbf`, and its value).
+fn joint_one_rbf_sta(set: Option<String>) -> supertwist_lab::Job {
     let text = supertwist_lab::BUILTINS
         .iter()
         .find(|b| b.name == "paper")
         .unwrap()
         .toml;
-    // Joint 1's RBF-STA with weight laws from the paper's rate to far too fast: the fastest
-    // diverge at the second sample, the others finish.
-    let jobs: Vec<_> = ["0.01", "7e-9", "1e-3", "4e-9"]
-        .iter()
-        .map(|eta| {
-            let sets = [
-                "duration=0.5".to_string(),
-                format!("joints[0].controllers[2].rbf.eta_w={eta}"),
-            ];
-            let s = parse_scenario(&apply_overrides(text, "t", &sets).unwrap(), "t").unwrap();
-            supertwist_lab::build(&s, "t", 0, &[]).unwrap().remove(2)
-        })
-        .collect();
+    let mut sets = vec!["duration=0.5".to_string()];
+    sets.extend(set.map(|s| format!("joints[0].controllers[2].rbf.{s}")));
+    let s = parse_scenario(&apply_overrides(text, "t", &sets).unwrap(), "t").unwrap();
+    supertwist_lab::build(&s, "t", 0, &[]).unwrap().remove(2)
+}
+
+/// `jobs` in the lanes of one batch, each lane checked against its job run alone.
+fn lanes_as_alone(jobs: &[supertwist_lab::Job]) -> Vec<supertwist_lab::RunResult> {
+    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
     let batch: Vec<_> = jobs.iter().collect();
     let lanes = run_jobs_batched(&batch, &mut Workspace::default());
-    let mut diverged = 0;
     for (job, lane) in jobs.iter().zip(&lanes) {
         let alone = run_job_with(job, false, &mut Recorder::new(false));
         assert_eq!(lane.outcome, alone.outcome);
         assert_eq!(lane.metrics, alone.metrics);
         assert_eq!(lane.diagnostics, alone.diagnostics);
-        diverged += alone.outcome.diverged.is_some() as usize;
     }
+    lanes
+}
+
+/// A lane that diverges leaves its batch at its own time, reported as one by one, and the
+/// lanes beside it run on undisturbed.
+#[test]
+fn a_diverging_lane_leaves_the_batch_alone() {
+    // Joint 1's RBF-STA with weight laws from the paper's rate to far too fast: the fastest
+    // diverge at the second sample, the others finish.
+    let jobs: Vec<_> = ["0.01", "7e-9", "1e-3", "4e-9"]
+        .iter()
+        .map(|eta| joint_one_rbf_sta(Some(format!("eta_w={eta}"))))
+        .collect();
+    let lanes = lanes_as_alone(&jobs);
+    let diverged = lanes
+        .iter()
+        .filter(|l| l.outcome.diverged.is_some())
+        .count();
     assert_eq!(diverged, 1, "only eta_w = 4e-9 diverges");
     assert_eq!(lanes[3].outcome.diverged, Some(0.002));
 }
@@ -107,33 +117,11 @@ fn a_diverging_lane_leaves_the_batch_alone() {
 /// values add up past the limit, each of them within it, is tested value by value and goes on.
 #[test]
 fn a_lane_of_large_values_within_the_limit_goes_on() {
-    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
-    let text = supertwist_lab::BUILTINS
-        .iter()
-        .find(|b| b.name == "paper")
-        .unwrap()
-        .toml;
     // Centers spread over ±4e5: their magnitudes add up to several times the limit of 1e6.
-    let jobs: Vec<_> = [None, Some("4e5"), None, Some("4e5")]
-        .iter()
-        .map(|span| {
-            let mut sets = vec!["duration=0.5".to_string()];
-            if let Some(span) = span {
-                sets.push(format!("joints[0].controllers[2].rbf.center_span={span}"));
-            }
-            let s = parse_scenario(&apply_overrides(text, "t", &sets).unwrap(), "t").unwrap();
-            supertwist_lab::build(&s, "t", 0, &[]).unwrap().remove(2)
-        })
-        .collect();
-    let batch: Vec<_> = jobs.iter().collect();
-    let lanes = run_jobs_batched(&batch, &mut Workspace::default());
-    for (job, lane) in jobs.iter().zip(&lanes) {
-        let alone = run_job_with(job, false, &mut Recorder::new(false));
-        assert_eq!(lane.outcome, alone.outcome);
-        assert_eq!(lane.outcome.diverged, None);
-        assert_eq!(lane.metrics, alone.metrics);
-        assert_eq!(lane.diagnostics, alone.diagnostics);
-    }
+    let spread = || Some("center_span=4e5".to_string());
+    let jobs = [None, spread(), None, spread()].map(joint_one_rbf_sta);
+    let lanes = lanes_as_alone(&jobs);
+    assert!(lanes.iter().all(|l| l.outcome.diverged.is_none()));
     let spread = lanes[1].diagnostics.as_ref().unwrap().max_abs_center;
     assert!(spread > 3e5 && spread <= 1e6, "{spread}");
 }
