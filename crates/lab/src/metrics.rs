@@ -3,26 +3,18 @@
 use serde::{Deserialize, Serialize};
 use supertwist_core::Real;
 
-/// What the metrics are computed from: one value per logged sample, all true (not measured)
-/// quantities except `u`, which is the torque as applied.
+/// A whole run's signals, for [`compute`]: one value per logged sample, all true (not
+/// measured) quantities except `u`, which is the torque as applied.
 #[derive(Clone, Copy, Debug)]
-pub struct Signals<'a, T = f64> {
-    /// Sample time (s).
-    pub ts: f64,
-    /// `e_k = r_k - theta_k` (rad).
-    pub e: &'a [T],
-    /// `zeta_k = r_dot_k - theta_dot_k + k e_k` (rad/s).
-    pub zeta: &'a [T],
-    /// Applied torque (N·m).
-    pub u: &'a [T],
+pub struct Signals<'a> {
+    /// `ts`, `e`, `zeta`, `u` and the segments.
+    pub logged: Logged<'a>,
     /// True motor rate (rad/s).
-    pub theta_dot: &'a [T],
+    pub theta_dot: &'a [f64],
     /// `r_k - phi_k` (rad).
-    pub link_error: &'a [T],
+    pub link_error: &'a [f64],
     /// Time since the start of the sample's reference segment (s).
     pub since_segment: &'a [f64],
-    /// Reference segment index of each sample.
-    pub segment: &'a [u64],
 }
 
 /// SPEC §5, in its order. Units: rad, s, N·m, J.
@@ -313,27 +305,13 @@ impl Tails {
     }
 }
 
-/// [`percentile`] at `p_lo <= 50` and at `p_hi >= 50` of values in any order: the same order
-/// statistics (under [`f64::total_cmp`]), so the same results, from the two tails alone (for
-/// the chattering amplitude's P1 and P99, the 1 % at each end), in one pass.
-pub fn tail_percentiles(
-    values: impl ExactSizeIterator<Item = f64>,
-    p_lo: f64,
-    p_hi: f64,
-) -> (f64, f64) {
-    let mut tails = Tails::new(values.len(), p_lo, p_hi);
-    for v in values {
-        if !tails.passes_by(v) {
-            tails.offer(v);
-        }
-    }
-    tails.percentiles()
-}
-
-/// [`tail_percentiles`] of each `wanted` lane of `values` (`None` for the others), in one
-/// pass: a sample goes by at the cost of two comparisons a lane when it enters no tail, as
-/// almost every sample does once the tails are full.
-fn tail_percentiles_lanes<T: Real, const N: usize>(
+/// [`percentile`] at `p_lo <= 50` and at `p_hi >= 50` of each `wanted` lane of `values`, in
+/// any order (`None` for the lanes not wanted): the same order statistics (under
+/// [`f64::total_cmp`]), so the same results, from the two tails alone (for the chattering
+/// amplitude's P1 and P99, the 1 % at each end), in one pass. A sample goes by at the cost of
+/// two comparisons a lane when it enters no tail, as almost every sample does once the tails
+/// are full.
+fn tail_percentiles<T: Real, const N: usize>(
     values: &[T],
     p_lo: f64,
     p_hi: f64,
@@ -404,72 +382,31 @@ fn centered_means<T: Real>(u: &[T], window: core::ops::Range<usize>, m: usize, s
     }
 }
 
-/// Computes every metric. The signals must be non-empty and of one length.
+/// Computes every metric from a whole run's signals, non-empty and of one length: the run's
+/// sums taken in sample by sample, then [`compute_from`], as the simulator's recorders do.
 pub fn compute(s: &Signals) -> Metrics {
-    let [m] = compute_lanes(s, [true]);
-    m.expect("the one lane is wanted")
-}
-
-/// The metrics of the `wanted` lanes of `s` (`None` for the others): of one run for `f64`
-/// signals, of a batch's runs for [`supertwist_sim::LaneValues`] ones, each lane's computed
-/// as [`compute`] computes one run's, to the bit. The signals must be non-empty and of one
-/// length. Compiled for each instruction set and run on the best the processor has, as the
-/// simulator's loops are: a batch's four-lane values are then whole vectors, not pairs.
-pub fn compute_lanes<T: Real, const N: usize>(
-    s: &Signals<T>,
-    wanted: [bool; N],
-) -> [Option<Metrics>; N] {
-    pulp::Arch::new().dispatch(ComputeLanes { s, wanted })
-}
-
-/// [`compute_lanes`] as an operation for [`pulp::Arch::dispatch`] (a closure would not be
-/// inlined there).
-struct ComputeLanes<'s, 'a, T, const N: usize> {
-    s: &'s Signals<'a, T>,
-    wanted: [bool; N],
-}
-
-impl<T: Real, const N: usize> pulp::WithSimd for ComputeLanes<'_, '_, T, N> {
-    type Output = [Option<Metrics>; N];
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        metrics_of(self.s, self.wanted)
-    }
-}
-
-/// The body of [`compute_lanes`].
-#[inline(always)]
-fn metrics_of<T: Real, const N: usize>(s: &Signals<T>, wanted: [bool; N]) -> [Option<Metrics>; N] {
-    let n = s.e.len();
-    let (u, theta_dot, link_error) = (&s.u[..n], &s.theta_dot[..n], &s.link_error[..n]);
+    let l = &s.logged;
+    let n = l.e.len();
+    let (u, theta_dot, link_error) = (&l.u[..n], &s.theta_dot[..n], &s.link_error[..n]);
     let since = &s.since_segment[..n];
     let mut sums = RunSums::new();
     for k in 0..n {
-        sums.add(s.e[k], u[k], theta_dot[k], link_error[k], since[k]);
+        sums.add(l.e[k], u[k], theta_dot[k], link_error[k], since[k]);
     }
-    finish(
-        &sums,
-        &Logged {
-            ts: s.ts,
-            e: s.e,
-            zeta: s.zeta,
-            u: s.u,
-            segment: s.segment,
-        },
-        wanted,
-    )
+    let [m] = compute_from(&sums, l, [true]);
+    m.expect("the one lane is wanted")
 }
 
-/// What the metrics need beyond a run's [`RunSums`]: the signals of the steady-state
-/// windows (and, for the torque, the samples around them), here the whole run's.
+/// What the metrics need beyond a run's [`RunSums`]: the signals the steady-state windows
+/// are computed from (the whole run's, as logged), in `T` (`f64` for one run, lanes for a
+/// batch).
 #[derive(Clone, Copy, Debug)]
 pub struct Logged<'a, T = f64> {
     /// Sample time (s).
     pub ts: f64,
-    /// `e_k` (rad).
+    /// `e_k = r_k - theta_k` (rad).
     pub e: &'a [T],
-    /// `zeta_k` (rad/s).
+    /// `zeta_k = r_dot_k - theta_dot_k + k e_k` (rad/s).
     pub zeta: &'a [T],
     /// Applied torque (N·m).
     pub u: &'a [T],
@@ -493,7 +430,6 @@ pub struct RunSums<T> {
     max_abs_u: T,
     /// The last sample's `u`, once there is one.
     last_u: Option<T>,
-    samples: usize,
 }
 
 impl<T: Real> Default for RunSums<T> {
@@ -516,7 +452,6 @@ impl<T: Real> RunSums<T> {
             variation: zero,
             max_abs_u: T::splat(0.0),
             last_u: None,
-            samples: 0,
         }
     }
 
@@ -535,18 +470,14 @@ impl<T: Real> RunSums<T> {
             self.variation = self.variation + (u - last).abs();
         }
         self.last_u = Some(u);
-        self.samples += 1;
-    }
-
-    /// Samples taken in.
-    pub fn samples(&self) -> usize {
-        self.samples
     }
 }
 
-/// The metrics of the `wanted` lanes from a run's [`RunSums`] and its [`Logged`] signals, of
-/// one length, the samples the sums took in: as [`compute_lanes`] gives them from the
-/// whole signals, to the bit. Dispatched as [`compute_lanes`] is.
+/// The metrics of the `wanted` lanes (`None` for the others) from a run's [`RunSums`] and its
+/// [`Logged`] signals, of one length, the samples the sums took in: each lane's as [`compute`]
+/// gives them from its run's whole signals, to the bit. Compiled for each instruction set
+/// and run on the best the processor has, as the simulator's loops are: a batch's four-lane
+/// values are then whole vectors, not pairs.
 pub fn compute_from<T: Real, const N: usize>(
     sums: &RunSums<T>,
     logged: &Logged<T>,
@@ -585,7 +516,6 @@ fn finish<T: Real, const N: usize>(
     assert_eq!(N, T::LANES, "one flag per lane");
     let n = s.e.len();
     debug_assert!(n > 0);
-    debug_assert_eq!(n, sums.samples);
     let ts = s.ts;
     let duration = n as f64 * ts;
     let c = T::splat;
@@ -630,7 +560,7 @@ fn finish<T: Real, const N: usize>(
     }
     let squares = high_pass.iter().fold(c(-0.0), |acc, x| acc + *x * *x);
     let window_time = window_samples as f64 * ts;
-    let tails = tail_percentiles_lanes(&high_pass, 1.0, 99.0, wanted);
+    let tails = tail_percentiles(&high_pass, 1.0, 99.0, wanted);
     core::array::from_fn(|i| {
         if !wanted[i] {
             return None;
@@ -691,14 +621,16 @@ mod tests {
         }
         fn metrics(&self) -> Metrics {
             compute(&Signals {
-                ts: self.ts,
-                e: &self.e,
-                zeta: &self.zeta,
-                u: &self.u,
+                logged: Logged {
+                    ts: self.ts,
+                    e: &self.e,
+                    zeta: &self.zeta,
+                    u: &self.u,
+                    segment: &self.segment,
+                },
                 theta_dot: &self.theta_dot,
                 link_error: &self.link_error,
                 since_segment: &self.since,
-                segment: &self.segment,
             })
         }
     }
@@ -886,7 +818,9 @@ mod tests {
                 (50.0, 50.0),
                 (3.3, 96.1),
             ] {
-                let (bottom, top) = tail_percentiles(values.iter().copied(), lo, hi);
+                let [Some((bottom, top))] = tail_percentiles(&values, lo, hi, [true]) else {
+                    panic!("the one lane is wanted");
+                };
                 assert_eq!(
                     bottom.to_bits(),
                     percentile(&sorted, lo).to_bits(),
@@ -909,7 +843,7 @@ mod tests {
                     ])
                 })
                 .collect();
-            let have = tail_percentiles_lanes(&lanes, 1.0, 99.0, [true, false, true, true]);
+            let have = tail_percentiles(&lanes, 1.0, 99.0, [true, false, true, true]);
             assert!(have[1].is_none());
             for i in [0, 2, 3] {
                 let mut sorted: Vec<f64> = lanes.iter().map(|l| l.0[i]).collect();

@@ -553,12 +553,11 @@ fn run_batch<B: LaneObserver>(
 #[inline(always)]
 fn bounded_sum(u: L, v: L, x: &[L; 4], net: &[Vec<L>; 4]) -> L {
     let mut sums = [
-        u * L::splat(0.0) + v.abs(),
+        u * L::splat(0.0) + v.abs() + x[3].abs(),
         x[0].abs(),
         x[1].abs(),
         x[2].abs(),
     ];
-    sums[0] = sums[0] + x[3].abs();
     for part in net {
         let (whole, rest) = part.as_chunks::<4>();
         for four in whole {
