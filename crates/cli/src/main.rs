@@ -5,8 +5,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use supertwist_lab::folder::{Destination, Kind, Origin, default_folder};
 use supertwist_lab::{
-    BUILTINS, Job, LabError, Scenario, apply_overrides, build, output, parse_scenario,
+    BUILTINS, LabError, Scenario, apply_overrides, build, output, parse_scenario,
     runner::run_all_with, sensitivity, table,
 };
 
@@ -33,14 +34,14 @@ enum Command {
     },
     /// Runs a scenario file and writes metrics.json, CSVs and the scenario into --out.
     Run {
-        /// The scenario (TOML).
+        /// The scenario (TOML), or a built-in name such as `nominal`.
         file: PathBuf,
         #[command(flatten)]
         run: RunArgs,
     },
     /// Validates a scenario file without running it.
     Check {
-        /// The scenario (TOML).
+        /// The scenario (TOML), or a built-in name such as `paper`.
         file: PathBuf,
         /// Overrides one value by its key path, e.g. `joints[0].controllers[1].lambda2=90`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -58,8 +59,8 @@ enum Command {
         /// Seed (default: the file's `study.seed`).
         #[arg(long)]
         seed: Option<u64>,
-        /// Worker threads (0: every core).
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads (0: every core; at most 1024).
+        #[arg(long, default_value_t = 0, value_parser = jobs_in_range)]
         jobs: usize,
         /// Run only shard I of K (runs I, I+K, I+2K, …), e.g. `--shard 0/4`.
         #[arg(long, value_name = "I/K")]
@@ -73,10 +74,10 @@ enum Command {
         /// Run one by one instead of four at a time in SIMD lanes (the same numbers; slower).
         #[arg(long)]
         no_lanes: bool,
-        /// Output directory (default: out/<scenario>-study).
+        /// Output directory (default: out/<scenario>-study, with `-set-…` after --set).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Replace the output directory even if it is not a supertwist output.
+        /// Replace a study in --out made from another scenario (never anything else).
         #[arg(long)]
         force: bool,
         /// Overrides one value by its key path.
@@ -108,7 +109,7 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/merged")]
         out: PathBuf,
-        /// Replace the output directory even if it is not a supertwist output.
+        /// Replace a study in --out made from other shards (never anything else).
         #[arg(long)]
         force: bool,
     },
@@ -117,11 +118,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/verify")]
         out: PathBuf,
-        /// Replace the output directory even if it is not a supertwist output.
-        #[arg(long)]
-        force: bool,
-        /// Worker threads (0: every core).
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads (0: every core; at most 1024).
+        #[arg(long, default_value_t = 0, value_parser = jobs_in_range)]
         jobs: usize,
         /// Shorter runs (what the tests use).
         #[arg(long)]
@@ -129,7 +127,7 @@ enum Command {
     },
     /// Makes the figures and the report of an output directory again, without simulating.
     Report {
-        /// A directory written by `paper` or `run`.
+        /// A directory written by `paper`, `run` or `study`.
         dir: PathBuf,
     },
 }
@@ -143,13 +141,15 @@ struct TuneArgs {
     /// Seed of the optimizer and the tuning plants (default: the file's `tune.seed`).
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (0: every core); the result does not depend on it.
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads (0: every core; at most 1024); the result does not depend on it.
+    #[arg(long, default_value_t = 0, value_parser = jobs_in_range)]
     jobs: usize,
-    /// Output directory (default: out/<scenario>-tune or out/<scenario>-compare).
+    /// Output directory (default: out/<scenario>-tune or out/<scenario>-compare, with
+    /// `-set-…` after --set).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Replace the output directory even if it is not a supertwist output.
+    /// Replace a result of the same kind in --out made from another scenario (never anything
+    /// else).
     #[arg(long)]
     force: bool,
     /// Overrides one value by its key path.
@@ -159,17 +159,19 @@ struct TuneArgs {
 
 #[derive(Args, Debug)]
 struct RunArgs {
-    /// Output directory (default: out/<scenario name>).
+    /// Output directory (default: out/<scenario name>, `-metrics` after it with
+    /// --metrics-only, and `-set-…` after --set).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Overrides one value by its key path, e.g. `joints[0].controllers[1].lambda2=90`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
-    /// Replace the output directory even if it is not a supertwist output.
+    /// Replace a result of the same kind in --out made from another scenario (never anything
+    /// else).
     #[arg(long)]
     force: bool,
-    /// Worker threads (0: every core).
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads (0: every core; at most 1024).
+    #[arg(long, default_value_t = 0, value_parser = jobs_in_range)]
     jobs: usize,
     /// Write metrics.json (and the scenario) only: no CSVs, figures, sensitivity or report.
     #[arg(long)]
@@ -189,17 +191,23 @@ fn main() -> ExitCode {
     }
 }
 
-fn read(file: &Path) -> Result<String, LabError> {
-    std::fs::read_to_string(file).map_err(|e| LabError::Parse {
-        origin: file.display().to_string(),
-        message: format!("cannot read the scenario: {e}"),
-    })
+/// Whether `--jobs` is in range (0 means every core).
+fn jobs_in_range(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number (0 for every core, at most 1024)"))?;
+    if n > 1024 {
+        return Err(format!(
+            "{n} is more than 1024 threads (0 means every core)"
+        ));
+    }
+    Ok(n)
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Paper { scenario, run } => {
-            let Some(b) = BUILTINS.iter().find(|b| b.name == scenario) else {
+            if !BUILTINS.iter().any(|b| b.name == scenario) {
                 let names: Vec<_> = BUILTINS.iter().map(|b| b.name).collect();
                 return Err(LabError::Invalid {
                     origin: "--scenario".into(),
@@ -207,21 +215,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     message: format!("no such built-in scenario (allowed: {})", names.join(", ")),
                 }
                 .into());
-            };
-            execute(b.toml, &format!("scenarios/{}.toml", b.name), run)
+            }
+            execute(Source::builtin(&scenario, &run.sets)?, run)
         }
-        Command::Run { file, run } => execute(&read(&file)?, &file.display().to_string(), run),
+        Command::Run { file, run } => execute(Source::open(&file, &run.sets)?, run),
         Command::Check { file, sets } => {
-            let origin = file.display().to_string();
-            let (spec, jobs) = load(&read(&file)?, &origin, &sets)?;
+            let src = Source::open(&file, &sets)?;
+            let origin = &src.origin;
+            let jobs = build(&src.spec, origin, 0, &[])?;
+            supertwist_lab::runner::check_memory(&jobs, false, origin)?;
             let samples = jobs.first().map_or(0, |j| j.setup.samples);
             let mut sections = String::new();
-            if spec.study.is_some() {
-                let st = supertwist_lab::study::Study::new(&spec, &origin, None, None, false)?;
+            if src.spec.study.is_some() {
+                let st = supertwist_lab::study::Study::new(&src.spec, origin, None, None, false)?;
                 sections += &format!("; [study] of {} runs", st.runs);
             }
-            if spec.tune.is_some() {
-                let t = supertwist_lab::tune::Tune::new(&spec, &origin, None, None)?;
+            if src.spec.tune.is_some() {
+                let t = supertwist_lab::tune::Tune::new(&src.spec, origin, None, None)?;
                 sections += &format!(
                     "; [tune] of {} controller(s), {} evaluations each",
                     t.targets.len(),
@@ -229,28 +239,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
             println!(
-                "{origin}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples{sections}",
-                spec.name,
-                spec.joints.len(),
-                jobs.len()
+                "{}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples, about {} of memory with figures{sections}",
+                src.shown,
+                src.spec.name,
+                src.spec.joints.len(),
+                jobs.len(),
+                supertwist_lab::runner::format_bytes(supertwist_lab::runner::memory_estimate(
+                    &jobs, true
+                )),
             );
             Ok(())
         }
-        Command::Verify {
-            out,
-            force,
-            jobs,
-            quick,
-        } => {
+        Command::Verify { out, jobs, quick } => {
             use supertwist_lab::verify;
-            output::check_destination(&out, force)?;
+            let dest = Destination::claim(&out, Origin::new(Kind::Verify, "", &[]), false)?;
             let effort = if quick {
                 verify::Effort::Quick
             } else {
                 verify::Effort::Full
             };
             let checks = verify::run_checks(effort, jobs)?;
-            verify::write(&out, &checks, force)?;
+            verify::write(dest, &checks)?;
             print!("{}", verify::table(&checks));
             println!("wrote {}", out.join("report.html").display());
             let failed = checks
@@ -263,8 +272,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Report { dir } => {
-            supertwist_lab::report::write_report(&dir, 0)?;
-            println!("wrote {}", dir.join("report.html").display());
+            supertwist_lab::report::remake(&dir, 0)?;
+            let shown = ["report.html", "summary.md"]
+                .iter()
+                .map(|f| dir.join(f))
+                .find(|p| p.is_file())
+                .unwrap_or_else(|| dir.join("report.html"));
+            println!("wrote {}", shown.display());
             Ok(())
         }
         Command::Study {
@@ -287,9 +301,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge { dirs, out, force } => {
             let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
             let (meta, rows) = supertwist_lab::study::merge(&dirs)?;
-            output::check_destination(&out, force)?;
+            let origin = Origin::new(Kind::Study, format!("merge:{}", meta.fingerprint), &[]);
+            let dest = Destination::claim(&out, origin, force)?;
             let n = meta.completed.len();
-            supertwist_lab::study::write(&out, meta, &rows, force)?;
+            supertwist_lab::study::write(dest, meta, &rows)?;
             println!(
                 "merged {} shard(s), {n} runs: wrote {}",
                 dirs.len(),
@@ -307,23 +322,109 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// How errors name the scenario: after `--set` the line numbers are those of the rewritten
-/// file, so say so.
-fn origin_of(file: &str, sets: &[String]) -> String {
-    if sets.is_empty() {
-        file.to_string()
-    } else {
-        format!("{file} (with --set)")
+/// A scenario as the command line names it: a file, or a built-in scenario by name when no
+/// such file exists, with the `--set` overrides applied.
+struct Source {
+    /// The TOML text, overrides applied.
+    text: String,
+    /// How errors name it (`scenarios/paper.toml` for a built-in): also what relative paths
+    /// inside it are resolved against.
+    origin: String,
+    /// The same, saying so after `--set` (line numbers are those of the rewritten file).
+    shown: String,
+    /// What made a result, for its folder's stamp.
+    key: String,
+    /// The overrides.
+    sets: Vec<String>,
+    spec: Scenario,
+}
+
+impl Source {
+    fn builtin(name: &str, sets: &[String]) -> Result<Self, LabError> {
+        let b = BUILTINS
+            .iter()
+            .find(|b| b.name == name)
+            .expect("callers check the name");
+        Self::new(
+            b.toml.to_string(),
+            format!("scenarios/{}.toml", b.name),
+            format!("builtin:{}", b.name),
+            sets,
+        )
+    }
+
+    fn open(file: &Path, sets: &[String]) -> Result<Self, LabError> {
+        let name = file.to_string_lossy();
+        if !file.exists() && BUILTINS.iter().any(|b| b.name == name) {
+            return Self::builtin(&name, sets);
+        }
+        let origin = file.display().to_string();
+        let text = read_scenario(file)?;
+        let key = std::fs::canonicalize(file).map_or(origin.clone(), |p| p.display().to_string());
+        Self::new(text, origin, key, sets)
+    }
+
+    fn new(text: String, origin: String, key: String, sets: &[String]) -> Result<Self, LabError> {
+        let shown = if sets.is_empty() {
+            origin.clone()
+        } else {
+            format!("{origin} (with --set)")
+        };
+        let text = apply_overrides(&text, &shown, sets)?;
+        let spec = parse_scenario(&text, &shown)?;
+        Ok(Source {
+            text,
+            origin,
+            shown,
+            key,
+            sets: sets.to_vec(),
+            spec,
+        })
+    }
+
+    /// The stamp's origin of a result of `kind` made from this scenario.
+    fn made(&self, kind: Kind) -> Origin {
+        Origin::new(kind, self.key.clone(), &self.sets)
+    }
+
+    /// `--out`, or the default folder of a result of this scenario.
+    fn out(&self, out: Option<PathBuf>, suffix: &str) -> PathBuf {
+        out.unwrap_or_else(|| default_folder(&self.spec.name, suffix, &self.sets))
     }
 }
 
-/// Parses, overrides and validates a scenario into its runs.
-fn load(text: &str, file: &str, sets: &[String]) -> Result<(Scenario, Vec<Job>), LabError> {
-    let origin = origin_of(file, sets);
-    let text = apply_overrides(text, &origin, sets)?;
-    let spec = parse_scenario(&text, &origin)?;
-    let jobs = build(&spec, file, 0, &[])?;
-    Ok((spec, jobs))
+/// Reads a scenario file: a regular file of valid UTF-8 (a FIFO or a device would block or
+/// never end), with the position of the first invalid byte.
+fn read_scenario(file: &Path) -> Result<String, LabError> {
+    let bad = |message: String| LabError::Parse {
+        origin: file.display().to_string(),
+        message,
+    };
+    let meta =
+        std::fs::metadata(file).map_err(|e| bad(format!("cannot read the scenario: {e}")))?;
+    if !meta.is_file() {
+        return Err(bad(
+            "is not a regular file: a scenario is a TOML file (a folder, FIFO or device is not read)"
+                .into(),
+        ));
+    }
+    if meta.len() > 64 << 20 {
+        return Err(bad(format!(
+            "is {} bytes long; a scenario file is at most 64 MiB",
+            meta.len()
+        )));
+    }
+    let bytes = std::fs::read(file).map_err(|e| bad(format!("cannot read the scenario: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let text = &e.as_bytes()[..at];
+        let line = text.iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = at - text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) + 1;
+        bad(format!(
+            "is not valid UTF-8: invalid byte 0x{:02x} at line {line}, column {column}",
+            e.as_bytes()[at]
+        ))
+    })
 }
 
 /// A progress bar on a terminal; nothing in CI or a pipe.
@@ -341,15 +442,22 @@ fn progress(len: usize) -> ProgressBar {
     bar
 }
 
-fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
-    let (spec, jobs) = load(text, file, &args.sets)?;
-    let out = args
-        .out
-        .unwrap_or_else(|| PathBuf::from("out").join(&spec.name));
-    output::check_destination(&out, args.force)?;
+fn execute(src: Source, args: RunArgs) -> anyhow::Result<()> {
     let full = !args.metrics_only;
-    let plan = if full && sensitivity::is_paper_shaped(&spec) {
-        sensitivity::plan(&spec, file)?
+    let jobs = build(&src.spec, &src.origin, 0, &[])?;
+    supertwist_lab::runner::check_memory(&jobs, full, &src.shown)?;
+    let (kind, suffix) = if full {
+        (Kind::Run, "")
+    } else {
+        (Kind::Metrics, "-metrics")
+    };
+    let out = src.out(args.out, suffix);
+    let dest = Destination::claim(&out, src.made(kind), args.force)?;
+    if full {
+        check_disk(&jobs, &out, &src.shown)?;
+    }
+    let plan = if full && sensitivity::is_paper_shaped(&src.spec) {
+        sensitivity::plan(&src.spec, &src.origin)?
     } else {
         vec![]
     };
@@ -361,8 +469,8 @@ fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
         sensitivity::run(plan, args.jobs, &|| bar.inc(1))
     });
     bar.set_message("figures");
-    output::write_atomically(&out, args.force, |tmp| {
-        output::write_results(tmp, &spec, &results)?;
+    dest.write(|tmp| {
+        output::write_results(tmp, &src.spec, &results)?;
         if let Some(s) = &sens {
             let path = tmp.join("sensitivity.json");
             let json = serde_json::to_string_pretty(s).expect("sweeps serialize");
@@ -378,9 +486,53 @@ fn execute(text: &str, file: &str, args: RunArgs) -> anyhow::Result<()> {
     if full {
         println!("wrote {}", out.join("report.html").display());
     } else {
-        println!("wrote {}", out.join(output::MARKER).display());
+        println!("wrote {}", out.join("metrics.json").display());
     }
     Ok(())
+}
+
+/// Refuses, before anything runs, CSVs that would not fit on the destination's file system, and
+/// says how much a large output will take.
+fn check_disk(jobs: &[supertwist_lab::Job], out: &Path, origin: &str) -> Result<(), LabError> {
+    use supertwist_lab::runner::{format_bytes, output_estimate};
+    let need = output_estimate(jobs);
+    let free = free_space(out);
+    if free.is_some_and(|free| need > free) {
+        return Err(LabError::Invalid {
+            origin: origin.to_string(),
+            path: "duration".into(),
+            message: format!(
+                "the trajectories of {} run(s) would take about {} on disk, and {} has {} free; \
+                 shorten `duration`, lengthen `ts`, or pass --metrics-only (no CSVs)",
+                jobs.len(),
+                format_bytes(need),
+                out.display(),
+                format_bytes(free.unwrap_or(0))
+            ),
+        });
+    }
+    if need > 1_000_000_000 {
+        eprintln!(
+            "supertwist: writing about {} of trajectories into {}",
+            format_bytes(need),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Free bytes on the file system that will hold `path` (its nearest existing ancestor).
+#[cfg(unix)]
+fn free_space(path: &Path) -> Option<u64> {
+    let abs = std::path::absolute(path).ok()?;
+    let existing = abs.ancestors().find(|p| p.exists())?;
+    let st = nix::sys::statvfs::statvfs(existing).ok()?;
+    Some(st.blocks_available() as u64 * st.fragment_size() as u64)
+}
+
+#[cfg(not(unix))]
+fn free_space(_: &Path) -> Option<u64> {
+    None
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), LabError> {
@@ -406,22 +558,6 @@ fn parse_shard(s: &str) -> Result<(u64, u64), LabError> {
     Ok((i, k))
 }
 
-/// A scenario file, or a built-in scenario by name when no such file exists: its text (with
-/// the overrides), how errors name it, and the scenario.
-fn source(file: &Path, sets: &[String]) -> Result<(String, String, Scenario), LabError> {
-    let (text, origin) = match BUILTINS
-        .iter()
-        .find(|b| !file.exists() && b.name == file.to_string_lossy())
-    {
-        Some(b) => (b.toml.to_string(), format!("scenarios/{}.toml", b.name)),
-        None => (read(file)?, file.display().to_string()),
-    };
-    let shown = origin_of(&origin, sets);
-    let text = apply_overrides(&text, &shown, sets)?;
-    let spec = parse_scenario(&text, &shown)?;
-    Ok((text, origin, spec))
-}
-
 /// The progress bar of runs or evaluations with rate and ETA.
 fn rate_bar(len: usize, what: &str) -> ProgressBar {
     let bar = progress(len);
@@ -437,19 +573,18 @@ fn rate_bar(len: usize, what: &str) -> ProgressBar {
 
 fn tune(file: PathBuf, args: TuneArgs) -> anyhow::Result<()> {
     use supertwist_lab::tune::{self, Tune};
-    let (text, origin, spec) = source(&file, &args.sets)?;
-    let t = Tune::new(&spec, &origin, args.budget, args.seed)?;
-    let out = args
-        .out
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-tune", spec.name)));
-    output::check_destination(&out, args.force)?;
+    let src = Source::open(&file, &args.sets)?;
+    let (text, origin, spec) = (&src.text, &src.origin, &src.spec);
+    let t = Tune::new(spec, origin, args.budget, args.seed)?;
+    let out = src.out(args.out.clone(), "-tune");
+    let dest = Destination::claim(&out, src.made(Kind::Tune), args.force)?;
     let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
     bar.set_message("tuning");
     let started = std::time::Instant::now();
     let result = t.run(args.jobs, &|| bar.inc(1));
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    tune::write(&out, args.force, &spec, &text, &origin, &result)?;
+    tune::write(dest, spec, text, origin, &result)?;
     print_tune(&result);
     let evaluations: usize = result.targets.iter().map(|t| t.history.len()).sum();
     println!(
@@ -482,29 +617,28 @@ fn print_tune(result: &supertwist_lab::tune::TuneResult) {
 
 fn compare(file: PathBuf, args: TuneArgs, runs: Option<u64>) -> anyhow::Result<()> {
     use supertwist_lab::{compare, study, tune, tune::Tune};
-    let (text, origin, spec) = source(&file, &args.sets)?;
-    let t = Tune::new(&spec, &origin, args.budget, args.seed)?;
-    let out = args
-        .out
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-compare", spec.name)));
-    output::check_destination(&out, args.force)?;
+    let src = Source::open(&file, &args.sets)?;
+    let (text, origin, spec) = (&src.text, &src.origin, &src.spec);
+    let t = Tune::new(spec, origin, args.budget, args.seed)?;
+    let out = src.out(args.out.clone(), "-compare");
+    let dest = Destination::claim(&out, src.made(Kind::Compare), args.force)?;
     let baseline = spec
         .tune
         .as_ref()
         .and_then(|t| t.baseline.clone())
         .unwrap_or_else(|| "given".into());
     // Check the study before spending the tune's time.
-    let probe = compare::study_of(&spec, &origin, runs, None)?;
+    let probe = compare::study_of(spec, origin, runs, None)?;
     let started = std::time::Instant::now();
     let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
     bar.set_message("tuning");
     let result = t.run(args.jobs, &|| bar.inc(1));
     bar.finish_and_clear();
     print_tune(&result);
-    let tuned_text = tune::tuned_scenario(&text, &origin, &result)?;
+    let tuned_text = tune::tuned_scenario(text, origin, &result)?;
     let tuned = parse_scenario(&tuned_text, &format!("{origin} (tuned)"))?;
-    let both = compare::combined(&spec, &tuned, &result, &baseline);
-    let st = compare::study_of(&both, &origin, Some(probe.runs), None)?;
+    let both = compare::combined(spec, &tuned, &result, &baseline);
+    let st = compare::study_of(&both, origin, Some(probe.runs), None)?;
     let bar = rate_bar(st.runs as usize, "runs");
     bar.set_message("study");
     let all = study::shard_runs(st.runs, None);
@@ -512,17 +646,22 @@ fn compare(file: PathBuf, args: TuneArgs, runs: Option<u64>) -> anyhow::Result<(
     bar.finish_and_clear();
     let meta = st.meta(all, None);
     let summary = study::summarize(meta.clone(), &rows);
-    let comparison = compare::compare(&result, &spec, &baseline, &meta, &rows);
-    let jobs = build(&tuned, &origin, 0, &[])?;
+    let comparison = compare::compare(&result, spec, &baseline, &meta, &rows);
+    let jobs = build(&tuned, origin, 0, &[])?;
     let results = run_all_with(&jobs, true, args.jobs, &|| {});
-    output::write_atomically(&out, args.force, |tmp| {
+    dest.write(|tmp| {
         let dir = tmp.join("tune");
         std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
             path: dir.clone(),
             source,
         })?;
-        tune::write_into(&dir, &spec, &text, &origin, &result)?;
-        study::write(&tmp.join("study"), meta, &rows, true)?;
+        tune::write_into(&dir, spec, text, origin, &result)?;
+        let dir = tmp.join("study");
+        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        study::write_into(&dir, meta, &rows)?;
         let dir = tmp.join("tuned-run");
         std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
             path: dir.clone(),
@@ -579,11 +718,11 @@ fn study(
 ) -> anyhow::Result<()> {
     use supertwist_lab::study::{self, Study};
     let shard = shard.as_deref().map(parse_shard).transpose()?;
-    let (_, origin, spec) = source(&file, &sets)?;
-    let mut st = Study::new(&spec, &origin, runs, seed, vertices)?;
+    let src = Source::open(&file, &sets)?;
+    let mut st = Study::new(&src.spec, &src.origin, runs, seed, vertices)?;
     st.batched = !no_lanes;
-    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-study", spec.name)));
-    output::check_destination(&out, force || resume)?;
+    let out = src.out(out, "-study");
+    let dest = Destination::claim(&out, src.made(Kind::Study), force)?;
     let (mut rows, todo) = if resume {
         study::pending(&out, &st, shard)?
     } else {
@@ -593,6 +732,8 @@ fn study(
     {
         let stop = stop.clone();
         // A second Ctrl-C while stopping is ignored: the finished runs are being written.
+        // Ctrl-C, and SIGTERM (what Slurm sends at a time limit) and SIGHUP alike: the runs
+        // finished by then are written and `--resume` continues.
         let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
     }
     let bar = progress(todo.len());
@@ -616,7 +757,7 @@ fn study(
     completed.dedup();
     let finished_now = completed.len();
     let meta = st.meta(completed, shard);
-    let summary = study::write(&out, meta, &rows, true)?;
+    let summary = study::write(dest, meta, &rows)?;
     for g in &summary.groups {
         let mse = g
             .metrics

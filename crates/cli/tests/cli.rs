@@ -260,39 +260,400 @@ fn bad_input_is_one_line_exit_two_and_nothing_written() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+fn nominal_into(out: &Path, extra: &[&str], cwd: &Path) -> Output {
+    let mut args = vec![
+        "paper",
+        "--scenario",
+        "nominal",
+        "--metrics-only",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    supertwist(&args, cwd)
+}
+
+/// Every file below `dir`, with its content, to show that nothing was touched.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut all = vec![];
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                all.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    all.sort();
+    all
+}
+
 #[test]
-fn a_foreign_directory_is_refused_unless_forced() {
+fn a_folder_supertwist_did_not_write_is_never_replaced() {
     let repo = repo();
     let dir = scratch("foreign");
     std::fs::write(dir.join("thesis.tex"), "precious").unwrap();
-    let o = supertwist(
-        &[
-            "paper",
-            "--scenario",
-            "nominal",
-            "--metrics-only",
-            "--out",
-            dir.to_str().unwrap(),
-        ],
-        &repo,
-    );
+    for extra in [&[][..], &["--force"]] {
+        let o = nominal_into(&dir, extra, &repo);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("did not write"), "{}", stderr(&o));
+        assert_eq!(stderr(&o).trim_end().lines().count(), 1);
+        assert_eq!(std::fs::read(dir.join("thesis.tex")).unwrap(), b"precious");
+    }
+    // An output of an older supertwist (no stamp) is not replaced either.
+    let old = scratch("older");
+    std::fs::write(old.join("metrics.json"), "{}").unwrap();
+    let o = nominal_into(&old, &["--force"], &repo);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--force"));
-    assert!(dir.join("thesis.tex").exists());
+    assert!(stderr(&o).contains("older supertwist"), "{}", stderr(&o));
+    // A result of ours that a user put a file into keeps it: never replaced.
+    let ours = dir.join("ours");
+    assert!(nominal_into(&ours, &[], &repo).status.success());
+    std::fs::write(ours.join("notes.txt"), "mine").unwrap();
+    let o = nominal_into(&ours, &["--force"], &repo);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("notes.txt"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(ours.join("notes.txt")).unwrap(), b"mine");
+    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(old).unwrap();
+}
+
+#[test]
+fn no_path_reaches_the_working_folder_its_parents_the_root_or_home() {
+    let repo = repo();
+    let dir = scratch("paths");
+    let work = dir.join("work");
+    let home = dir.join("home");
+    std::fs::create_dir_all(work.join("sub")).unwrap();
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::write(work.join("keep.txt"), "k").unwrap();
+    std::fs::write(home.join("keep.txt"), "h").unwrap();
+    let before = snapshot(&dir);
+    let with_home = |args: &[&str], cwd: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_supertwist"))
+            .args(args)
+            .current_dir(cwd)
+            .env("HOME", &home)
+            .output()
+            .unwrap()
+    };
+    let sub = work.join("sub");
+    let outs = [
+        "fresh/..",
+        ".",
+        "..",
+        "fresh/../..",
+        "/",
+        sub.to_str().unwrap(),
+        home.to_str().unwrap(),
+        dir.to_str().unwrap(),
+    ];
+    for out in outs {
+        for force in [false, true] {
+            let mut args = vec![
+                "paper",
+                "--scenario",
+                "nominal",
+                "--metrics-only",
+                "--out",
+                out,
+            ];
+            if force {
+                args.push("--force");
+            }
+            let o = with_home(&args, &sub);
+            assert_eq!(o.status.code(), Some(2), "--out {out}: {}", stderr(&o));
+            assert!(
+                stderr(&o).contains("resolves to"),
+                "--out {out}: {}",
+                stderr(&o)
+            );
+        }
+    }
+    assert_eq!(snapshot(&dir), before, "something was touched");
+    // A scenario's name is a label: "..", "../..", "/" and an absolute path land in out/.
+    for name in ["..", "../..", "/", "/tmp/elsewhere", "a/../../b"] {
+        let text = std::fs::read_to_string(repo.join("scenarios/nominal.toml"))
+            .unwrap()
+            .replacen("name = \"nominal\"", &format!("name = {name:?}"), 1);
+        std::fs::write(sub.join("s.toml"), text).unwrap();
+        let o = with_home(&["run", "s.toml", "--metrics-only", "--force"], &sub);
+        assert!(o.status.success(), "name {name}: {}", stderr(&o));
+        let out = String::from_utf8_lossy(&o.stdout);
+        let wrote = out.lines().last().unwrap().trim_start_matches("wrote ");
+        assert!(
+            wrote.starts_with("out/") && !wrote.contains(".."),
+            "{wrote}"
+        );
+        assert!(sub.join(wrote).is_file(), "{wrote}");
+    }
+    std::fs::remove_dir_all(sub.join("out")).unwrap();
+    std::fs::remove_file(sub.join("s.toml")).unwrap();
+    assert_eq!(snapshot(&dir), before);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn one_result_never_silently_replaces_another() {
+    let repo = repo();
+    let dir = scratch("distinct");
+    let cwd = dir.join("w");
+    std::fs::create_dir_all(&cwd).unwrap();
+    std::fs::copy(
+        repo.join("scenarios/nominal.toml"),
+        cwd.join("nominal.toml"),
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        let o = supertwist(args, &cwd);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .last()
+            .unwrap()
+            .to_string()
+    };
+    // Distinct runs get distinct default folders.
+    let plain = run(&["paper", "--scenario", "nominal", "--metrics-only"]);
+    let set = run(&[
+        "paper",
+        "--scenario",
+        "nominal",
+        "--metrics-only",
+        "--set",
+        "ts=0.002",
+    ]);
+    let other = run(&[
+        "paper",
+        "--scenario",
+        "nominal",
+        "--metrics-only",
+        "--set",
+        "ts=0.0005",
+    ]);
+    assert_eq!(plain, "wrote out/nominal-metrics/metrics.json");
+    assert!(set.starts_with("wrote out/nominal-metrics-set-"), "{set}");
+    assert!(other != set && other.starts_with("wrote out/nominal-metrics-set-"));
+    // The same command again replaces its own result.
+    assert_eq!(
+        run(&["paper", "--scenario", "nominal", "--metrics-only"]),
+        plain
+    );
+    // Another scenario into that folder is refused, then allowed with --force.
+    let into = [
+        "run",
+        "nominal.toml",
+        "--metrics-only",
+        "--out",
+        "out/nominal-metrics",
+    ];
+    let o = supertwist(&into, &cwd);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    let mut forced = into.to_vec();
+    forced.push("--force");
+    run(&forced);
+    // Another kind of result is never replaced, with or without --force.
+    for force in [false, true] {
+        let mut args = vec![
+            "run",
+            "nominal.toml",
+            "--out",
+            "out/nominal-metrics",
+            "--set",
+            "duration=2",
+        ];
+        if force {
+            args.push("--force");
+        }
+        let o = supertwist(&args, &cwd);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("never replaces"), "{}", stderr(&o));
+    }
+    assert!(cwd.join("out/nominal-metrics/metrics.json").is_file());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn concurrent_writers_of_one_folder_are_refused_not_mixed() {
+    let repo = repo();
+    let dir = scratch("concurrent");
+    let out = dir.join("o");
+    let children: Vec<_> = (0..6)
+        .map(|_| {
+            Command::new(env!("CARGO_BIN_EXE_supertwist"))
+                .args(["paper", "--scenario", "nominal", "--metrics-only", "--out"])
+                .arg(&out)
+                .current_dir(&repo)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let mut ok = 0;
+    for c in children {
+        let o = c.wait_with_output().unwrap();
+        if o.status.success() {
+            ok += 1;
+        } else {
+            assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+            assert!(
+                stderr(&o).contains("another supertwist process"),
+                "{}",
+                stderr(&o)
+            );
+        }
+    }
+    assert!(ok >= 1);
+    assert!(metrics(&out)["runs"].as_array().unwrap().len() == 6);
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(
+        left,
+        vec![std::ffi::OsString::from("o")],
+        "leftovers: {left:?}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn what_a_killed_run_left_is_cleared_and_only_that() {
+    let repo = repo();
+    let dir = scratch("killed");
+    let partial = dir.join(".o.partial-4000001");
+    std::fs::create_dir_all(partial.join("figures")).unwrap();
+    std::fs::write(partial.join(".supertwist-partial"), "").unwrap();
+    std::fs::write(partial.join("joint1_sta.csv"), vec![b'0'; 1 << 16]).unwrap();
+    // Named alike but not ours: no marker.
+    let lookalike = dir.join(".o.partial-4000002");
+    std::fs::create_dir_all(&lookalike).unwrap();
+    std::fs::write(lookalike.join("data"), "user's").unwrap();
+    let o = nominal_into(&dir.join("o"), &[], &repo);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!partial.exists());
+    assert_eq!(std::fs::read(lookalike.join("data")).unwrap(), b"user's");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_keeps_a_studys_finished_runs() {
+    let repo = repo();
+    let dir = scratch("sigterm");
+    let out = dir.join("s");
+    let args = [
+        "study",
+        "paper-robustness",
+        "--runs",
+        "4000",
+        "--jobs",
+        "1",
+        "--out",
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_supertwist"))
+        .args(args)
+        .arg(&out)
+        .current_dir(&repo)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("--resume"), "{said}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("study.json")).unwrap()).unwrap();
+    let done = meta["completed"].as_array().unwrap().len();
+    assert!(done > 0 && done < 4000, "{done} runs kept");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn report_remakes_or_refuses_by_what_made_the_folder() {
+    let repo = repo();
+    let dir = scratch("report-kinds");
+    let report = |d: &Path| supertwist(&["report", d.to_str().unwrap()], &repo);
+    // A run: remade; once its scenario is edited, refused.
+    let run = dir.join("run");
     let o = supertwist(
         &[
             "paper",
             "--scenario",
             "nominal",
-            "--metrics-only",
-            "--force",
+            "--set",
+            "duration=2",
             "--out",
-            dir.to_str().unwrap(),
+            run.to_str().unwrap(),
         ],
         &repo,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(dir.join("metrics.json").exists() && !dir.join("thesis.tex").exists());
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    std::fs::remove_file(run.join("report.md")).unwrap();
+    let o = report(&run);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(run.join("report.md")).unwrap(), md);
+    let toml = std::fs::read_to_string(run.join("scenario.toml")).unwrap();
+    std::fs::write(
+        run.join("scenario.toml"),
+        toml.replacen("300.0", "900.0", 1),
+    )
+    .unwrap();
+    let o = report(&run);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("scenario.toml"), "{}", stderr(&o));
+    // Metrics only: nothing to draw.
+    let m = dir.join("m");
+    assert!(nominal_into(&m, &[], &repo).status.success());
+    let o = report(&m);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--metrics-only"), "{}", stderr(&o));
+    // A study: remade from runs.csv.
+    let st = dir.join("st");
+    let o = supertwist(
+        &[
+            "study",
+            "paper-robustness",
+            "--runs",
+            "8",
+            "--out",
+            st.to_str().unwrap(),
+        ],
+        &repo,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(st.join("summary.md")).unwrap();
+    std::fs::remove_file(st.join("summary.md")).unwrap();
+    let o = report(&st);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(st.join("summary.md")).unwrap(),
+        summary
+    );
+    // A verification: refused with what to do instead.
+    let v = dir.join("v");
+    std::fs::create_dir_all(&v).unwrap();
+    std::fs::write(
+        v.join("supertwist.json"),
+        r#"{"supertwist":"0.1.0","kind":"verify","source":"","sets":[],"files":[]}"#,
+    )
+    .unwrap();
+    let o = report(&v);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("supertwist verify"), "{}", stderr(&o));
     std::fs::remove_dir_all(dir).unwrap();
 }
 

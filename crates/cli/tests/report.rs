@@ -220,6 +220,6 @@ fn report_refuses_a_directory_that_is_not_an_output() {
     std::fs::create_dir_all(&dir).unwrap();
     let o = supertwist(&["report", dir.to_str().unwrap()], &repo());
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.json"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("supertwist.json"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

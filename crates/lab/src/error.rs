@@ -56,6 +56,31 @@ impl LabError {
         )
     }
 
+    /// The same error with paths inside `from` (a temporary folder) named inside `to` (the
+    /// destination the user gave), so that no message names a folder the user never saw.
+    pub fn relocated(self, from: &std::path::Path, to: &std::path::Path) -> LabError {
+        let mv = |p: PathBuf| match p.strip_prefix(from) {
+            Ok(rest) if rest.as_os_str().is_empty() => to.to_path_buf(),
+            Ok(rest) => to.join(rest),
+            Err(_) => p,
+        };
+        match self {
+            LabError::Io { path, source } => LabError::Io {
+                path: mv(path),
+                source,
+            },
+            LabError::Csv { path, source } => LabError::Csv {
+                path: mv(path),
+                source,
+            },
+            LabError::Refused { path, message } => LabError::Refused {
+                path: mv(path),
+                message,
+            },
+            other => other,
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> LabError {
         let path = path.into();
         move |source| LabError::Io { path, source }

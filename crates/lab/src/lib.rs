@@ -5,6 +5,7 @@ pub mod cmaes;
 pub mod compare;
 mod error;
 pub mod figures;
+pub mod folder;
 pub mod load;
 pub mod metrics;
 pub mod outdir;

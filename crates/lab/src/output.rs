@@ -7,47 +7,7 @@ use crate::runner::{CSV_COLUMNS, NetworkLog, RunResult};
 use crate::scenario::Scenario;
 use serde_json::{Map, Value, json};
 use std::fs;
-use std::path::{Path, PathBuf};
-
-/// The file that marks a directory as a supertwist output (so it may be replaced).
-pub const MARKER: &str = "metrics.json";
-
-/// The file that marks a directory as a `supertwist verify` output.
-pub const VERIFY_MARKER: &str = "verify.json";
-
-/// The files, one per command, that mark a directory as a supertwist output: `paper`/`run`,
-/// `verify`, `study`, `tune`, `compare`.
-pub const MARKERS: [&str; 5] = [
-    MARKER,
-    VERIFY_MARKER,
-    "study.json",
-    crate::tune::TUNE_MARKER,
-    crate::compare::COMPARE_MARKER,
-];
-
-/// Checks, before any work, that `dir` may be written: absent, empty, a previous supertwist
-/// output (replaced), or anything else only with `force`.
-pub fn check_destination(dir: &Path, force: bool) -> Result<(), LabError> {
-    if !dir.exists() || force {
-        return Ok(());
-    }
-    if !dir.is_dir() {
-        return Err(LabError::Refused {
-            path: dir.to_path_buf(),
-            message: "exists and is not a directory".into(),
-        });
-    }
-    let mut entries = fs::read_dir(dir).map_err(LabError::io(dir))?;
-    if entries.next().is_none() || MARKERS.iter().any(|m| dir.join(m).is_file()) {
-        return Ok(());
-    }
-    Err(LabError::Refused {
-        path: dir.to_path_buf(),
-        message: "is a non-empty directory that is not a supertwist output; choose another \
-                  --out or pass --force to replace it"
-            .into(),
-    })
-}
+use std::path::Path;
 
 /// A file name for a run's CSV: `joint1_rbf-sta.csv`.
 pub fn csv_name(joint: usize, label: &str) -> String {
@@ -204,53 +164,15 @@ pub fn write_results(
     fs::write(dir.join("scenario.toml"), toml).map_err(LabError::io(dir.join("scenario.toml")))?;
     let json = serde_json::to_string_pretty(&metrics_json(scenario, results, &csv))
         .expect("metrics always serialize");
-    fs::write(dir.join(MARKER), json + "\n").map_err(LabError::io(dir.join(MARKER)))
+    let p = dir.join("metrics.json");
+    fs::write(&p, json + "\n").map_err(LabError::io(p))
 }
 
-/// Fills a new directory at `dir` through `fill`, atomically: everything is written into a
-/// temporary sibling, which replaces `dir` only once `fill` has succeeded. A failure leaves
-/// `dir` as it was and no temporary behind.
-pub fn write_atomically(
-    dir: &Path,
-    force: bool,
-    fill: impl FnOnce(&Path) -> Result<(), LabError>,
-) -> Result<(), LabError> {
-    check_destination(dir, force)?;
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&parent).map_err(LabError::io(&parent))?;
-    let name = dir
-        .file_name()
-        .map_or("out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    if tmp.exists() {
-        fs::remove_dir_all(&tmp).map_err(LabError::io(&tmp))?;
-    }
-    fs::create_dir(&tmp).map_err(LabError::io(&tmp))?;
-    let written = fill(&tmp).and_then(|()| {
-        if dir.exists() {
-            if dir.is_dir() {
-                fs::remove_dir_all(dir).map_err(LabError::io(dir))?;
-            } else {
-                fs::remove_file(dir).map_err(LabError::io(dir))?;
-            }
-        }
-        fs::rename(&tmp, dir).map_err(LabError::io(dir))
-    });
-    if written.is_err() {
-        let _ = fs::remove_dir_all(&tmp);
-    }
-    written
-}
-
-/// [`write_results`] through [`write_atomically`].
+/// [`write_results`] into a claimed destination, which it replaces atomically.
 pub fn write_outputs(
-    dir: &Path,
+    dest: crate::folder::Destination,
     scenario: &Scenario,
     results: &[RunResult],
-    force: bool,
 ) -> Result<(), LabError> {
-    write_atomically(dir, force, |tmp| write_results(tmp, scenario, results))
+    dest.write(|tmp| write_results(tmp, scenario, results))
 }

@@ -1451,34 +1451,111 @@ pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
         std::fs::remove_dir_all(&fdir).map_err(LabError::io(&fdir))?;
     }
     std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-    let threads = if threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        threads
-    };
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let errors: Vec<LabError> = std::thread::scope(|s| {
-        let workers: Vec<_> = (0..threads.min(figs.len()).max(1))
-            .map(|_| {
-                s.spawn(|| {
-                    let mut errs = vec![];
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(f) = figs.get(i) else { break errs };
-                        if let Err(e) = figures::render(f, &fdir) {
-                            errs.push(e);
-                        }
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().expect("a figure thread panicked"))
-            .collect()
+    let rendered = crate::runner::parallel_map(figs.len(), threads, &|i, _| {
+        figures::render(&figs[i], &fdir)
     });
+    let errors: Vec<LabError> = rendered.into_iter().filter_map(Result::err).collect();
     if let Some(e) = errors.into_iter().next() {
         return Err(e);
     }
     write_documents(dir, "report.md", &document(&data, &figs))
+}
+
+/// The files a report writes into a result folder, which [`remake`] replaces; everything else
+/// in the folder is what the report is made from.
+fn is_report_file(rel: &str) -> bool {
+    matches!(rel, "report.md" | "report.html" | "summary.md") || rel.starts_with("figures/")
+}
+
+/// Makes the figures and the report of a result folder again from its files, without
+/// simulating, and replaces the folder atomically. Refuses a folder supertwist did not stamp,
+/// one whose inputs were changed after they were written (the metrics would no longer describe
+/// them), and the kinds whose report needs state the folder does not keep.
+pub fn remake(dir: &Path, threads: usize) -> Result<(), LabError> {
+    use crate::folder::{Destination, Kind, Stamp};
+    let refuse = |message: String| LabError::Refused {
+        path: dir.to_path_buf(),
+        message,
+    };
+    let stamp = Stamp::read(dir)?.ok_or_else(|| {
+        refuse(
+            "is not a supertwist result folder (it has no supertwist.json): `report` remakes \
+             the report of a folder written by `run`, `paper` or `study`"
+                .into(),
+        )
+    })?;
+    let again = match stamp.origin.kind {
+        Kind::Run | Kind::Study => None,
+        Kind::Metrics => Some(
+            "holds the metrics of a run made with --metrics-only: there are no trajectories to \
+             draw; run it again without --metrics-only",
+        ),
+        Kind::Tune => Some(
+            "holds a tune, whose report is drawn from the optimizer's state as it ran, which the \
+             folder does not keep; run `supertwist tune` again to remake it",
+        ),
+        Kind::Compare => Some(
+            "holds a comparison, whose report is drawn from the tunes' state as they ran, which \
+             the folder does not keep; run `supertwist compare` again to remake it",
+        ),
+        Kind::Verify => Some(
+            "holds a verification, whose figures come from the checks as they ran; run \
+             `supertwist verify` again (about 12 s) to remake it",
+        ),
+    };
+    if let Some(message) = again {
+        return Err(refuse(message.into()));
+    }
+    let changed: Vec<String> = stamp
+        .changed(dir)
+        .into_iter()
+        .filter(|f| !is_report_file(f))
+        .collect();
+    if let Some(f) = changed.first() {
+        let rerun = match stamp.origin.kind {
+            Kind::Study => format!("supertwist study {}/scenario.toml", dir.display()),
+            _ => format!("supertwist run {}/scenario.toml", dir.display()),
+        };
+        return Err(refuse(format!(
+            "'{f}' is not as the run wrote it (changed or removed), so the results in the folder \
+             no longer belong together; run the scenario again instead (`{rerun}`){}",
+            if changed.len() > 1 {
+                format!(", {} more file(s) changed", changed.len() - 1)
+            } else {
+                String::new()
+            }
+        )));
+    }
+    let kind = stamp.origin.kind;
+    let dest = Destination::claim(dir, stamp.origin.clone(), false)?;
+    dest.write(|tmp| {
+        for e in stamp.files.iter().filter(|e| !is_report_file(&e.path)) {
+            carry(&dir.join(&e.path), &tmp.join(&e.path))?;
+        }
+        match kind {
+            Kind::Study => {
+                let (meta, rows) = crate::study::read(tmp)?;
+                let summary = crate::study::summarize(meta, &rows);
+                write_page(
+                    tmp,
+                    "summary.md",
+                    &crate::study::document(&summary),
+                    &crate::study::figures(&summary, &rows),
+                )
+            }
+            _ => write_report(tmp, threads),
+        }
+    })
+}
+
+/// `from` at `to`: a hard link where the file system allows it (no copy of large CSVs), a copy
+/// where it does not.
+fn carry(from: &Path, to: &Path) -> Result<(), LabError> {
+    if let Some(parent) = to.parent() {
+        std::fs::create_dir_all(parent).map_err(LabError::io(parent))?;
+    }
+    if std::fs::hard_link(from, to).is_err() {
+        std::fs::copy(from, to).map_err(LabError::io(from))?;
+    }
+    Ok(())
 }

@@ -716,7 +716,11 @@ pub fn parallel_map<T: Send>(
     // the scheduler moves it: on this project's machine that cost `nominal` some 2 ms of
     // its 6 on two threads.
     let mut out: Vec<(usize, T)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+        // A thread the system refuses is one worker fewer: the queue is shared, so the result
+        // is the same.
+        let workers: Vec<_> = (1..threads)
+            .map_while(|_| std::thread::Builder::new().spawn_scoped(scope, work).ok())
+            .collect();
         let mut all = work();
         for w in workers {
             all.extend(w.join().expect("a worker thread panicked"));
@@ -725,4 +729,99 @@ pub fn parallel_map<T: Send>(
     });
     out.sort_by_key(|(i, _)| *i);
     out.into_iter().map(|(_, t)| t).collect()
+}
+
+/// Bytes a run holds per sample: the log the metrics are taken from (`e`, `zeta`, `u`, the
+/// segment) and, with trajectories, a [`Row`] and the network snapshots (one in ten samples).
+fn bytes_per_sample(job: &Job, keep_trajectories: bool) -> u64 {
+    let log = 4 * 8;
+    if !keep_trajectories {
+        return log;
+    }
+    let network = match &job.law {
+        Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 8 / 10 + 1,
+        _ => 0,
+    };
+    log + std::mem::size_of::<Row>() as u64 + network
+}
+
+/// About how many bytes running `jobs` holds at once: every run's trajectories when they are
+/// kept (they are written at the end), or the logs of the runs under way.
+pub fn memory_estimate(jobs: &[Job], keep_trajectories: bool) -> u64 {
+    let per_job = |j: &Job| j.setup.samples as u64 * bytes_per_sample(j, keep_trajectories);
+    if keep_trajectories {
+        jobs.iter().map(per_job).sum()
+    } else {
+        let at_once = std::thread::available_parallelism().map_or(1, |n| n.get()) * LANES;
+        let mut sizes: Vec<u64> = jobs.iter().map(per_job).collect();
+        sizes.sort_unstable_by(|a, b| b.cmp(a));
+        sizes.iter().take(at_once).sum()
+    }
+}
+
+/// The most memory a run may plan to hold: half of the machine's memory where it can be read,
+/// 4 GiB elsewhere.
+pub fn memory_limit() -> u64 {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        let line = m.lines().find(|l| l.starts_with("MemTotal:"))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib * 1024)
+    });
+    total.map_or(4 << 30, |t| t / 2)
+}
+
+/// `bytes` as a person reads it: `453 MB`, `2.6 GB`.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    match bytes {
+        0..1_000_000 => format!("{:.0} kB", (b / 1e3).max(1.0)),
+        1_000_000..1_000_000_000 => format!("{:.0} MB", b / 1e6),
+        _ => format!("{:.1} GB", b / 1e9),
+    }
+}
+
+/// Refuses, before anything runs, a run that would need more memory than
+/// [`memory_limit`], naming `duration` (what makes it so) and the estimate.
+pub fn check_memory(
+    jobs: &[Job],
+    keep_trajectories: bool,
+    origin: &str,
+) -> Result<(), crate::LabError> {
+    let need = memory_estimate(jobs, keep_trajectories);
+    let limit = memory_limit();
+    if need <= limit {
+        return Ok(());
+    }
+    let samples = jobs.iter().map(|j| j.setup.samples).max().unwrap_or(0);
+    Err(crate::LabError::Invalid {
+        origin: origin.to_string(),
+        path: "duration".into(),
+        message: format!(
+            "{} run(s) of {samples} samples would hold about {} in memory, more than the {} \
+             allowed (half of this machine's memory){}; shorten `duration` or lengthen `ts`",
+            jobs.len(),
+            format_bytes(need),
+            format_bytes(limit),
+            if keep_trajectories {
+                ", since their trajectories are kept for the CSVs and figures; --metrics-only keeps none"
+            } else {
+                ""
+            }
+        ),
+    })
+}
+
+/// About how many bytes the trajectory and network CSVs of `jobs` take on disk: some 300 bytes
+/// a sample for a trajectory row, and for an RBF network `1 + 4 J` values of some 19
+/// characters every tenth sample (measured on `paper`: 290 and 70 bytes a sample).
+pub fn output_estimate(jobs: &[Job]) -> u64 {
+    jobs.iter()
+        .map(|j| {
+            let network = match &j.law {
+                Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 2,
+                _ => 0,
+            };
+            j.setup.samples as u64 * (300 + network)
+        })
+        .sum()
 }

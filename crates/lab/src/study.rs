@@ -655,7 +655,7 @@ pub const MAIN_METRICS: [&str; 6] = [
     "sliding_sup",
 ];
 
-fn document(summary: &Summary) -> Vec<Block> {
+pub fn document(summary: &Summary) -> Vec<Block> {
     let m = &summary.study;
     let mut b = vec![
         Block::Heading(1, format!("supertwist study: {}", m.scenario)),
@@ -878,43 +878,50 @@ pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
     figs
 }
 
-/// Writes a study directory: `runs.csv`, `study.json`, `summary.json`, `summary.md`,
+/// Writes a study into `dir`: `runs.csv`, `study.json`, `summary.json`, `summary.md`,
 /// `report.html` and the figures.
+pub fn write_into(dir: &Path, meta: StudyMeta, rows: &[StudyRow]) -> Result<Summary, LabError> {
+    let summary = summarize(meta, rows);
+    write_csv(&dir.join("runs.csv"), rows)?;
+    #[cfg(feature = "parquet")]
+    {
+        let p = dir.join("runs.parquet");
+        crate::parquet_out::write(&p, rows)
+            .map_err(|e| LabError::io(&p)(std::io::Error::other(e)))?;
+    }
+    let put = |name: &str, text: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(LabError::io(&p))
+    };
+    put(
+        "study.json",
+        serde_json::to_string_pretty(&summary.study).expect("serializes") + "\n",
+    )?;
+    put(
+        "summary.json",
+        serde_json::to_string_pretty(&summary).expect("serializes") + "\n",
+    )?;
+    crate::report::write_page(
+        dir,
+        "summary.md",
+        &document(&summary),
+        &figures(&summary, rows),
+    )?;
+    Ok(summary)
+}
+
+/// [`write_into`] a claimed destination, which it replaces atomically.
 pub fn write(
-    dir: &Path,
+    dest: crate::folder::Destination,
     meta: StudyMeta,
     rows: &[StudyRow],
-    force: bool,
 ) -> Result<Summary, LabError> {
-    let summary = summarize(meta, rows);
-    crate::output::write_atomically(dir, force, |tmp| {
-        write_csv(&tmp.join("runs.csv"), rows)?;
-        #[cfg(feature = "parquet")]
-        {
-            let p = tmp.join("runs.parquet");
-            crate::parquet_out::write(&p, rows)
-                .map_err(|e| LabError::io(&p)(std::io::Error::other(e)))?;
-        }
-        let put = |name: &str, text: String| {
-            let p = tmp.join(name);
-            std::fs::write(&p, text).map_err(LabError::io(&p))
-        };
-        put(
-            "study.json",
-            serde_json::to_string_pretty(&summary.study).expect("serializes") + "\n",
-        )?;
-        put(
-            "summary.json",
-            serde_json::to_string_pretty(&summary).expect("serializes") + "\n",
-        )?;
-        crate::report::write_page(
-            tmp,
-            "summary.md",
-            &document(&summary),
-            &figures(&summary, rows),
-        )
+    let mut summary = None;
+    dest.write(|tmp| {
+        summary = Some(write_into(tmp, meta, rows)?);
+        Ok(())
     })?;
-    Ok(summary)
+    Ok(summary.expect("written"))
 }
 
 /// Reads a study directory back (`study.json` and `runs.csv`).

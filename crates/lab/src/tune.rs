@@ -1171,18 +1171,15 @@ pub fn write_into(
     )
 }
 
-/// [`write_into`] a fresh directory, atomically.
+/// [`write_into`] a claimed destination, which it replaces atomically.
 pub fn write(
-    dir: &Path,
-    force: bool,
+    dest: crate::folder::Destination,
     scenario: &Scenario,
     text: &str,
     origin: &str,
     result: &TuneResult,
 ) -> Result<(), LabError> {
-    crate::output::write_atomically(dir, force, |tmp| {
-        write_into(tmp, scenario, text, origin, result)
-    })
+    dest.write(|tmp| write_into(tmp, scenario, text, origin, result))
 }
 
 #[cfg(test)]

@@ -797,41 +797,16 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             jobs.push((sigma, job));
         }
     }
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let threads = if threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        threads
-    };
     type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
-    let mut traces: Vec<Option<Trace>> = vec![None; jobs.len()];
-    std::thread::scope(|s| {
-        let workers: Vec<_> = (0..threads.min(jobs.len()))
-            .map(|_| {
-                s.spawn(|| {
-                    let mut out = vec![];
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some((_, job)) = jobs.get(i) else {
-                            break out;
-                        };
-                        let mut d = Drift {
-                            every,
-                            rows: vec![],
-                            sup_zeta: 0.0,
-                            max_w: 0.0,
-                        };
-                        let o = simulate(&job.setup, &job.law, &mut d).expect("validated");
-                        out.push((i, (d.rows, o.diverged, d.sup_zeta, d.max_w)));
-                    }
-                })
-            })
-            .collect();
-        for w in workers {
-            for (i, r) in w.join().expect("a drift thread panicked") {
-                traces[i] = Some(r);
-            }
-        }
+    let traces: Vec<Option<Trace>> = crate::runner::parallel_map(jobs.len(), threads, &|i, _| {
+        let mut d = Drift {
+            every,
+            rows: vec![],
+            sup_zeta: 0.0,
+            max_w: 0.0,
+        };
+        let o = simulate(&jobs[i].1.setup, &jobs[i].1.law, &mut d).expect("validated");
+        Some((d.rows, o.diverged, d.sup_zeta, d.max_w))
     });
     let mut checks = vec![];
     let mut panels: Vec<Panel> = [
@@ -1146,9 +1121,10 @@ pub fn document(checks: &[Check]) -> Vec<Block> {
     b
 }
 
-/// Writes `verify.json`, the figures and `report.md`/`report.html` into `dir` (atomically).
-pub fn write(dir: &std::path::Path, checks: &[Check], force: bool) -> Result<(), LabError> {
-    crate::output::write_atomically(dir, force, |tmp| {
+/// Writes `verify.json`, the figures and `report.md`/`report.html` into a claimed destination,
+/// which it replaces atomically.
+pub fn write(dest: crate::folder::Destination, checks: &[Check]) -> Result<(), LabError> {
+    dest.write(|tmp| {
         let fdir = tmp.join("figures");
         std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
         for f in checks.iter().filter_map(|c| c.figure.as_ref()) {
@@ -1156,7 +1132,7 @@ pub fn write(dir: &std::path::Path, checks: &[Check], force: bool) -> Result<(),
         }
         let json = serde_json::to_string_pretty(&serde_json::json!({ "verify": checks }))
             .expect("checks serialize");
-        let path = tmp.join(crate::output::VERIFY_MARKER);
+        let path = tmp.join("verify.json");
         std::fs::write(&path, json + "\n").map_err(LabError::io(&path))?;
         let blocks = document(checks);
         let md = tmp.join("report.md");

@@ -93,7 +93,11 @@ fn outputs_follow_the_interface() {
     spec.duration = 0.5;
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
     let results = run_all(&jobs, true, 0);
-    output::write_outputs(&dir, &spec, &results, false).unwrap();
+    let claim = |d: &std::path::Path| {
+        use supertwist_lab::folder::{Destination, Kind, Origin};
+        Destination::claim(d, Origin::new(Kind::Run, "builtin:nominal", &[]), false)
+    };
+    output::write_outputs(claim(&dir).unwrap(), &spec, &results).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json["scenario"], "nominal");
@@ -125,11 +129,11 @@ fn outputs_follow_the_interface() {
     .unwrap();
     assert_eq!(back, spec);
     // An output directory is replaced; a foreign non-empty one is refused.
-    output::write_outputs(&dir, &spec, &results, false).unwrap();
+    output::write_outputs(claim(&dir).unwrap(), &spec, &results).unwrap();
     let foreign = dir.with_extension("foreign");
     std::fs::create_dir_all(&foreign).unwrap();
     std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
-    assert!(output::write_outputs(&foreign, &spec, &results, false).is_err());
+    assert!(claim(&foreign).is_err());
     assert_eq!(
         std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
         "mine"

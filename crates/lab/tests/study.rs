@@ -46,6 +46,7 @@ fn meta(st: &Study, rows: &[StudyRow], shard: Option<(u64, u64)>) -> StudyMeta {
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("supertwist-study-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
     d
 }
 
@@ -147,7 +148,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     for (i, d) in dirs.iter().enumerate() {
         let runs = study::shard_runs(9, Some((i as u64, 3)));
         let rows = st.execute(&runs, 2, &|| {}, &|| false);
-        study::write(d, meta(&st, &rows, Some((i as u64, 3))), &rows, false).unwrap();
+        study::write_into(d, meta(&st, &rows, Some((i as u64, 3))), &rows).unwrap();
     }
     let paths: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
     let (m, merged) = study::merge(&paths).unwrap();
@@ -180,7 +181,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     let rows = s3.execute(&[0, 3, 6], 1, &|| {}, &|| false);
     let mut m3 = meta(&s3, &rows, Some((0, 3)));
     m3.fingerprint = "different".into();
-    study::write(&other, m3, &rows, false).unwrap();
+    study::write_into(&other, m3, &rows).unwrap();
     assert!(
         study::merge(&[other.as_path(), paths[1], paths[2]])
             .unwrap_err()
@@ -208,7 +209,7 @@ fn a_resumed_study_equals_an_uninterrupted_one() {
         &|| count.load(std::sync::atomic::Ordering::SeqCst) >= 3,
     );
     assert!(partial.len() < full.len() && !partial.is_empty());
-    study::write(&dir, meta(&st, &partial, None), &partial, false).unwrap();
+    study::write_into(&dir, meta(&st, &partial, None), &partial).unwrap();
     let (mut rows, todo) = study::pending(&dir, &st, None).unwrap();
     assert_eq!(todo.len() + partial.len() / 6, 8);
     rows.extend(st.execute(&todo, 2, &|| {}, &|| false));
