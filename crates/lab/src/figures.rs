@@ -511,14 +511,29 @@ pub fn render(fig: &Figure, dir: &Path) -> Result<(), LabError> {
         false,
     )
     .map_err(|e| fail(&svg, e))?;
+    let (pw, ph) = (2 * w, 2 * h);
+    let mut rgb = vec![0u8; pw as usize * ph as usize * 3];
     draw(
-        BitMapBackend::new(&png, (2 * w, 2 * h)).into_drawing_area(),
+        BitMapBackend::with_buffer(&mut rgb, (pw, ph)).into_drawing_area(),
         fig,
         2.0,
         true,
     )
     .map_err(|e| fail(&png, e))?;
-    Ok(())
+    write_png(&png, pw, ph, &rgb).map_err(|e| fail(&png, e.to_string()))
+}
+
+/// An 8-bit RGB image as a PNG file (the `png` crate: plotters' own encoder would bring in the
+/// whole `image` crate for this one format).
+fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), png::EncodingError> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut enc = png::Encoder::new(file, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()
 }
 
 #[cfg(test)]

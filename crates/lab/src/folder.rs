@@ -352,7 +352,10 @@ impl Destination {
     }
 
     fn sibling(&self, what: &str) -> PathBuf {
-        let name = self.resolved.file_name().expect("claimed paths have a name");
+        let name = self
+            .resolved
+            .file_name()
+            .expect("claimed paths have a name");
         self.resolved.with_file_name(format!(
             ".{}.{what}-{}",
             name.to_string_lossy(),
