@@ -223,7 +223,94 @@ fn bad_input_is_one_line_exit_two_and_nothing_written() {
             "joints[0].controllers[0].input.frequency_hz",
             "required",
         ),
+        (
+            open_loop("kind = \"csv\"\nfile = \"halfheader.csv\""),
+            "joints[0].controllers[0].input.file",
+            "row 1",
+        ),
+        (
+            paper.replacen("lambda1 = ", "lambda1 = inf #", 1),
+            "joints[0].controllers[0].lambda1",
+            "finite",
+        ),
+        (
+            paper.replacen("substeps = 10", "substeps = 10\natol = nan", 1),
+            "integrator.atol",
+            "finite",
+        ),
+        (
+            paper.replacen("duration = 20.0", "duration = -20.0", 1),
+            "duration",
+            "> 0",
+        ),
+        (
+            paper.replacen("[integrator]", "[integrater]", 1),
+            "integrater",
+            "did you mean `integrator`",
+        ),
+        (
+            paper.replacen("kind = \"rk4\"", "kind = \"rk5\"", 1),
+            "integrator.kind",
+            "expected",
+        ),
+        (
+            paper.replacen("[reference]", "[reference\n", 1),
+            "case",
+            "line",
+        ),
+        (
+            paper.replacen("ts = 0.001", "ts = 0.001\nts = 0.002", 1),
+            "case",
+            "line",
+        ),
+        (
+            paper.replacen("seed = 0", "seed = 18446744073709551616", 1),
+            "seed",
+            "line",
+        ),
+        (paper.replacen("seed = 0", "seed = -1", 1), "seed", ""),
+        (
+            paper.replacen("stiffness = 9.0", "stiffness = [9.0]", 1),
+            "joints[0].plant.stiffness",
+            "line",
+        ),
+        (
+            paper.replacen("neurons = 9", "neurons = 100000", 1),
+            "joints[0].controllers[1].rbf.neurons",
+            "4096",
+        ),
+        (
+            paper.replacen("link_inertia = 0.2\n", "link_inertia = 1e4\n", 1),
+            "joints[0].variation.link_inertia",
+            "1000",
+        ),
+        (
+            format!("{}\n[studdy]\nruns = 3\n", paper),
+            "studdy",
+            "did you mean `study`",
+        ),
+        (
+            paper.replacen("name = \"paper\"", "name = 3", 1),
+            "name",
+            "line",
+        ),
+        (
+            paper.replacen("frequency_hz = 0.1", "frequency_hz = 0.0", 1),
+            "reference.frequency_hz",
+            "> 0",
+        ),
+        (
+            paper.replacen("counts_per_rev = 4096", "counts_per_rev = 4096.5", 1),
+            "joints[0].sensor.counts_per_rev",
+            "line",
+        ),
     ];
+    std::fs::write(dir.join("halfheader.csv"), "0,abc\n0.5,2\n").unwrap();
+    // Each case must change the file: a replacement that finds nothing would test nothing.
+    for (i, (text, _, _)) in cases.iter().enumerate() {
+        assert_ne!(text, &paper, "case {i} did not change the file");
+    }
+    assert!(cases.len() >= 30, "{} classes of bad input", cases.len());
     for (i, (text, path, word)) in cases.iter().enumerate() {
         let file = dir.join(format!("case{i}.toml"));
         std::fs::write(&file, text).unwrap();
@@ -289,6 +376,61 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     }
     all.sort();
     all
+}
+
+#[test]
+fn bad_sources_and_overrides_are_one_line_exit_two() {
+    let repo = repo();
+    let dir = scratch("bad-sources");
+    let mut bytes = std::fs::read(repo.join("scenarios/nominal.toml")).unwrap();
+    let at = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    bytes.insert(at + 3, 0xff);
+    std::fs::write(dir.join("latin.toml"), &bytes).unwrap();
+    #[cfg(unix)]
+    assert!(
+        Command::new("mkfifo")
+            .arg(dir.join("fifo.toml"))
+            .status()
+            .unwrap()
+            .success()
+    );
+    let deep = format!("{}=1", vec!["a"; 30_000].join("."));
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["check", "latin.toml"], "UTF-8"),
+        (vec!["check", "."], "not a regular file"),
+        #[cfg(unix)]
+        (vec!["check", "fifo.toml"], "not a regular file"),
+        (vec!["check", "missing.toml"], "cannot read"),
+        (vec!["check", "nominal", "--set", &deep], "levels"),
+        (
+            vec!["check", "nominal", "--set", "seed=18446744073709551616"],
+            "seed",
+        ),
+        (vec!["study", "paper-robustness", "--runs", "0"], "--runs"),
+        (
+            vec!["study", "paper-robustness", "--set", "study.runs=0"],
+            "study.runs",
+        ),
+        (
+            vec!["study", "paper-robustness", "--runs", "1000000000000"],
+            "memory",
+        ),
+    ];
+    for (args, word) in cases {
+        let o = supertwist(&args, &dir);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(word), "{args:?}: says '{word}': {err}");
+    }
+    assert!(!dir.join("out").exists(), "nothing written");
+    // The largest seed the documentation allows is taken.
+    let o = supertwist(
+        &["check", "nominal", "--set", "seed=18446744073709551615"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]

@@ -17,6 +17,9 @@ use supertwist_sim::{
 /// The most samples one run may have.
 pub const MAX_SAMPLES: usize = 100_000_000;
 
+/// The largest relative variation of a plant parameter: a true value 1001 times the nominal.
+pub const MAX_VARIATION: f64 = 1000.0;
+
 /// The most neurons one network may have.
 pub const MAX_NEURONS: usize = 4096;
 
@@ -178,8 +181,8 @@ fn plant(
         ctx.number(
             &format!("{vp}.{name}"),
             x,
-            x > -1.0,
-            "a finite number > -1 (relative)",
+            x > -1.0 && x <= MAX_VARIATION,
+            "a finite number in (-1, 1000] (relative: the true value is p (1 + v))",
         )
     };
     let positive =
@@ -717,7 +720,9 @@ fn read_samples(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
                 t.push(a);
                 u.push(b);
             }
-            _ if row == 1 => {} // a header
+            // A header: a first row of names, neither of which reads as a number. A first row
+            // with one number, or a non-finite one, is a mistake and said so.
+            (Err(_), Err(_)) if row == 1 => {}
             _ => {
                 return Err(format!(
                     "'{}' row {row}: '{}' is not a pair of numbers",
@@ -924,24 +929,24 @@ pub fn build(
             ),
         ));
     }
+    // The tolerances are checked whatever the kind: a value the file gives is never let
+    // through unread, even where only `dopri5` uses it.
+    ctx.number(
+        "integrator.rtol",
+        integ.rtol,
+        integ.rtol > 0.0,
+        "a finite number > 0",
+    )?;
+    ctx.number(
+        "integrator.atol",
+        integ.atol,
+        integ.atol > 0.0,
+        "a finite number > 0",
+    )?;
     let integrator = match integ.kind {
         IntegratorKind::Rk4 => Integrator::rk4(integ.substeps),
         IntegratorKind::Exact => Integrator::exact(integ.substeps),
-        IntegratorKind::Dopri5 => {
-            ctx.number(
-                "integrator.rtol",
-                integ.rtol,
-                integ.rtol > 0.0,
-                "a finite number > 0",
-            )?;
-            ctx.number(
-                "integrator.atol",
-                integ.atol,
-                integ.atol > 0.0,
-                "a finite number > 0",
-            )?;
-            Integrator::dopri5(integ.rtol, integ.atol)
-        }
+        IntegratorKind::Dopri5 => Integrator::dopri5(integ.rtol, integ.atol),
     };
     if scenario.joints.is_empty() {
         return Err(ctx.invalid("joints", "needs at least one [[joints]] table"));

@@ -88,8 +88,8 @@ pub struct Verdict {
     pub metric: String,
     /// The tuned controller with the lowest mean.
     pub lowest: String,
-    /// The others: `(label, mean of lowest − other, 95 % interval, shown)`.
-    pub against: Vec<(String, f64, [f64; 2], bool)>,
+    /// The others: `(label, mean of lowest − other, 95 % interval (none for one run), shown)`.
+    pub against: Vec<(String, f64, Option<[f64; 2]>, bool)>,
 }
 
 /// `compare.json`.
@@ -142,7 +142,7 @@ fn paired(
     metric: &str,
     cost: &Cost,
 ) -> Option<Stats> {
-    study::paired_difference(rows, joint, a, b, &|r| value(r, metric, cost))
+    study::paired_difference(rows, joint, a, b, &|r| value(r, metric, cost), true)
 }
 
 /// Reads the study of [`combined`] as a comparison.
@@ -178,7 +178,7 @@ pub fn compare(
                     .into_iter()
                     .map(|k| {
                         let v: Vec<f64> = mine.iter().filter_map(|r| value(r, k, &cost)).collect();
-                        (k.to_string(), stats(&v))
+                        (k.to_string(), stats(&v, true))
                     })
                     .collect();
                 entries.push(Entry {
@@ -186,7 +186,7 @@ pub fn compare(
                     label: l,
                     controller: label.clone(),
                     version,
-                    diverged: mine.iter().filter(|r| r.metrics.is_none()).count(),
+                    diverged: mine.iter().filter(|r| r.diverged_time.is_some()).count(),
                     metrics,
                 });
             }
@@ -217,7 +217,7 @@ pub fn compare(
                 .filter(|e| e.label != best.label)
                 .filter_map(|e| {
                     let d = paired(rows, j, &best.label, &e.label, k, &cost)?;
-                    Some((e.controller.clone(), d.mean, d.ci95, d.ci95[1] < 0.0))
+                    Some((e.controller.clone(), d.mean, d.ci95, d.below_zero()))
                 })
                 .collect();
             verdicts.push(Verdict {
@@ -263,12 +263,7 @@ pub fn compare(
 }
 
 fn ci(s: &Stats) -> String {
-    format!(
-        "{} [{}, {}]",
-        format_value(s.mean),
-        format_value(s.ci95[0]),
-        format_value(s.ci95[1])
-    )
+    format!("{} {}", format_value(s.mean), s.interval_text())
 }
 
 /// The report of a comparison.
@@ -279,7 +274,7 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
             "Every controller was tuned by CMA-ES with the same budget ({} evaluations per controller and joint) and the same cost, \
              `{}`, averaged over {} drawn plant(s) (seed {}). Then all versions ran a robustness study of {} runs (seed {}) on plants \
              the tune never saw, every version meeting the same drawn plant, disturbance and initial weights in each run. \
-             \"{}\" are the file's own gains. Means are over the runs that did not diverge, with 95 % intervals (mean ± 1.96 s/√n); \
+             \"{}\" are the file's own gains. Means are over the runs that did not diverge, with 95 % intervals (Student's t, mean ± t s/√n); \
              comparisons use the paired difference per run.",
             c.budget, c.cost, c.tune_plants, c.tune_seed, c.runs, c.study_seed, c.baseline
         )),
@@ -287,8 +282,10 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
     ];
     let mut findings = vec![];
     for v in &c.verdicts {
-        let shown: Vec<&(String, f64, [f64; 2], bool)> = v.against.iter().filter(|a| a.3).collect();
-        let not: Vec<&(String, f64, [f64; 2], bool)> = v.against.iter().filter(|a| !a.3).collect();
+        let shown: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
+            v.against.iter().filter(|a| a.3).collect();
+        let not: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
+            v.against.iter().filter(|a| !a.3).collect();
         let mut s = format!(
             "joint {}, `{}`: tuned {} has the lowest mean",
             v.joint, v.metric, v.lowest
@@ -303,25 +300,33 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
                     .join(" and "),
                 shown
                     .iter()
-                    .map(|a| format!(
-                        "{} [{}, {}]",
-                        format_value(a.1),
-                        format_value(a.2[0]),
-                        format_value(a.2[1])
-                    ))
+                    .map(|a| match a.2 {
+                        Some([lo, hi]) => format!(
+                            "{} [{}, {}]",
+                            format_value(a.1),
+                            format_value(lo),
+                            format_value(hi)
+                        ),
+                        None => format_value(a.1),
+                    })
                     .collect::<Vec<_>>()
                     .join(", ")
             );
         }
         if !not.is_empty() {
             s += &format!(
-                "; not told apart from {} (intervals {} hold 0)",
+                "; not told apart from {} (intervals {})",
                 not.iter()
                     .map(|a| a.0.as_str())
                     .collect::<Vec<_>>()
                     .join(" and "),
                 not.iter()
-                    .map(|a| format!("[{}, {}]", format_value(a.2[0]), format_value(a.2[1])))
+                    .map(|a| match a.2 {
+                        Some([lo, hi]) => {
+                            format!("[{}, {}] hold 0", format_value(lo), format_value(hi))
+                        }
+                        None => "none: one run".into(),
+                    })
                     .collect::<Vec<_>>()
                     .join(", ")
             );
@@ -364,13 +369,12 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
                 ),
                 cost_d.map_or("—".into(), |d| {
                     format!(
-                        "{} [{}, {}]{}",
+                        "{} {}{}",
                         format_value(d.mean),
-                        format_value(d.ci95[0]),
-                        format_value(d.ci95[1]),
-                        if d.ci95[1] < 0.0 {
+                        d.interval_text(),
+                        if d.below_zero() {
                             ": tuned lower"
-                        } else if d.ci95[0] > 0.0 {
+                        } else if d.above_zero() {
                             ": tuned higher"
                         } else {
                             ": not told apart"

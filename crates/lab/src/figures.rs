@@ -324,7 +324,30 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
         }
     };
     let x = if x.1 > x.0 { x } else { (x.0 - 0.5, x.0 + 0.5) };
-    (x, y)
+    (drawable(x), drawable(y))
+}
+
+/// An axis range plotters can lay ticks on: finite, within ±1e100 (a run on its way to
+/// divergence reaches 1e308, whose span overflows), and wider than a billionth of its centre
+/// (a span that floating point cannot step through would make the tick search loop forever).
+/// Values outside are clipped.
+fn drawable((lo, hi): (f64, f64)) -> (f64, f64) {
+    const LIMIT: f64 = 1e100;
+    let (lo, hi) = (lo.clamp(-LIMIT, LIMIT), hi.clamp(-LIMIT, LIMIT));
+    let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo {
+        (lo, hi)
+    } else if lo.is_finite() {
+        (lo - 0.5, lo + 0.5)
+    } else {
+        (0.0, 1.0)
+    };
+    let mid = 0.5 * lo + 0.5 * hi;
+    let least = (mid.abs() * 1e-9).max(1e-300);
+    if hi - lo < least {
+        (mid - least, mid + least)
+    } else {
+        (lo, hi)
+    }
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -539,6 +562,31 @@ fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), png::Encodin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A figure of a run on its way to divergence draws, and quickly: plotters' tick search
+    /// loops forever on an infinite span or one floating point cannot step through.
+    #[test]
+    fn extreme_values_draw() {
+        let dir = std::env::temp_dir().join(format!("supertwist-extreme-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for pts in [
+            vec![(0.0, -1e308), (1.0, 1e308)],
+            vec![(0.0, 1e16), (1.0, 1e16 + 2.0)],
+            vec![(0.0, f64::NAN), (1.0, f64::INFINITY)],
+            vec![(-1e308, 0.0), (1e308, 1.0)],
+        ] {
+            let fig = Figure::single(
+                "extreme",
+                "",
+                Panel {
+                    series: vec![Series::line("s", pts, INK)],
+                    ..Panel::default()
+                },
+            );
+            render(&fig, &dir).unwrap();
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn envelope_keeps_extremes_and_order() {

@@ -94,12 +94,24 @@ pub fn apply_overrides(text: &str, origin: &str, sets: &[String]) -> Result<Stri
         let (path, raw) = set
             .split_once('=')
             .ok_or_else(|| bad("expected key.path=value".into()))?;
-        let value = parse_value(raw.trim());
+        let raw = raw.trim();
+        let value = parse_value(raw);
         let steps = parse_path(path.trim()).map_err(bad)?;
         set_value(&mut doc, &steps, value).map_err(bad)?;
     }
-    Ok(toml::to_string(&doc).expect("a TOML table always serializes"))
+    let mut out = toml::to_string(&doc).expect("a TOML table always serializes");
+    // Integers above i64::MAX (a seed may be up to 2^64 - 1) are written back as they were.
+    while let Some(at) = out.find(&format!("\"{BIG}")) {
+        let end = at + 1 + out[at + 1..].find('"').expect("the token is quoted");
+        let digits = out[at + 1 + BIG.len()..end].to_string();
+        out.replace_range(at..=end, &digits);
+    }
+    Ok(out)
 }
+
+/// Stands for an integer `toml::Value` cannot hold (above i64::MAX, up to u64::MAX), which the
+/// file format itself allows, until the text is written.
+const BIG: &str = "supertwist-u64:";
 
 #[derive(Debug, PartialEq)]
 enum Step {
@@ -107,7 +119,17 @@ enum Step {
     Index(usize),
 }
 
+/// The deepest key path `--set` takes: far deeper than any scenario key, shallow enough that
+/// walking it can never exhaust the stack.
+const MAX_PATH_STEPS: usize = 64;
+
 fn parse_path(path: &str) -> Result<Vec<Step>, String> {
+    let parts = path.split('.').count() + path.matches('[').count();
+    if parts > MAX_PATH_STEPS {
+        return Err(format!(
+            "the key path has {parts} levels; scenario keys have at most {MAX_PATH_STEPS}"
+        ));
+    }
     let mut steps = Vec::new();
     for part in path.split('.') {
         let (name, mut rest) = part.split_once('[').map_or((part, ""), |(n, r)| (n, r));
@@ -133,6 +155,9 @@ fn parse_path(path: &str) -> Result<Vec<Step>, String> {
 }
 
 fn parse_value(raw: &str) -> toml::Value {
+    if raw.parse::<i64>().is_err() && raw.parse::<u64>().is_ok() {
+        return toml::Value::String(format!("{BIG}{raw}"));
+    }
     match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").expect("the key was just written"),
         Err(_) => toml::Value::String(raw.to_string()),
@@ -191,6 +216,15 @@ fn set_in(here: &mut toml::Value, steps: &[Step], value: toml::Value) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integers_up_to_u64_max_pass_through() {
+        let out =
+            apply_overrides("seed = 0\n", "t", &["seed=18446744073709551615".into()]).unwrap();
+        assert_eq!(out.trim(), "seed = 18446744073709551615");
+        let out = apply_overrides("seed = 0\n", "t", &["seed=9223372036854775807".into()]).unwrap();
+        assert_eq!(out.trim(), "seed = 9223372036854775807");
+    }
 
     #[test]
     fn overrides_reach_nested_keys() {

@@ -86,6 +86,67 @@ fn windows_of(reference: &[f64]) -> Vec<std::ops::Range<usize>> {
     steady_state_windows(&segments)
 }
 
+/// A steady-state error above this many degrees is a run that does not track.
+const TRACKS_DEG: f64 = 1.0;
+
+/// What a reader must know before the tables, one sentence a run, from the numbers: runs that
+/// diverged, runs whose motor angle does not settle on the reference, and runs whose motor
+/// tracks while the link still swings about it (the controllers act on the motor angle).
+fn findings(data: &OutputData) -> Vec<String> {
+    let deg = 180.0 / std::f64::consts::PI;
+    let mut out = vec![];
+    for r in &data.runs {
+        let who = format!("{} on {}", r.label, r.joint_name);
+        let Some(m) = &r.metrics else {
+            out.push(match r.diverged_time {
+                Some(t) => format!(
+                    "**{who} diverged** at t = {} s: it has no metrics.",
+                    format_value(t)
+                ),
+                None => format!("{who} has no metrics."),
+            });
+            continue;
+        };
+        // The link's largest excursion from the reference in the steady-state windows.
+        let link = r.trajectory.as_ref().and_then(|tr| {
+            let (rf, phi) = (tr.get("reference"), tr.get("phi"));
+            windows_of(rf)
+                .into_iter()
+                .flat_map(|w| w.map(|k| (rf[k] - phi[k]).abs() * deg))
+                .filter(|v| v.is_finite())
+                .max_by(f64::total_cmp)
+        });
+        let ss = m.steady_state_error_deg;
+        if ss.is_nan() || ss > TRACKS_DEG {
+            out.push(format!(
+                "**{who} does not track**: in the second half of the reference segments the motor angle is {} deg from \
+                 the reference on average and up to {} deg{}.",
+                format_value(ss),
+                format_value(m.max_steady_state_error_deg),
+                link.map_or(String::new(), |l| format!(", the link up to {}", format_value(l)))
+            ));
+        } else if let Some(l) = link.filter(|&l| l > 5.0 * TRACKS_DEG) {
+            out.push(format!(
+                "{who}: the motor angle tracks (steady-state error {} deg), **but the link swings up to {} deg** about \
+                 the reference: the controller acts on the motor angle, and the spring and the link's damping alone \
+                 settle the link.",
+                format_value(ss),
+                format_value(l)
+            ));
+        } else {
+            out.push(format!(
+                "{who} tracks: steady-state error {} deg{}.",
+                format_value(ss),
+                link.map_or(String::new(), |l| format!(
+                    ", the link within {} deg",
+                    format_value(l)
+                ))
+            ));
+        }
+    }
+    out
+}
+
 /// A trajectory column by name; `e_true` is the true error `reference - theta`.
 fn column(tr: &crate::outdir::Columns, col: &str) -> Vec<f64> {
     if col == "e_true" {
@@ -173,7 +234,10 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
         };
         let deg = 180.0 / std::f64::consts::PI;
         let tracking = Panel {
-            title: format!("{}, {}: position tracking", r.label, r.joint_name),
+            title: format!(
+                "{}, {}: motor angle theta and link angle phi against r",
+                r.label, r.joint_name
+            ),
             x_label: "time t (s)".into(),
             y_label: "angle (deg)".into(),
             series: vec![
@@ -512,14 +576,16 @@ fn table2_figure(data: &OutputData) -> Figure {
             let our_sta = ours(data, "sta", *j).and_then(|m| m.get(key));
             for (ki, (kind, _)) in PAPER_KINDS.iter().enumerate() {
                 let x = (ji * 3 + ki) as f64;
+                // Side by side within a category; markers only, since the categories are
+                // not a sequence a line could join.
                 if let (Some(p), Some(s)) = (paper_row(kind, *j).map(pick), paper_sta) {
-                    paper_pts.push((x, p / s));
+                    paper_pts.push((x - 0.12, p / s));
                 }
                 if let (Some(o), Some(s)) = (ours(data, kind, *j).and_then(|m| m.get(key)), our_sta)
                     && s > 0.0
                     && o > 0.0
                 {
-                    our_pts.push((x, o / s));
+                    our_pts.push((x + 0.12, o / s));
                 }
             }
         }
@@ -529,12 +595,12 @@ fn table2_figure(data: &OutputData) -> Figure {
             y_label: ylabel.into(),
             series: vec![
                 Series {
-                    markers: true,
+                    scatter: true,
                     width: 2,
                     ..Series::line("paper, Table 2", paper_pts, INK)
                 },
                 Series {
-                    markers: true,
+                    scatter: true,
                     width: 2,
                     ..Series::line("supertwist", our_pts, PALETTE[0])
                 },
@@ -965,6 +1031,8 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             if s.description.is_empty() { String::new() } else { format!("{}.", s.description.trim_end_matches('.')) },
             env!("CARGO_PKG_VERSION")
         )),
+        Block::Heading(2, "What to know first".into()),
+        Block::List(findings(data)),
         Block::Heading(2, "Scenario".into()),
         Block::Para(if paper {
             "Every parameter that produced these runs. The last column says where each comes from: the paper, \

@@ -271,9 +271,8 @@ impl Recorder {
         let metrics = (outcome.diverged.is_none() && n > 0)
             .then(|| self.log.metrics(self.ts, [true])[0])
             .flatten();
-        // A run that stayed bounded can still produce a non-finite metric only if the log was
-        // empty; report that as missing rather than NaN.
-        let metrics = metrics.filter(Metrics::is_finite);
+        // A metric that is not finite (a window the run never reached, say) is written as
+        // null on its own; the others stand.
         let diagnostics = self.rbf.then(|| {
             let (min_width, max_abs_center) = self.end_network.unwrap_or((f64::NAN, f64::NAN));
             Diagnostics {
@@ -434,10 +433,7 @@ impl LaneRecorder {
                     }
                 });
                 Finished {
-                    metrics: metrics
-                        .as_ref()
-                        .and_then(|m| m[i])
-                        .filter(Metrics::is_finite),
+                    metrics: metrics.as_ref().and_then(|m| m[i]),
                     diagnostics,
                     rows: None,
                     network: None,

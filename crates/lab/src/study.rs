@@ -125,13 +125,19 @@ impl Study {
                 "studies vary the five flexible-joint parameters only",
             ));
         }
+        // Errors name what the user wrote: the flag, or the file's key.
+        let runs_key = if runs.is_some() {
+            "--runs"
+        } else {
+            "study.runs"
+        };
         let runs = if vertices {
             32
         } else {
             runs.or(spec.runs).unwrap_or(100)
         };
         if runs == 0 {
-            return Err(invalid(origin, "--runs", "must be at least 1"));
+            return Err(invalid(origin, runs_key, "must be at least 1"));
         }
         let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
         let mut s = scenario.clone();
@@ -212,7 +218,24 @@ impl Study {
         s.joints = joints;
         s.study = None;
         // Validate once: a bad value is an error before any run.
-        build(&s, origin, 0, &[])?;
+        let jobs = build(&s, origin, 0, &[])?;
+        // Every row is kept until the study is written: refuse, before any run, more rows
+        // than half the machine's memory holds (some 240 bytes a row, 2 x 3 rows a run).
+        let per_run = jobs.len() as u64 * (std::mem::size_of::<StudyRow>() as u64 + 48);
+        let limit = crate::runner::memory_limit();
+        if runs.saturating_mul(per_run) > limit {
+            return Err(invalid(
+                origin,
+                runs_key,
+                format!(
+                    "{runs} runs would hold about {} of results in memory, more than the {} \
+                     allowed (half of this machine's memory): at most {} runs here",
+                    crate::runner::format_bytes(runs.saturating_mul(per_run)),
+                    crate::runner::format_bytes(limit),
+                    limit / per_run
+                ),
+            ));
+        }
         let text = toml::to_string(&s).expect("a scenario serializes");
         let fingerprint = format!(
             "{:016x}",
@@ -368,7 +391,13 @@ fn write_csv(path: &Path, rows: &[StudyRow]) -> Result<(), LabError> {
         ];
         rec.extend(r.variation.iter().map(|v| v.to_string()));
         match &r.metrics {
-            Some(m) => rec.extend(m.entries().iter().map(|(_, v)| v.to_string())),
+            Some(m) => rec.extend(m.entries().iter().map(|(_, v)| {
+                if v.is_finite() {
+                    v.to_string()
+                } else {
+                    String::new()
+                }
+            })),
             None => rec.extend(Metrics::KEYS.iter().map(|_| String::new())),
         }
         rec.push(r.diverged_time.is_some().to_string());
@@ -392,17 +421,11 @@ fn read_csv(path: &Path) -> Result<Vec<StudyRow>, LabError> {
         let metric_cols = first_metric..first_metric + Metrics::KEYS.len();
         let diverged_time = metric_cols.end + 1;
         let f = |i: usize| rec.get(i).unwrap_or("").parse::<f64>().unwrap_or(f64::NAN);
-        let metrics = (rec.get(first_metric).is_some_and(|s| !s.is_empty())).then(|| {
-            let v: Vec<f64> = metric_cols.clone().map(f).collect();
-            serde_json::from_value(serde_json::Value::Object(
-                Metrics::KEYS
-                    .iter()
-                    .zip(&v)
-                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
-                    .collect(),
-            ))
-            .expect("metric keys")
-        });
+        // A run that diverged has no metrics; one that did not has each, an empty field
+        // (a metric that was not finite) read as NaN.
+        let diverged = rec.get(metric_cols.end) == Some("true");
+        let metrics =
+            (!diverged).then(|| Metrics::from_values(std::array::from_fn(|k| f(first_metric + k))));
         rows.push(StudyRow {
             run: rec.get(0).unwrap_or("0").parse().unwrap_or(0),
             seed: rec.get(1).unwrap_or("0").parse().unwrap_or(0),
@@ -445,7 +468,7 @@ pub struct Stats {
     pub n: usize,
     /// Mean.
     pub mean: f64,
-    /// Standard deviation (n − 1).
+    /// Standard deviation (n − 1; 0 for one run).
     pub std: f64,
     /// Minimum.
     pub min: f64,
@@ -461,25 +484,102 @@ pub struct Stats {
     pub p95: f64,
     /// Maximum.
     pub max: f64,
-    /// 95 % confidence interval of the mean (normal approximation).
-    pub ci95: [f64; 2],
+    /// 95 % confidence interval of the mean, Student's t with n − 1 degrees of freedom
+    /// (`mean ± t s/√n`). `None` where there is no interval to give: one run, or the fixed
+    /// corners of a vertex study, which are not a random sample.
+    pub ci95: Option<[f64; 2]>,
 }
 
-/// `None` for an empty sample.
-pub fn stats(values: &[f64]) -> Option<Stats> {
-    if values.is_empty() {
+impl Stats {
+    /// `[lo, hi]` of the 95 % interval, or why there is none.
+    pub fn interval_text(&self) -> String {
+        match self.ci95 {
+            Some([lo, hi]) => format!("[{}, {}]", format_value(lo), format_value(hi)),
+            None if self.n < 2 => "— (one run)".into(),
+            None => "— (corners)".into(),
+        }
+    }
+
+    /// Whether the 95 % interval lies below zero (so a difference is shown to be negative).
+    pub fn below_zero(&self) -> bool {
+        self.ci95.is_some_and(|[_, hi]| hi < 0.0)
+    }
+
+    /// Whether it lies above zero.
+    pub fn above_zero(&self) -> bool {
+        self.ci95.is_some_and(|[lo, _]| lo > 0.0)
+    }
+}
+
+/// The 97.5 % quantile of Student's t with `dof` degrees of freedom, which makes a two-sided
+/// 95 % interval. Exact values (to 15 digits) up to 30 degrees of freedom; beyond, the
+/// Cornish–Fisher expansion in 1/ν to the fourth order, within 1e-7 there and closer as ν
+/// grows (a test integrates the density to check both).
+pub fn t_975(dof: usize) -> f64 {
+    const EXACT: [f64; 30] = [
+        12.706_204_736_174_7,
+        4.302_652_729_749_46,
+        3.182_446_305_283_71,
+        2.776_445_105_197_79,
+        2.570_581_835_636_31,
+        2.446_911_851_144_97,
+        2.364_624_251_592_78,
+        2.306_004_135_204_17,
+        2.262_157_162_798_20,
+        2.228_138_851_986_27,
+        2.200_985_160_091_64,
+        2.178_812_829_667_23,
+        2.160_368_656_462_79,
+        2.144_786_687_917_80,
+        2.131_449_545_559_78,
+        2.119_905_299_221_25,
+        2.109_815_577_833_32,
+        2.100_922_040_241_04,
+        2.093_024_054_408_31,
+        2.085_963_447_265_86,
+        2.079_613_844_727_68,
+        2.073_873_067_904_03,
+        2.068_657_610_419_05,
+        2.063_898_561_628_02,
+        2.059_538_552_753_30,
+        2.055_529_438_642_87,
+        2.051_830_516_480_29,
+        2.048_407_141_795_25,
+        2.045_229_642_132_70,
+        2.042_272_456_301_24,
+    ];
+    assert!(dof >= 1, "Student's t needs at least one degree of freedom");
+    if dof <= EXACT.len() {
+        return EXACT[dof - 1];
+    }
+    let z: f64 = 1.959_963_984_540_054;
+    let n = dof as f64;
+    let (z3, z5, z7, z9) = (z.powi(3), z.powi(5), z.powi(7), z.powi(9));
+    z + (z3 + z) / (4.0 * n)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * n * n)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * n.powi(3))
+        + (79.0 * z9 + 776.0 * z7 + 1482.0 * z5 - 1920.0 * z3 - 945.0 * z) / (92_160.0 * n.powi(4))
+}
+
+/// `None` for an empty sample; non-finite values are not counted. `interval`: whether the
+/// values are a random sample, whose mean an interval describes.
+pub fn stats(values: &[f64], interval: bool) -> Option<Stats> {
+    let mut s: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if s.is_empty() {
         return None;
     }
-    let n = values.len();
-    let mean = values.iter().sum::<f64>() / n as f64;
+    let n = s.len();
+    let mean = s.iter().sum::<f64>() / n as f64;
     let std = if n > 1 {
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        (s.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
     } else {
         0.0
     };
-    let mut s = values.to_vec();
+    let ci95 = (interval && n > 1).then(|| {
+        let half = t_975(n - 1) * std / (n as f64).sqrt();
+        [mean - half, mean + half]
+    });
     s.sort_by(f64::total_cmp);
-    let half = 1.96 * std / (n as f64).sqrt();
     Some(Stats {
         n,
         mean,
@@ -491,7 +591,7 @@ pub fn stats(values: &[f64]) -> Option<Stats> {
         p75: percentile(&s, 75.0),
         p95: percentile(&s, 95.0),
         max: s[n - 1],
-        ci95: [mean - half, mean + half],
+        ci95,
     })
 }
 
@@ -548,6 +648,7 @@ pub fn paired_difference(
     a: &str,
     b: &str,
     value: &dyn Fn(&StudyRow) -> Option<f64>,
+    interval: bool,
 ) -> Option<Stats> {
     let va: std::collections::BTreeMap<u64, f64> = rows
         .iter()
@@ -559,7 +660,7 @@ pub fn paired_difference(
         .filter(|r| r.joint == joint && r.label == b)
         .filter_map(|r| Some(va.get(&r.run)? - value(r)?))
         .collect();
-    stats(&d)
+    stats(&d, interval)
 }
 
 /// Summarizes rows.
@@ -580,7 +681,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                 .collect();
             let diverged = mine
                 .iter()
-                .filter(|r| r.metrics.is_none())
+                .filter(|r| r.diverged_time.is_some())
                 .map(|r| r.run)
                 .collect();
             let metrics = Metrics::KEYS
@@ -590,7 +691,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                         .iter()
                         .filter_map(|r| r.metrics.and_then(|m| m.get(k)))
                         .collect();
-                    (k.to_string(), stats(&v))
+                    (k.to_string(), stats(&v, !meta.vertices))
                 })
                 .collect();
             let worst_corner = if meta.vertices {
@@ -631,9 +732,14 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                     a: a.1.clone(),
                     b: b.1.clone(),
                     metric: k.to_string(),
-                    difference: paired_difference(rows, a.0, &a.1, &b.1, &|r| {
-                        r.metrics.and_then(|m| m.get(k))
-                    }),
+                    difference: paired_difference(
+                        rows,
+                        a.0,
+                        &a.1,
+                        &b.1,
+                        &|r| r.metrics.and_then(|m| m.get(k)),
+                        !meta.vertices,
+                    ),
                 });
             }
         }
@@ -662,7 +768,7 @@ pub fn document(summary: &Summary) -> Vec<Block> {
         Block::Para(format!(
             "{} runs{} of seed {}, each with its own {} variation of the five plant parameters (half-ranges {}), its own random \
              disturbance and initial weights; every controller of a run meets the same draws. Statistics are over the runs that \
-             did not diverge; diverged runs are counted and listed, never averaged in. Intervals are 95 % (mean ± 1.96 s/√n).",
+             did not diverge; diverged runs are counted and listed, never averaged in. {}",
             m.completed.len(),
             match m.shard {
                 Some((i, k)) => format!(" (shard {i} of {k})"),
@@ -679,7 +785,13 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                 .zip(m.ranges)
                 .map(|(p, r)| format!("{p} {r}"))
                 .collect::<Vec<_>>()
-                .join(", ")
+                .join(", "),
+            if m.vertices {
+                "The corners are fixed, not a random sample: no confidence interval describes them, and the table gives the \
+                 worst corner instead."
+            } else {
+                "Intervals are 95 % for the mean, Student's t with n − 1 degrees of freedom (mean ± t s/√n); one run has none."
+            }
         )),
     ];
     for key in MAIN_METRICS {
@@ -700,9 +812,7 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                     s.as_ref().map_or("0".into(), |s| s.n.to_string()),
                     g.diverged.len().to_string(),
                     f(s.as_ref().map(|s| s.mean)),
-                    s.as_ref().map_or("—".into(), |s| {
-                        format!("[{}, {}]", format_value(s.ci95[0]), format_value(s.ci95[1]))
-                    }),
+                    s.as_ref().map_or("—".into(), Stats::interval_text),
                     f(s.as_ref().map(|s| s.std)),
                     f(s.as_ref().map(|s| s.min)),
                     f(s.as_ref().map(|s| s.p5)),
@@ -747,14 +857,14 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                     format!("{} − {}", p.a, p.b),
                     d.map_or("0".into(), |d| d.n.to_string()),
                     d.map_or("—".into(), |d| format_value(d.mean)),
+                    d.map_or("—".into(), Stats::interval_text),
                     d.map_or("—".into(), |d| {
-                        format!("[{}, {}]", format_value(d.ci95[0]), format_value(d.ci95[1]))
-                    }),
-                    d.map_or("—".into(), |d| {
-                        if d.ci95[1] < 0.0 {
+                        if d.below_zero() {
                             format!("{} lower", p.a)
-                        } else if d.ci95[0] > 0.0 {
+                        } else if d.above_zero() {
                             format!("{} lower", p.b)
+                        } else if d.ci95.is_none() {
+                            "no verdict without an interval".into()
                         } else {
                             "no difference shown".into()
                         }

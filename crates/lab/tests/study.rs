@@ -268,10 +268,69 @@ fn bad_study_settings_are_refused_with_their_key() {
 
 #[test]
 fn statistics_of_a_known_sample() {
-    let s = study::stats(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+    let s = study::stats(&[1.0, 2.0, 3.0, 4.0, 5.0], true).unwrap();
     assert_eq!((s.mean, s.median, s.min, s.max), (3.0, 3.0, 1.0, 5.0));
     assert!((s.std - 2.5f64.sqrt()).abs() < 1e-15);
     assert!((s.p5 - 1.2).abs() < 1e-12 && (s.p95 - 4.8).abs() < 1e-12);
-    let half = 1.96 * s.std / 5f64.sqrt();
-    assert!((s.ci95[0] - (3.0 - half)).abs() < 1e-12);
+    // Student's t with 4 degrees of freedom, 2.776 (not the normal 1.96).
+    let half = 2.776_445_105_197_79 * s.std / 5f64.sqrt();
+    let [lo, hi] = s.ci95.unwrap();
+    assert!((lo - (3.0 - half)).abs() < 1e-12 && (hi - (3.0 + half)).abs() < 1e-12);
+    // One run has no interval, nor a fixed set of corners; non-finite values are not counted.
+    assert_eq!(study::stats(&[2.0], true).unwrap().ci95, None);
+    assert_eq!(study::stats(&[1.0, 2.0, 3.0], false).unwrap().ci95, None);
+    let s = study::stats(&[1.0, f64::NAN, 3.0, f64::INFINITY], true).unwrap();
+    assert_eq!((s.n, s.mean), (2, 2.0));
+    assert!(study::stats(&[f64::NAN], true).is_none());
+}
+
+/// The t quantile against its definition: the density integrated from 0 to `t_975(ν)` is
+/// 0.475, for the tabulated degrees of freedom and the expansion beyond them.
+#[test]
+fn t_quantile_integrates_to_a_two_sided_95_percent() {
+    fn lgamma(x: f64) -> f64 {
+        // Lanczos (g = 7, n = 9), some 1e-15 relative for x > 0.5.
+        const C: [f64; 9] = [
+            0.999_999_999_999_809_9,
+            676.520_368_121_885_1,
+            -1_259.139_216_722_402_8,
+            771.323_428_777_653_1,
+            -176.615_029_162_140_6,
+            12.507_343_278_686_905,
+            -0.138_571_095_265_720_12,
+            9.984_369_578_019_572e-6,
+            1.505_632_735_149_311_6e-7,
+        ];
+        let x = x - 1.0;
+        let t = x + 7.5;
+        let s: f64 = C[0] + (1..9).map(|i| C[i] / (x + i as f64)).sum::<f64>();
+        0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + s.ln()
+    }
+    for dof in (1..=40).chain([50, 80, 120, 500, 10_000]) {
+        let nu = dof as f64;
+        let q = study::t_975(dof);
+        let c = (lgamma((nu + 1.0) / 2.0) - lgamma(nu / 2.0)).exp()
+            / (nu * std::f64::consts::PI).sqrt();
+        let density = |t: f64| c * (1.0 + t * t / nu).powf(-(nu + 1.0) / 2.0);
+        // Simpson's rule, 20 000 intervals: error far below the tolerance.
+        let n = 20_000;
+        let h = q / n as f64;
+        let sum: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * density(i as f64 * h)
+            })
+            .sum();
+        let area = sum * h / 3.0;
+        assert!(
+            (area - 0.475).abs() < 2e-8,
+            "dof {dof}: t = {q}, area {area} (want 0.475)"
+        );
+    }
 }
