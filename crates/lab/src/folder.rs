@@ -26,8 +26,9 @@ use std::path::{Component, Path, PathBuf};
 /// The stamp file at the top of every result folder.
 pub const STAMP: &str = "supertwist.json";
 
-/// Files up to this size are hashed in the stamp, so edits to them are seen.
-pub const HASHED_BYTES: u64 = 8 << 20;
+/// Files up to this size are hashed in the stamp, so edits to them are seen: the scenario,
+/// the metrics and every summary; larger ones (trajectory CSVs, figures) by their size.
+pub const HASHED_BYTES: u64 = 1 << 20;
 
 /// The file inside a temporary folder that marks it as one supertwist is writing.
 const PARTIAL_MARK: &str = ".supertwist-partial";
