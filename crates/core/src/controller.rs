@@ -148,10 +148,10 @@ pub struct Output {
 /// It never fails and never allocates.
 ///
 /// ```
-/// use supertwist_core::{Controller, Measured, NominalModel, Sample, Smc, Switching};
+/// use supertwist_core::{Controller, Measured, ModelController, NominalModel, Sample, SmcGains};
 ///
-/// let smc = Smc::try_new(10.0, Switching::first_order(15.0).unwrap(),
-///                        NominalModel::double_integrator(1.0).unwrap(), 1e-3).unwrap();
+/// let smc = ModelController::smc(SmcGains { k: 10.0, gain: 15.0 },
+///                                NominalModel::double_integrator(1.0).unwrap(), 1e-3).unwrap();
 /// let mut s = smc.initial_state();
 /// let out = smc.update(&mut s, &Sample::regulate(-1.0, Measured::default()));
 /// assert_eq!(out.u, -15.0); // (1/g)(k e_dot + K sign(zeta)), e_dot = 0, zeta = -10

@@ -15,6 +15,8 @@ pub enum ConfigError {
     LengthMismatch(&'static str),
     /// A filter corner at or above the Nyquist frequency `1/(2 Ts)`.
     AboveNyquist(&'static str),
+    /// An initial width of the network below the adaptive laws' floor `width_min`.
+    WidthBelowFloor,
 }
 
 impl ConfigError {
@@ -27,6 +29,7 @@ impl ConfigError {
             | ConfigError::LengthMismatch(p)
             | ConfigError::AboveNyquist(p) => p,
             ConfigError::NoNeurons => "neurons",
+            ConfigError::WidthBelowFloor => "widths",
         }
     }
 }
@@ -43,6 +46,9 @@ impl fmt::Display for ConfigError {
             }
             ConfigError::AboveNyquist(p) => {
                 write!(f, "{p} must lie below the Nyquist frequency 1/(2 Ts)")
+            }
+            ConfigError::WidthBelowFloor => {
+                write!(f, "every initial width must be at least width_min")
             }
         }
     }

@@ -23,7 +23,7 @@ pub use estimator::{
 pub use lanes::{Lanes, Real};
 pub use math::{EXP_FLOOR, exp_neg, exp_neg_of, sign};
 pub use model::NominalModel;
-pub use model_based::{ModelController, ModelState, Smc, Sta};
+pub use model_based::{ModelController, ModelState};
 pub use rbf::{Network, Neurons, SILENT_ACTIVATION};
-pub use rbf_controller::{AdaptiveLaws, RbfController, RbfLaw, RbfSmc, RbfSta, RbfState};
-pub use switching::Switching;
+pub use rbf_controller::{AdaptiveLaws, RbfController, RbfLaw, RbfState};
+pub use switching::{SmcGains, StaGains, Switching};

@@ -1,5 +1,8 @@
 use crate::error::{ConfigError, positive};
-use crate::{Controller, Input, Lanes, NominalModel, Output, Real, Sample, Step, Switching};
+use crate::{
+    Controller, Input, Lanes, NominalModel, Output, Real, Sample, SmcGains, StaGains, Step,
+    Switching,
+};
 
 /// Model-based sliding-mode control (paper 2.7):
 ///
@@ -20,11 +23,6 @@ pub struct ModelController<T = f64> {
     ts: T,
 }
 
-/// `sta`: a [`ModelController`] with super-twisting switching.
-pub type Sta = ModelController;
-/// `smc`: a [`ModelController`] with first-order switching.
-pub type Smc = ModelController;
-
 /// State of a [`ModelController`]: the super-twisting integral `v` (rad/s², 0 for `smc`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ModelState {
@@ -33,7 +31,40 @@ pub struct ModelState {
 }
 
 impl ModelController {
-    /// Model-based law with slope `k > 0` and sample time `ts > 0`.
+    /// `sta`, model-based super-twisting (paper 2.7), sample time `ts` (s).
+    ///
+    /// ```
+    /// use supertwist_core::{Controller, Measured, ModelController, NominalModel, Sample, StaGains};
+    ///
+    /// let joint1 = NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap();
+    /// let gains = StaGains { k: 10.0, lambda1: 50.0, lambda2: 300.0 };
+    /// let sta = ModelController::sta(gains, joint1, 1e-3).unwrap();
+    /// let mut state = sta.initial_state();
+    /// let out = sta.update(&mut state, &Sample::regulate(0.1, Measured::default()));
+    /// assert!(out.u > 0.0); // pushes theta towards the reference
+    /// assert!(state.v > 0.0); // the integral term has started
+    /// ```
+    pub fn sta(gains: StaGains, model: NominalModel, ts: f64) -> Result<Self, ConfigError> {
+        Self::try_new(gains.k, gains.switching()?, model, ts)
+    }
+
+    /// `smc`, model-based first-order sliding mode, sample time `ts` (s).
+    ///
+    /// ```
+    /// use supertwist_core::{Controller, Measured, ModelController, NominalModel, Sample, SmcGains};
+    ///
+    /// let smc = ModelController::smc(SmcGains { k: 10.0, gain: 15.0 },
+    ///                                NominalModel::double_integrator(1.0).unwrap(), 1e-3).unwrap();
+    /// let out = smc.update(&mut smc.initial_state(), &Sample::regulate(-1.0, Measured::default()));
+    /// assert_eq!(out.u, -15.0); // (1/g)(k e_dot + K sign(zeta)), e_dot = 0, zeta = -10
+    /// ```
+    pub fn smc(gains: SmcGains, model: NominalModel, ts: f64) -> Result<Self, ConfigError> {
+        Self::try_new(gains.k, gains.switching()?, model, ts)
+    }
+
+    /// The general form, for code that chooses the switching law at run time (a scenario
+    /// file): slope `k > 0` (1/s), sample time `ts > 0` (s). [`ModelController::sta`] and
+    /// [`ModelController::smc`] name their gains.
     pub fn try_new(
         k: f64,
         switching: Switching,
@@ -154,7 +185,7 @@ mod tests {
 
     #[test]
     fn sta_integral_follows_sign_of_zeta() {
-        let sta = Sta::try_new(
+        let sta = ModelController::try_new(
             10.0,
             Switching::super_twisting(50.0, 300.0).unwrap(),
             plant(),
@@ -178,7 +209,9 @@ mod tests {
 
     #[test]
     fn model_term_cancels_spring_and_damping() {
-        let smc = Smc::try_new(10.0, Switching::first_order(0.0).unwrap(), plant(), 1e-3).unwrap();
+        let smc =
+            ModelController::try_new(10.0, Switching::first_order(0.0).unwrap(), plant(), 1e-3)
+                .unwrap();
         let y = Measured {
             theta: 0.2,
             theta_dot: 1.0,
@@ -199,11 +232,11 @@ mod tests {
     fn builders_name_the_bad_parameter() {
         let st = Switching::super_twisting(1.0, 1.0).unwrap();
         assert_eq!(
-            Sta::try_new(0.0, st, plant(), 1e-3),
+            ModelController::try_new(0.0, st, plant(), 1e-3),
             Err(ConfigError::NotPositive("k"))
         );
         assert_eq!(
-            Sta::try_new(10.0, st, plant(), -1e-3),
+            ModelController::try_new(10.0, st, plant(), -1e-3),
             Err(ConfigError::NotPositive("Ts"))
         );
         assert_eq!(
@@ -224,7 +257,7 @@ mod tests {
             stiffness: 0.0,
         };
         assert_eq!(
-            Sta::try_new(10.0, st, bad, 1e-3),
+            ModelController::try_new(10.0, st, bad, 1e-3),
             Err(ConfigError::NotPositive("mass"))
         );
     }

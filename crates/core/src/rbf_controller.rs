@@ -2,7 +2,7 @@ use crate::error::{ConfigError, non_negative, positive};
 use crate::math::exp_neg_of;
 use crate::{
     Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
-    Sample, Step, Switching,
+    Sample, SmcGains, StaGains, Step, Switching,
 };
 
 /// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
@@ -103,11 +103,6 @@ pub struct RbfLaw<T = f64> {
     center_bound: Option<T>,
 }
 
-/// `rbf-sta`: an [`RbfController`] with super-twisting switching.
-pub type RbfSta<S> = RbfController<S>;
-/// `rbf-smc`: an [`RbfController`] with first-order switching.
-pub type RbfSmc<S> = RbfController<S>;
-
 /// What an RBF controller carries from sample to sample.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RbfState<S> {
@@ -126,8 +121,77 @@ impl<S: Neurons> RbfState<S> {
 }
 
 impl<S: Neurons> RbfController<S> {
-    /// Builds the controller: `k > 0`, `ts > 0`, learning rates > 0, `width_min > 0`, and
-    /// initial widths at or above `width_min`.
+    /// `rbf-sta`, the paper's method (4.1): super-twisting on an RBF estimate of `f`, the
+    /// network adapted by `laws` from `initial`; `model` gives only `g_n = 1/Jm`; sample time
+    /// `ts` (s).
+    ///
+    /// ```
+    /// use supertwist_core::{AdaptiveLaws, Controller, Measured, Network, NominalModel,
+    ///                       RbfController, Sample, StaGains};
+    ///
+    /// // The paper's joint 1 (section 5): 9 neurons, centers 0.4 [-1, -0.75, ..., 1] on both
+    /// // inputs, widths 5, and its first nine initial weights.
+    /// let c: [f64; 9] = core::array::from_fn(|j| 0.4 * (j as f64 / 4.0 - 1.0));
+    /// let w = [0.08147, 0.09058, 0.01270, 0.09134, 0.06324, 0.00975, 0.02785, 0.05469, 0.09575];
+    /// let net = Network::try_new(w, [5.0; 9], [c, c]).unwrap();
+    /// let ctrl = RbfController::rbf_sta(
+    ///     StaGains { k: 10.0, lambda1: 1.0, lambda2: 110.0 },
+    ///     AdaptiveLaws::paper(0.01, 0.001, 0.001), // eta_w, eta_b, eta_c
+    ///     net,
+    ///     NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+    ///     1e-3,
+    /// )
+    /// .unwrap();
+    /// let mut state = ctrl.initial_state();
+    /// let out = ctrl.update(&mut state, &Sample::regulate(0.35, Measured::default()));
+    /// assert!(out.u > 0.0 && out.zeta > 0.0);
+    /// assert_ne!(state.net.weights, w); // the weights adapted in the first sample
+    /// ```
+    pub fn rbf_sta(
+        gains: StaGains,
+        laws: AdaptiveLaws,
+        initial: Network<S>,
+        model: NominalModel,
+        ts: f64,
+    ) -> Result<Self, ConfigError> {
+        Self::try_new(gains.k, gains.switching()?, model, laws, initial, ts)
+    }
+
+    /// `rbf-smc`, the paper's baseline: first-order switching on the same adaptive RBF
+    /// estimate of `f`.
+    ///
+    /// ```
+    /// use supertwist_core::{AdaptiveLaws, Controller, Measured, Network, NominalModel,
+    ///                       RbfController, Sample, SmcGains, Switching};
+    ///
+    /// let net = Network::try_new([0.0; 3], [1.0; 3], [[-1.0, 0.0, 1.0]; 2]).unwrap();
+    /// let ctrl = RbfController::rbf_smc(
+    ///     SmcGains { k: 10.0, gain: 15.0 },
+    ///     AdaptiveLaws::frozen(),
+    ///     net,
+    ///     NominalModel::double_integrator(1.0).unwrap(),
+    ///     1e-3,
+    /// )
+    /// .unwrap();
+    /// assert_eq!(ctrl.switching(), Switching::first_order(15.0).unwrap());
+    /// // A zero network estimates f = 0: the law is k e_dot + K sign(zeta).
+    /// let out = ctrl.update(&mut ctrl.initial_state(), &Sample::regulate(-1.0, Measured::default()));
+    /// assert_eq!(out.u, -15.0);
+    /// ```
+    pub fn rbf_smc(
+        gains: SmcGains,
+        laws: AdaptiveLaws,
+        initial: Network<S>,
+        model: NominalModel,
+        ts: f64,
+    ) -> Result<Self, ConfigError> {
+        Self::try_new(gains.k, gains.switching()?, model, laws, initial, ts)
+    }
+
+    /// The general form, for code that chooses the switching law at run time (a scenario
+    /// file): `k > 0`, `ts > 0`, learning rates > 0, `width_min > 0`, and initial widths at
+    /// or above `width_min`. [`RbfController::rbf_sta`] and [`RbfController::rbf_smc`] name
+    /// their gains.
     pub fn try_new(
         k: f64,
         switching: Switching,
@@ -140,7 +204,7 @@ impl<S: Neurons> RbfController<S> {
         laws.validate()?;
         let initial = Network::try_new(initial.weights, initial.widths, initial.centers)?;
         if initial.min_width() < laws.width_min {
-            return Err(ConfigError::NotPositive("widths - width_min"));
+            return Err(ConfigError::WidthBelowFloor);
         }
         let ts = positive("Ts", ts)?;
         let gain = |eta: Option<f64>| eta.map_or(0.0, |eta| ts / eta);

@@ -126,3 +126,46 @@ impl<T: Real> Switching<T> {
         matches!(self, Switching::SuperTwisting { .. })
     }
 }
+
+/// The gains of super-twisting control (`sta`, `rbf-sta`), by name:
+/// `zeta = e_dot + k e`, `u_swi = lambda1 sqrt|zeta| sign(zeta) + v`, `v' = lambda2 sign(zeta)`
+/// (paper 2.3, 2.7).
+///
+/// ```
+/// use supertwist_core::StaGains;
+/// // The paper's joint 1 (section 5), with the slope k the paper does not give.
+/// let g = StaGains { k: 10.0, lambda1: 50.0, lambda2: 300.0 };
+/// # let _ = g;
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StaGains {
+    /// Slope of the sliding surface (1/s).
+    pub k: f64,
+    /// Gain of the continuous term ((rad/s)^½/s).
+    pub lambda1: f64,
+    /// Gain of the integrated discontinuous term (rad/s³); it must exceed the bound of the
+    /// disturbance's derivative for finite-time convergence.
+    pub lambda2: f64,
+}
+
+/// The gains of first-order sliding-mode control (`smc`, `rbf-smc`), by name:
+/// `zeta = e_dot + k e`, `u_swi = gain sign(zeta)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmcGains {
+    /// Slope of the sliding surface (1/s).
+    pub k: f64,
+    /// The switching gain `K` (rad/s²).
+    pub gain: f64,
+}
+
+impl StaGains {
+    pub(crate) fn switching(&self) -> Result<Switching, ConfigError> {
+        Switching::super_twisting(self.lambda1, self.lambda2)
+    }
+}
+
+impl SmcGains {
+    pub(crate) fn switching(&self) -> Result<Switching, ConfigError> {
+        Switching::first_order(self.gain)
+    }
+}

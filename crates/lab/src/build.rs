@@ -77,12 +77,6 @@ impl Ctx<'_> {
             p @ ("eta_w" | "eta_b" | "eta_c" | "width_min" | "sigma" | "center_bound"
             | "widths" | "weights" | "centers" | "neurons") => format!("rbf.{p}"),
             "center span" => "rbf.center_span".into(),
-            "widths - width_min" => {
-                return self.invalid(
-                    format!("{prefix}rbf.widths"),
-                    "every initial width must be at least width_min",
-                );
-            }
             p => p.to_string(),
         };
         self.invalid(format!("{prefix}{key}"), e.to_string())
