@@ -5,6 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 use supertwist_lab::folder::{Destination, Kind, Origin, default_folder};
 use supertwist_lab::{
     BUILTINS, LabError, Scenario, apply_overrides, build, output, parse_scenario,
@@ -88,6 +89,9 @@ enum Command {
     Tune {
         /// The scenario (TOML), or a built-in name such as `paper-fair`.
         file: PathBuf,
+        /// Continue a stopped tune in --out without redoing its evaluations.
+        #[arg(long)]
+        resume: bool,
         #[command(flatten)]
         args: TuneArgs,
     },
@@ -296,7 +300,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => study(
             file, runs, seed, jobs, shard, vertices, resume, no_lanes, out, force, sets,
         ),
-        Command::Tune { file, args } => tune(file, args),
+        Command::Tune { file, resume, args } => tune(file, resume, args),
         Command::Compare { file, runs, args } => compare(file, args, runs),
         Command::Merge { dirs, out, force } => {
             let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
@@ -571,28 +575,57 @@ fn rate_bar(len: usize, what: &str) -> ProgressBar {
     bar
 }
 
-fn tune(file: PathBuf, args: TuneArgs) -> anyhow::Result<()> {
+fn tune(file: PathBuf, resume: bool, args: TuneArgs) -> anyhow::Result<()> {
     use supertwist_lab::tune::{self, Tune};
     let src = Source::open(&file, &args.sets)?;
     let (text, origin, spec) = (&src.text, &src.origin, &src.spec);
     let t = Tune::new(spec, origin, args.budget, args.seed)?;
     let out = src.out(args.out.clone(), "-tune");
     let dest = Destination::claim(&out, src.made(Kind::Tune), args.force)?;
+    let recorded = if resume && out.join(tune::TUNE_MARKER).is_file() {
+        tune::read_history(&out, &t)?
+    } else {
+        vec![]
+    };
+    let stop = stop_on_signals();
     let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
     bar.set_message("tuning");
     let started = std::time::Instant::now();
-    let result = t.run(args.jobs, &|| bar.inc(1));
+    let result = t.run_with(
+        args.jobs,
+        &|| bar.inc(1),
+        &|| stop.load(Ordering::SeqCst),
+        &recorded,
+    )?;
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
     tune::write(dest, spec, text, origin, &result)?;
+    let evaluations = result.evaluations();
+    if !result.complete {
+        println!(
+            "stopped after {evaluations} of {} evaluations; `--resume --out {}` continues",
+            t.targets.len() as u64 * t.budget,
+            out.display()
+        );
+        return Ok(());
+    }
     print_tune(&result);
-    let evaluations: usize = result.targets.iter().map(|t| t.history.len()).sum();
     println!(
         "{evaluations} evaluations of {} plant(s) in {elapsed:.1} s: wrote {}",
         result.plants,
         out.join("best.toml").display()
     );
     Ok(())
+}
+
+/// A flag that Ctrl-C, `SIGTERM` (what Slurm sends at a time limit) and `SIGHUP` raise, so
+/// that a long command stops after the work under way and writes what it finished.
+fn stop_on_signals() -> std::sync::Arc<AtomicBool> {
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second signal while stopping is ignored: the finished work is being written.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    stop
 }
 
 fn print_tune(result: &supertwist_lab::tune::TuneResult) {
@@ -728,14 +761,7 @@ fn study(
     } else {
         (vec![], study::shard_runs(st.runs, shard))
     };
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second Ctrl-C while stopping is ignored: the finished runs are being written.
-        // Ctrl-C, and SIGTERM (what Slurm sends at a time limit) and SIGHUP alike: the runs
-        // finished by then are written and `--resume` continues.
-        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
-    }
+    let stop = stop_on_signals();
     let bar = progress(todo.len());
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}")
@@ -743,9 +769,7 @@ fn study(
             .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let new = st.execute(&todo, jobs, &|| bar.inc(1), &|| {
-        stop.load(std::sync::atomic::Ordering::SeqCst)
-    });
+    let new = st.execute(&todo, jobs, &|| bar.inc(1), &|| stop.load(Ordering::SeqCst));
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
     let mut ran: Vec<u64> = new.iter().map(|r| r.run).collect();

@@ -73,7 +73,7 @@ pub struct StudyRow {
 }
 
 /// FNV-1a, 64 bits: a fingerprint that is the same on every platform and release.
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })

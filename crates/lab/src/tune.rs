@@ -348,6 +348,8 @@ pub struct Tune {
     /// Each joint's disturbance on each plant, drawn once for all candidates (`joint · M +
     /// plant`).
     disturbances: Vec<OnceLock<Disturbance>>,
+    /// What makes the tune this one: scenario, cost, budget, seed, settings, targets, plants.
+    pub fingerprint: String,
 }
 
 /// A finished tune of one target.
@@ -390,9 +392,18 @@ pub struct TuneResult {
     pub diverged_penalty: f64,
     /// Per target.
     pub targets: Vec<TargetResult>,
+    /// Whether every target spent its budget (false: stopped, `--resume` continues).
+    pub complete: bool,
+    /// The tune's fingerprint ([`Tune::fingerprint`]).
+    pub fingerprint: String,
 }
 
 impl TuneResult {
+    /// Evaluations made, over all targets.
+    pub fn evaluations(&self) -> usize {
+        self.targets.iter().map(|t| t.history.len()).sum()
+    }
+
     /// Whether controller `ci` of joint `joint` (1-based) was tuned.
     pub fn tunes(&self, joint: usize, ci: usize) -> bool {
         self.targets
@@ -490,8 +501,27 @@ impl Tune {
         let disturbances = (0..base.joints.len() * plants.len())
             .map(|_| OnceLock::new())
             .collect();
+        let settings = Settings {
+            budget: budget as usize,
+            population: spec.population,
+            initial_step: spec.initial_step,
+            ..Settings::default()
+        };
+        let fingerprint = format!(
+            "{:016x}",
+            crate::study::fnv1a(
+                format!(
+                    "{}|{}|{budget}|{seed}|{}|{settings:?}|{targets:?}|{plants:?}",
+                    toml::to_string(&base).expect("a scenario serializes"),
+                    cost.text,
+                    spec.diverged_penalty
+                )
+                .as_bytes()
+            )
+        );
         let tune = Tune {
             disturbances,
+            fingerprint,
             base,
             origin: origin.to_string(),
             plants,
@@ -500,12 +530,7 @@ impl Tune {
             budget,
             seed,
             penalty: spec.diverged_penalty,
-            settings: Settings {
-                budget: budget as usize,
-                population: spec.population,
-                initial_step: spec.initial_step,
-                ..Settings::default()
-            },
+            settings,
         };
         // Every bound must build: a bad range is an error before any run.
         for t in &tune.targets {
@@ -617,11 +642,31 @@ impl Tune {
     /// threads (0: all cores); `done` is called after each evaluation. The result does not
     /// depend on `threads`.
     pub fn run(&self, threads: usize, done: &(dyn Fn() + Sync)) -> TuneResult {
-        let targets = self
-            .targets
-            .iter()
-            .enumerate()
-            .map(|(ti, t)| {
+        self.run_with(threads, done, &|| false, &[])
+            .expect("nothing recorded to disagree with")
+    }
+
+    /// [`Tune::run`], stopping cleanly when `stop` says so (before a generation, so every
+    /// evaluation kept is whole), and replaying `recorded`, the evaluations of an interrupted
+    /// run of this tune per target ([`read_history`]), instead of simulating them again. The
+    /// optimizer is deterministic, so a resumed tune ends as an uninterrupted one would;
+    /// recorded candidates that the replay does not propose again are refused.
+    pub fn run_with(
+        &self,
+        threads: usize,
+        done: &(dyn Fn() + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+        recorded: &[Vec<Evaluation>],
+    ) -> Result<TuneResult, LabError> {
+        let mut stopped = false;
+        let mut mismatch = None;
+        let mut targets = vec![];
+        for (ti, t) in self.targets.iter().enumerate() {
+            if stopped || mismatch.is_some() {
+                break;
+            }
+            let replay = recorded.get(ti).map_or(&[][..], Vec::as_slice);
+            {
                 let mut rng = stream(self.seed, ti as u64, 0, Purpose::Tune);
                 let start: Vec<f64> = t.params.iter().map(|p| p.to_unit(p.start)).collect();
                 let mut history: Vec<Evaluation> = vec![];
@@ -640,6 +685,22 @@ impl Tune {
                             })
                             .collect()
                     };
+                    let at = history.len();
+                    if at + values.len() <= replay.len() {
+                        let old = &replay[at..at + values.len()];
+                        if old.iter().zip(&values).any(|(e, v)| e.values != *v) {
+                            mismatch.get_or_insert(at);
+                        }
+                        history.extend_from_slice(old);
+                        old.iter().for_each(|_| done());
+                        return old.iter().map(|e| e.cost).collect();
+                    }
+                    if stopped || mismatch.is_some() || stop() {
+                        // Nothing more is kept: the optimizer runs out its budget on
+                        // penalties it never records.
+                        stopped = true;
+                        return vec![self.penalty; values.len()];
+                    }
                     let results = self.evaluate(t, &values, threads);
                     let mut costs = vec![];
                     for (v, (cost, diverged, metrics)) in values.into_iter().zip(results) {
@@ -666,14 +727,27 @@ impl Tune {
                     .enumerate()
                     .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
                     .map_or(0, |(i, _)| i);
-                TargetResult {
-                    target: t.clone(),
-                    history,
-                    best,
+                if !history.is_empty() {
+                    targets.push(TargetResult {
+                        target: t.clone(),
+                        history,
+                        best,
+                    });
                 }
-            })
-            .collect();
-        TuneResult {
+            }
+        }
+        if let Some(at) = mismatch {
+            return Err(invalid(
+                &self.origin,
+                "--resume",
+                format!(
+                    "the recorded evaluations stop agreeing with the tune at evaluation {at}: \
+                     the folder holds another tune"
+                ),
+            ));
+        }
+        let complete = !stopped && targets.len() == self.targets.len();
+        Ok(TuneResult {
             scenario: self.base.name.clone(),
             cost: self.cost.text.clone(),
             budget: self.budget,
@@ -681,7 +755,9 @@ impl Tune {
             plants: self.plants.len() as u64,
             diverged_penalty: self.penalty,
             targets,
-        }
+            complete,
+            fingerprint: self.fingerprint.clone(),
+        })
     }
 }
 
@@ -1129,6 +1205,8 @@ pub fn write_into(
         seed: u64,
         plants: u64,
         diverged_penalty: f64,
+        complete: bool,
+        fingerprint: &'a str,
         targets: Vec<serde_json::Value>,
     }
     let targets = result
@@ -1154,6 +1232,8 @@ pub fn write_into(
         seed: result.seed,
         plants: result.plants,
         diverged_penalty: result.diverged_penalty,
+        complete: result.complete,
+        fingerprint: &result.fingerprint,
         targets,
     };
     put(
@@ -1171,7 +1251,8 @@ pub fn write_into(
     )
 }
 
-/// [`write_into`] a claimed destination, which it replaces atomically.
+/// [`write_into`] a claimed destination, which it replaces atomically; a tune that was
+/// stopped writes what [`read_history`] needs to resume it, and a summary that says so.
 pub fn write(
     dest: crate::folder::Destination,
     scenario: &Scenario,
@@ -1179,7 +1260,115 @@ pub fn write(
     origin: &str,
     result: &TuneResult,
 ) -> Result<(), LabError> {
-    dest.write(|tmp| write_into(tmp, scenario, text, origin, result))
+    if result.complete {
+        dest.write(|tmp| write_into(tmp, scenario, text, origin, result))
+    } else {
+        dest.write(|tmp| write_stopped(tmp, result))
+    }
+}
+
+/// What a stopped tune keeps: `tune.json` (its fingerprint, `"complete": false`), every
+/// whole evaluation in `history.csv`, and a `summary.md` saying how far it got.
+fn write_stopped(dir: &Path, result: &TuneResult) -> Result<(), LabError> {
+    let put = |name: &str, body: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, body).map_err(LabError::io(&p))
+    };
+    let brief = serde_json::json!({
+        "scenario": result.scenario,
+        "cost": result.cost,
+        "budget": result.budget,
+        "seed": result.seed,
+        "plants": result.plants,
+        "complete": false,
+        "fingerprint": result.fingerprint,
+        "evaluations": result.evaluations(),
+    });
+    put(
+        TUNE_MARKER,
+        serde_json::to_string_pretty(&brief).expect("serializes") + "\n",
+    )?;
+    write_history(&dir.join("history.csv"), result)?;
+    put(
+        "summary.md",
+        format!(
+            "# supertwist tune: {} (stopped)\n\nStopped after {} evaluations of {} controller(s) \
+             at up to {} evaluations each. `supertwist tune ... --resume --out DIR` continues it \
+             from `history.csv` and ends where an uninterrupted tune would.\n",
+            result.scenario,
+            result.evaluations(),
+            result.targets.len(),
+            result.budget
+        ),
+    )
+}
+
+/// The evaluations a tune folder holds, per target of `tune`, to resume it with
+/// [`Tune::run_with`]: refuses a folder of another tune (its fingerprint differs).
+pub fn read_history(dir: &Path, tune: &Tune) -> Result<Vec<Vec<Evaluation>>, LabError> {
+    let refuse = |p: &Path, message: String| LabError::Refused {
+        path: p.to_path_buf(),
+        message,
+    };
+    let marker = dir.join(TUNE_MARKER);
+    let text = std::fs::read_to_string(&marker).map_err(LabError::io(&marker))?;
+    let brief: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| refuse(&marker, format!("is not a tune's description: {e}")))?;
+    if brief["fingerprint"].as_str() != Some(tune.fingerprint.as_str()) {
+        return Err(refuse(
+            dir,
+            "holds another tune (scenario, cost, budget, seed or tuned keys differ, or it was \
+             written by an older supertwist): cannot resume it"
+                .into(),
+        ));
+    }
+    let path = dir.join("history.csv");
+    let err = |source| LabError::Csv {
+        path: path.clone(),
+        source,
+    };
+    let mut r = csv::Reader::from_path(&path).map_err(err)?;
+    let header: Vec<String> = r.headers().map_err(err)?.iter().map(String::from).collect();
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let bad = |row: usize| refuse(&path, format!("row {row} does not read as an evaluation"));
+    let mut out: Vec<Vec<Evaluation>> = vec![vec![]; tune.targets.len()];
+    for (row, rec) in r.records().enumerate() {
+        let rec = rec.map_err(err)?;
+        let field = |name: &str| col(name).and_then(|i| rec.get(i)).unwrap_or("");
+        let num = |name: &str| field(name).parse::<f64>().ok();
+        let joint: usize = field("joint").parse().map_err(|_| bad(row + 1))?;
+        let Some(ti) = tune
+            .targets
+            .iter()
+            .position(|t| t.joint == joint && t.label == field("label"))
+        else {
+            return Err(bad(row + 1));
+        };
+        let t = &tune.targets[ti];
+        let values = t
+            .params
+            .iter()
+            .map(|p| num(&p.key))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| bad(row + 1))?;
+        let diverged: usize = field("diverged").parse().map_err(|_| bad(row + 1))?;
+        let metrics = (!field(Metrics::KEYS[0]).is_empty()).then(|| {
+            Metrics::from_values(std::array::from_fn(|k| {
+                num(Metrics::KEYS[k]).unwrap_or(f64::NAN)
+            }))
+        });
+        let index = out[ti].len();
+        out[ti].push(Evaluation {
+            index,
+            generation: field("generation").parse().map_err(|_| bad(row + 1))?,
+            restart: field("restart").parse().map_err(|_| bad(row + 1))?,
+            values,
+            cost: num("cost").ok_or_else(|| bad(row + 1))?,
+            diverged,
+            metrics,
+        });
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -230,3 +230,55 @@ fn bad_tune_settings_name_their_key() {
         "{msg}"
     );
 }
+
+/// A tune stopped part-way (as Ctrl-C or SIGTERM stop it) keeps its whole evaluations, and
+/// resumed from its folder ends exactly where the uninterrupted tune does: the optimizer is
+/// deterministic and the recorded costs are replayed, not simulated again.
+#[test]
+fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
+    use supertwist_lab::folder::{Destination, Kind, Origin};
+    use supertwist_lab::tune::{read_history, write};
+    let (text, s) = fair(&["tune.budget=24"]);
+    let t = Tune::new(&s, "t", None, None).unwrap();
+    let full = t.run(2, &|| {});
+    assert!(full.complete);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let count = || {
+        done.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    };
+    let stop = || done.load(std::sync::atomic::Ordering::SeqCst) >= 30;
+    let part = t.run_with(2, &count, &stop, &[]).unwrap();
+    assert!(!part.complete);
+    assert!(part.evaluations() >= 30 && part.evaluations() < full.evaluations());
+    let dir = std::env::temp_dir().join(format!("supertwist-tune-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let claim = || Destination::claim(&dir, Origin::new(Kind::Tune, "t", &[]), false).unwrap();
+    write(claim(), &s, &text, "t", &part).unwrap();
+    let recorded = read_history(&dir, &t).unwrap();
+    assert_eq!(
+        recorded.iter().map(Vec::len).sum::<usize>(),
+        part.evaluations()
+    );
+    let resumed = t.run_with(2, &|| {}, &|| false, &recorded).unwrap();
+    assert!(resumed.complete);
+    assert_eq!(resumed.targets.len(), full.targets.len());
+    for (a, b) in resumed.targets.iter().zip(&full.targets) {
+        assert_eq!(a.history.len(), b.history.len());
+        for (x, y) in a.history.iter().zip(&b.history) {
+            assert_eq!(
+                (&x.values, x.cost.to_bits(), x.generation),
+                (&y.values, y.cost.to_bits(), y.generation)
+            );
+        }
+    }
+    // Another tune's folder is refused.
+    let (_, other) = fair(&["tune.budget=24", "tune.seed=99"]);
+    let o = Tune::new(&other, "t", None, None).unwrap();
+    assert!(
+        read_history(&dir, &o)
+            .unwrap_err()
+            .to_string()
+            .contains("another tune")
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
