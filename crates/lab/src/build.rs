@@ -890,6 +890,44 @@ pub fn build(
     run: u64,
     draws: &[Draw],
 ) -> Result<Vec<Job>, LabError> {
+    build_selected(scenario, origin, run, draws, None)
+}
+
+/// The one run of [`build`] for controller `controller` of joint `joint` (both 0-based), with
+/// `spec` in place of that controller's table: the job [`build`] makes there for the scenario
+/// so changed, without building (or cloning) the others. What a tune's candidates need, one
+/// controller changed at a time: building the whole scenario for each made a scenario of many
+/// controllers quadratic. The rest of the scenario is not validated.
+pub fn build_one(
+    scenario: &Scenario,
+    origin: &str,
+    run: u64,
+    draws: &[Draw],
+    joint: usize,
+    controller: usize,
+    spec: &ControllerSpec,
+) -> Result<Job, LabError> {
+    let mut jobs = build_selected(
+        scenario,
+        origin,
+        run,
+        draws,
+        Some((joint, controller, spec)),
+    )?;
+    jobs.pop().ok_or_else(|| LabError::Invalid {
+        origin: origin.to_string(),
+        path: format!("joints[{joint}].controllers[{controller}]"),
+        message: "does not exist".into(),
+    })
+}
+
+fn build_selected<'a>(
+    scenario: &'a Scenario,
+    origin: &str,
+    run: u64,
+    draws: &[Draw],
+    only: Option<(usize, usize, &'a ControllerSpec)>,
+) -> Result<Vec<Job>, LabError> {
     let ctx = Ctx { origin };
     let base = Path::new(origin).parent();
     let ts = ctx.number(
@@ -948,6 +986,9 @@ pub fn build(
     let default_reference = reference(&ctx, "reference", &scenario.reference)?;
     let mut jobs = Vec::new();
     for (ji, spec) in scenario.joints.iter().enumerate() {
+        if only.is_some_and(|(j, _, _)| j != ji) {
+            continue;
+        }
         let p = format!("joints[{ji}]");
         let joint = ji + 1;
         let draw = draws.get(ji).cloned().unwrap_or_default();
@@ -996,15 +1037,30 @@ pub fn build(
                 "needs at least one [[joints.controllers]] table",
             ));
         }
+        // The controllers of this joint, one of them replaced when building one alone.
+        let controller = |ci: usize, c: &'a ControllerSpec| match only {
+            Some((_, k, replaced)) if k == ci => replaced,
+            _ => c,
+        };
         let most = spec
             .controllers
             .iter()
-            .filter_map(|c| c.rbf.as_ref().map(|r| r.neurons.min(MAX_NEURONS)))
+            .enumerate()
+            .filter_map(|(ci, c)| {
+                controller(ci, c)
+                    .rbf
+                    .as_ref()
+                    .map(|r| r.neurons.min(MAX_NEURONS))
+            })
             .max()
             .unwrap_or(0);
         let mut rng = stream(scenario.seed, run, ji, Purpose::Weights);
         let random: Vec<f64> = (0..most).map(|_| rng.random::<f64>()).collect();
         for (ci, c) in spec.controllers.iter().enumerate() {
+            if only.is_some_and(|(_, k, _)| k != ci) {
+                continue;
+            }
+            let c = controller(ci, c);
             let cp = format!("{p}.controllers[{ci}].");
             let law = law(&ctx, &cp, c, model, scenario, &random, base)?;
             jobs.push(Job {

@@ -5,7 +5,7 @@
 //! whole tune (runs `2^62 + m` of the tune's seed, so no study run of any seed below 2^62
 //! meets them: a study of the tuned gains is out of sample).
 
-use crate::build::{Draw, Job, build};
+use crate::build::{Draw, Job, build, build_one};
 use crate::cmaes::{self, Settings};
 use crate::error::LabError;
 use crate::figures::{Figure, PALETTE, Panel, Series};
@@ -538,9 +538,8 @@ impl Tune {
                 for v in [p.range.min, p.range.max] {
                     let mut values: Vec<f64> = t.params.iter().map(|p| p.start).collect();
                     values[i] = v;
-                    let s = tune.scenario_with(t, &values);
                     let (run, draws) = &tune.plants[0];
-                    build(&s, origin, *run, draws).map_err(|e| {
+                    tune.build_with(t, &values, *run, draws).map_err(|e| {
                         let why = match e {
                             LabError::Invalid { path, message, .. } => format!("{path}: {message}"),
                             e => e.to_string(),
@@ -562,26 +561,39 @@ impl Tune {
         self.plants.len()
     }
 
-    /// The base scenario with `values` set on target `t`.
-    fn scenario_with(&self, t: &Target, values: &[f64]) -> Scenario {
-        let mut s = self.base.clone();
-        let c = &mut s.joints[t.joint - 1].controllers[t.controller_index];
+    /// Target `t`'s controller table with `values` set.
+    fn controller_with(&self, t: &Target, values: &[f64]) -> ControllerSpec {
+        let mut c = self.base.joints[t.joint - 1].controllers[t.controller_index].clone();
         for (p, v) in t.params.iter().zip(values) {
-            set(c, &p.key, *v);
+            set(&mut c, &p.key, *v);
         }
-        s
+        c
+    }
+
+    /// The job of target `t` with `values` on the plant `(run, draws)`.
+    fn build_with(
+        &self,
+        t: &Target,
+        values: &[f64],
+        run: u64,
+        draws: &[Draw],
+    ) -> Result<Job, LabError> {
+        let c = self.controller_with(t, values);
+        build_one(
+            &self.base,
+            &self.origin,
+            run,
+            draws,
+            t.joint - 1,
+            t.controller_index,
+            &c,
+        )
     }
 
     /// The job of target `t` with `values` on plant `m` (`None`: not buildable).
     fn job(&self, t: &Target, values: &[f64], m: usize) -> Option<Job> {
-        let s = self.scenario_with(t, values);
         let (run, draws) = &self.plants[m];
-        let mut jobs = build(&s, &self.origin, *run, draws).ok()?;
-        let offset: usize = s.joints[..t.joint - 1]
-            .iter()
-            .map(|j| j.controllers.len())
-            .sum();
-        let mut job = jobs.swap_remove(offset + t.controller_index);
+        let mut job = self.build_with(t, values, *run, draws).ok()?;
         let setup = &mut job.setup;
         setup.disturbance = self.disturbances[(t.joint - 1) * self.plants.len() + m]
             .get_or_init(|| setup.disturbance.recorded(setup.ts, setup.samples))

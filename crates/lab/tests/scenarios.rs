@@ -306,3 +306,26 @@ fn memory_estimates_cover_what_a_run_keeps() {
         "{err}"
     );
 }
+
+/// One controller built alone is the job the whole scenario builds at its place (the same
+/// plant, draws and initial weights), for a plain scenario and a study's drawn plant.
+#[test]
+fn a_controller_built_alone_is_the_scenarios_job() {
+    use supertwist_lab::build::build_one;
+    for name in ["paper", "nominal"] {
+        let spec = builtin(name).unwrap();
+        let all = build(&spec, name, 3, &[]).unwrap();
+        let mut i = 0;
+        for (j, joint) in spec.joints.iter().enumerate() {
+            for (c, ctrl) in joint.controllers.iter().enumerate() {
+                let one = build_one(&spec, name, 3, &[], j, c, ctrl).unwrap();
+                assert_eq!(
+                    format!("{one:?}"),
+                    format!("{:?}", all[i]),
+                    "{name} joint {j} controller {c}"
+                );
+                i += 1;
+            }
+        }
+    }
+}
