@@ -143,7 +143,7 @@ def _numba_loop(jm, bm, jl, bl, ks, kind, l1, l2, K, eta_w, eta_b, eta_c, w0, ce
 
 
 def metrics(e, zeta, u):
-    """SPEC §5's ise, mse, control_effort, chattering_amplitude, steady_state_error_deg, sliding_sup."""
+    """docs/spec.md §5's ise, mse, control_effort, chattering_amplitude, steady_state_error_deg, sliding_sup."""
     n = len(e)
     seg = np.floor(2 * FREQ * np.arange(n) * TS + 1e-9).astype(int)
     idx = []

@@ -143,7 +143,7 @@ pub struct Output {
 
 /// A sampled controller: configuration is `&self`, the evolving state is `&mut Self::State`.
 ///
-/// `update` is the whole of one sample (SPEC §4 steps 2–4): it computes `u_k` from the
+/// `update` is the whole of one sample (docs/spec.md §4 steps 2–4): it computes `u_k` from the
 /// current state, then advances the state (integral term, adaptive laws) by one sample period.
 /// It never fails and never allocates.
 ///

@@ -21,7 +21,7 @@ pub trait VelocityEstimator {
     fn update(&self, state: &mut Self::State, y: f64) -> f64;
 }
 
-/// First-order low-pass of the backward difference (SPEC §2):
+/// First-order low-pass of the backward difference (docs/spec.md §2):
 /// `v_k = a v_{k-1} + (1 - a)(y_k - y_{k-1})/Ts`, `a = exp(-2π f_c Ts)`, `v_0 = 0`; in `f64`,
 /// or in [`Lanes`] for a batch of runs.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -41,7 +41,7 @@ pub trait Real:
     fn clamp(self, lo: Self, hi: Self) -> Self;
     /// Round half away from zero ([`f64::round`]).
     fn round(self) -> Self;
-    /// `sign(x)` with `sign(0) = 0` (SPEC §3).
+    /// `sign(x)` with `sign(0) = 0` (docs/spec.md §3).
     fn sign(self) -> Self;
     /// 1.0 where `self < other`, else 0.0 (also for NaN).
     fn lt_flag(self, other: Self) -> Self;

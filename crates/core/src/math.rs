@@ -3,7 +3,7 @@
 
 use crate::Real;
 
-/// `sign(x)` with `sign(0) = 0` (SPEC §3), unlike `f64::signum`.
+/// `sign(x)` with `sign(0) = 0` (docs/spec.md §3), unlike `f64::signum`.
 #[inline(always)]
 pub fn sign(x: f64) -> f64 {
     if x > 0.0 {

@@ -1,7 +1,7 @@
 use crate::error::{ConfigError, finite, positive};
 use crate::{Input, Lanes, Measured, Real};
 
-/// The controller's own model of `theta_ddot = f + g u` with nominal parameters (SPEC §1).
+/// The controller's own model of `theta_ddot = f + g u` with nominal parameters (docs/spec.md §1).
 ///
 /// Whatever plant really runs, model-based controllers use this corrected formula with the
 /// nominal values they were given; RBF controllers use only its input gain `g`. The values are

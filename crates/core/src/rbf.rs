@@ -2,7 +2,7 @@ use crate::error::{ConfigError, finite, positive};
 use crate::math::exp_neg;
 use crate::{Lanes, Real};
 
-/// Below this activation a neuron counts as silent (SPEC §5 `dead_fraction`).
+/// Below this activation a neuron counts as silent (docs/spec.md §5 `dead_fraction`).
 pub const SILENT_ACTIVATION: f64 = 1e-6;
 
 /// Storage for one value per neuron: `[f64; N]` on a board (the neuron count is then a const

@@ -40,7 +40,7 @@ pub struct Job {
     pub law: Law,
 }
 
-/// What a study draws per joint (SPEC §6 Monte Carlo); `None` keeps the scenario's value.
+/// What a study draws per joint (docs/spec.md §6 Monte Carlo); `None` keeps the scenario's value.
 #[derive(Clone, Debug, Default)]
 pub struct Draw {
     /// Replaces the joint's variation.

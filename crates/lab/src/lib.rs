@@ -39,7 +39,7 @@ pub struct Builtin {
 }
 
 /// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
-/// are SPEC §6's; the others are examples to learn from.
+/// are docs/spec.md §6's; the others are examples to learn from.
 pub const BUILTINS: [Builtin; 11] = [
     Builtin {
         name: "paper",

@@ -1,4 +1,4 @@
-//! The metrics of SPEC §5, computed from the true signals of one run.
+//! The metrics of docs/spec.md §5, computed from the true signals of one run.
 
 use serde::{Deserialize, Serialize};
 use supertwist_core::Real;
@@ -17,7 +17,7 @@ pub struct Signals<'a> {
     pub since_segment: &'a [f64],
 }
 
-/// SPEC §5, in its order. Units: rad, s, N·m, J.
+/// docs/spec.md §5, in its order. Units: rad, s, N·m, J.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// `Σ e² Ts` (rad²·s).
@@ -414,7 +414,7 @@ pub struct Logged<'a, T = f64> {
     pub segment: &'a [u64],
 }
 
-/// The sums of SPEC §5 over a whole run, taken in sample by sample as it goes, each as
+/// The sums of docs/spec.md §5 over a whole run, taken in sample by sample as it goes, each as
 /// `Iterator::sum` adds (from -0.0, in index order): the same bits as from the logged signals,
 /// with no log of `theta_dot` and `r - phi`, nor of the time into the segment. Independent
 /// chains, so they overlap in the pipeline.

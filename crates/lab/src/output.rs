@@ -49,7 +49,7 @@ fn number(x: f64) -> Value {
     serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
 }
 
-/// `metrics.json` (SPEC §7), with the CSV name of each run beside its metrics.
+/// `metrics.json` (docs/spec.md §7), with the CSV name of each run beside its metrics.
 pub fn metrics_json(scenario: &Scenario, results: &[RunResult], csv: &[String]) -> Value {
     let runs: Vec<Value> = results
         .iter()
@@ -108,7 +108,7 @@ fn write_csv(path: &Path, result: &RunResult) -> Result<(), LabError> {
         path: path.to_path_buf(),
         source,
     };
-    // The header is written by hand so its order is SPEC §7's, not the struct's.
+    // The header is written by hand so its order is docs/spec.md §7's, not the struct's.
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_path(path)

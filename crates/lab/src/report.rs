@@ -730,17 +730,19 @@ fn origin_of(key: &str) -> &'static str {
         "motor_inertia" | "motor_damping" | "link_inertia" | "link_damping" | "stiffness" => {
             "paper, Table 1"
         }
-        "variant" => "SPEC §1 (the paper's misprints corrected)",
+        "variant" => "docs/spec.md §1 (the paper's misprints corrected)",
         "lambda1" | "lambda2" | "K" | "eta_w" | "eta_b" | "eta_c" | "neurons" | "center_span"
         | "width" => "paper, section 5",
-        "weights" => "paper's 0.1·rand(1,9): MATLAB's first nine draws (SPEC §3)",
+        "weights" => "paper's 0.1·rand(1,9): MATLAB's first nine draws (docs/spec.md §3)",
         "k" => "our assumption: the paper does not give k",
-        "variation" => "SPEC §6: the paper says only ±20 %",
-        "disturbance" => "SPEC §6: a multisine in place of the paper's unspecified random signal",
-        "sensor" => "SPEC §6: the paper's encoders, resolution not given",
+        "variation" => "docs/spec.md §6: the paper says only ±20 %",
+        "disturbance" => {
+            "docs/spec.md §6: a multisine in place of the paper's unspecified random signal"
+        }
+        "sensor" => "docs/spec.md §6: the paper's encoders, resolution not given",
         "reference" => "paper, section 5",
         "ts" | "integrator" | "duration" | "delay" | "torque_limit" => "our assumption",
-        "width_min" | "sigma" | "center_bound" => "beyond the paper (SPEC §3)",
+        "width_min" | "sigma" | "center_bound" => "beyond the paper (docs/spec.md §3)",
         _ => "",
     }
 }
@@ -1036,7 +1038,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
         Block::Heading(2, "Scenario".into()),
         Block::Para(if paper {
             "Every parameter that produced these runs. The last column says where each comes from: the paper, \
-             SPEC.md's reading of it, or our own assumption where the paper is silent."
+             our specification's reading (docs/spec.md) of it, or our own assumption where the paper is silent."
                 .into()
         } else {
             "Every parameter that produced these runs.".into()
@@ -1046,7 +1048,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             scenario_rows(s, paper),
         ),
         Block::Heading(2, "Results".into()),
-        Block::Para("Tracking, from the true (not measured) error `e = r - theta` (SPEC §5): ISE `Σe²Ts` (rad²·s), MSE `ISE/duration` \
+        Block::Para("Tracking, from the true (not measured) error `e = r - theta` (docs/spec.md §5): ISE `Σe²Ts` (rad²·s), MSE `ISE/duration` \
                      (rad²), IAE (rad·s), ITAE (rad·s²), link ISE `Σ(r-phi)²Ts`, the steady-state error (mean and max |e| over the \
                      second half of every reference segment, degrees) and sup |zeta| there (rad/s)."
             .into()),
@@ -1336,7 +1338,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             .into(),
         "Eq. (2.1)'s L is an acceleration; supertwist's disturbance is a torque on the motor, L/Jm the acceleration.".into(),
         "The paper does not give the sliding slope k (10 /s assumed, swept above), the sample time (1 ms assumed), the random \
-         signal (a multisine instead), which parameters vary in which direction, or the encoder resolution: SPEC.md fixes them."
+         signal (a multisine instead), which parameters vary in which direction, or the encoder resolution: docs/spec.md fixes them."
             .into(),
         "Beyond the paper: widths are projected to b_j ≥ width_min, because one Euler step of the width law can cross zero at a \
          square-wave jump. Every further choice is listed in docs/choices.md of the supertwist sources."

@@ -11,7 +11,7 @@ use supertwist_sim::{
     share_lanes, simulate, simulate_batch, simulate_lanes,
 };
 
-/// One trajectory sample, in the CSV's column order (SPEC §7).
+/// One trajectory sample, in the CSV's column order (docs/spec.md §7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Row {
     /// Time (s).
@@ -65,7 +65,7 @@ pub const CSV_COLUMNS: [&str; 15] = [
     "disturbance",
 ];
 
-/// What the RBF controllers did to their networks (SPEC §5).
+/// What the RBF controllers did to their networks (docs/spec.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Diagnostics {
     /// Widths clamped by the projection, each neuron at each sample counted.

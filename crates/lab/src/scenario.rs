@@ -109,7 +109,7 @@ pub enum Scale {
 }
 
 /// `[study]`: many runs of the scenario, each with its own drawn plant, disturbance and
-/// initial weights (SPEC §6 Monte Carlo); every controller of a run meets the same draws.
+/// initial weights (docs/spec.md §6 Monte Carlo); every controller of a run meets the same draws.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudySpec {
@@ -136,7 +136,7 @@ pub struct StudySpec {
     pub joints: Option<Vec<usize>>,
 }
 
-/// `[study.disturbance]`: the random disturbance of SPEC §2.
+/// `[study.disturbance]`: the random disturbance of docs/spec.md §2.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyDisturbance {
@@ -293,7 +293,7 @@ pub struct PlantSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
-    /// SPEC §1.
+    /// docs/spec.md §1.
     FlexibleJoint,
     /// `m x'' + c x' + s x = u + L`.
     SecondOrder,
@@ -302,7 +302,7 @@ pub enum PlantKind {
 /// Plant equations.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 pub enum VariantSpec {
-    /// SPEC §1's corrected model.
+    /// docs/spec.md §1's corrected model.
     #[default]
     #[serde(rename = "corrected")]
     Corrected,

@@ -1,5 +1,5 @@
 //! The built-in scenarios end to end: every run finishes, every metric is finite, results are
-//! reproducible and independent of the thread count, and the outputs follow SPEC §7.
+//! reproducible and independent of the thread count, and the outputs follow docs/spec.md §7.
 
 use supertwist_lab::{BUILTINS, build, builtin, output, parse_scenario, run_all};
 
@@ -210,7 +210,7 @@ fn bad_values_name_their_key_path() {
 
 #[test]
 fn a_diverging_run_is_reported_with_its_time_and_null_metrics() {
-    // SPEC §6: -20 % on all five parameters makes model-based STA on joint 2 diverge (its
+    // docs/spec.md §6: -20 % on all five parameters makes model-based STA on joint 2 diverge (its
     // nominal cancellation removes more damping and stiffness than the plant has).
     let mut spec = builtin("paper").unwrap();
     for j in &mut spec.joints {

@@ -16,7 +16,7 @@ pub struct Tone {
     pub phase: f64,
 }
 
-/// Disturbance torque `L(t)` on the motor side (SPEC §2), in N·m.
+/// Disturbance torque `L(t)` on the motor side (docs/spec.md §2), in N·m.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Disturbance {
     /// `L = 0`.

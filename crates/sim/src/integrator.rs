@@ -4,7 +4,7 @@ use crate::plant::Plant;
 use nalgebra::SMatrix;
 use supertwist_core::{Lanes, Real};
 
-/// How the plant is advanced over one sample period with the torque held (SPEC §4 step 5).
+/// How the plant is advanced over one sample period with the torque held (docs/spec.md §4 step 5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum IntegratorKind {
     /// Classical fourth-order Runge–Kutta, `substeps` steps of `Ts/substeps`, the disturbance

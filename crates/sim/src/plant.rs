@@ -128,7 +128,7 @@ impl Variation {
 /// Which equations of the flexible joint run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlantVariant {
-    /// SPEC §1: the physically consistent model (energy-conserving without damping).
+    /// docs/spec.md §1: the physically consistent model (energy-conserving without damping).
     Corrected,
     /// Paper (5.1)/(5.2) as printed: the link is damped with the motor rate `theta_dot`.
     PaperEq51,

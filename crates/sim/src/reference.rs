@@ -1,7 +1,7 @@
 use crate::error::{SimError, finite, positive};
 use core::f64::consts::PI;
 
-/// The trajectory the motor angle should follow (SPEC §2). Amplitudes in rad.
+/// The trajectory the motor angle should follow (docs/spec.md §2). Amplitudes in rad.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Reference {
     /// `+A` where `floor(2 f t + 1e-9)` is even, else `-A`; derivatives 0 (jumps are not

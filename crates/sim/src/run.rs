@@ -7,7 +7,7 @@ use crate::reference::Reference;
 use crate::sensor::Sensor;
 use supertwist_core::{Measured, Output, Sample};
 
-/// A state or controller value beyond this magnitude ends the run as diverged (SPEC §7).
+/// A state or controller value beyond this magnitude ends the run as diverged (docs/spec.md §7).
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
 
 /// Everything one closed-loop run needs besides the controller.
@@ -166,7 +166,7 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
 }
 
-/// Runs one closed loop, in the order of SPEC §4 at each `t_k = k Ts`:
+/// Runs one closed loop, in the order of docs/spec.md §4 at each `t_k = k Ts`:
 ///
 /// 1. measure the plant at `t_k`;
 /// 2. reference, errors, sliding variable, RBF outputs (inside the controller);

@@ -20,7 +20,7 @@ pub enum VelocityModel {
     },
 }
 
-/// What the controller sees of the plant (SPEC §2).
+/// What the controller sees of the plant (docs/spec.md §2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Sensor {
     /// The true `theta, theta_dot, phi`.
