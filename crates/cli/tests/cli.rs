@@ -229,6 +229,11 @@ fn bad_input_is_one_line_exit_two_and_nothing_written() {
             "row 1",
         ),
         (
+            open_loop("kind = \"csv\"\nfile = \".\""),
+            "joints[0].controllers[0].input.file",
+            "not a regular file",
+        ),
+        (
             paper.replacen("lambda1 = ", "lambda1 = inf #", 1),
             "joints[0].controllers[0].lambda1",
             "finite",

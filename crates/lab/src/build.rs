@@ -690,6 +690,13 @@ fn signal(
 
 /// Reads `t,u` rows (a header line is allowed) from a CSV file.
 fn read_samples(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    // A FIFO or a device would block or never end.
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Err(format!(
+            "'{}' is not a regular file (a folder, FIFO or device is not read)",
+            path.display()
+        ));
+    }
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
     let mut reader = csv::ReaderBuilder::new()
