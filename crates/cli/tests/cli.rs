@@ -174,6 +174,11 @@ fn bad_input_is_one_line_exit_two_and_nothing_written() {
             "> 0",
         ),
         (
+            paper.replacen("width = 5.0", "width = 1e-4", 1),
+            "joints[0].controllers[1].rbf.width:",
+            "width_min",
+        ),
+        (
             paper.replacen("eta_b = 0.001", "eta_b = 0.0", 1),
             "joints[0].controllers[1].rbf.eta_b",
             "> 0",

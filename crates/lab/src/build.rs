@@ -846,9 +846,26 @@ fn law(
                 sigma: rbf.sigma,
                 center_bound: rbf.center_bound,
             };
-            Ok(Law::Rbf(
-                RbfController::try_new(k, sw, model, laws, net, ts).map_err(core)?,
-            ))
+            let ctrl =
+                RbfController::try_new(k, sw, model, laws, net, ts).map_err(|e| match e {
+                    // Name the key the file gave the widths by (or say they are the default).
+                    ConfigError::WidthBelowFloor => {
+                        let (key, given) = match (&rbf.widths, rbf.width) {
+                            (Some(_), _) => ("widths", "".to_string()),
+                            (None, Some(w)) => ("width", format!(" (width {w})")),
+                            (None, None) => ("width", " (the default width)".to_string()),
+                        };
+                        ctx.invalid(
+                            format!("{cp}rbf.{key}"),
+                            format!(
+                                "every initial width must be at least width_min = {}{given}",
+                                rbf.width_min
+                            ),
+                        )
+                    }
+                    e => core(e),
+                })?;
+            Ok(Law::Rbf(ctrl))
         }
         ControllerKind::OpenLoop => {
             let mut extra = gains(false, false);
