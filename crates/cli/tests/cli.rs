@@ -434,6 +434,19 @@ fn bad_sources_and_overrides_are_one_line_exit_two() {
         assert!(err.contains(word), "{args:?}: says '{word}': {err}");
     }
     assert!(!dir.join("out").exists(), "nothing written");
+    // Thread counts are bounded (clap's own message, exit 2).
+    let o = supertwist(&["study", "paper-robustness", "--jobs", "5000"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("1024"), "{}", stderr(&o));
+    // --resume never takes over a folder supertwist did not write.
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    std::fs::write(dir.join("mine/data.txt"), "keep").unwrap();
+    let o = supertwist(
+        &["study", "paper-robustness", "--resume", "--out", "mine"],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("mine/data.txt")).unwrap(), b"keep");
     // The largest seed the documentation allows is taken.
     let o = supertwist(
         &["check", "nominal", "--set", "seed=18446744073709551615"],

@@ -99,6 +99,24 @@ fn paper_writes_a_complete_self_contained_report() {
     }
     let data = outdir::load(&out).unwrap();
     assert_eq!(data.sensitivity.as_ref().unwrap().sweeps.len(), 4);
+    // The report leads with what fails, before any table: in this scenario RBF-SMC on joint 2
+    // holds several degrees of error, and STA on joint 1 tracks the motor angle while the
+    // link swings (both far from the thresholds the report uses).
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let first = md
+        .find("## What to know first")
+        .expect("the findings section");
+    assert!(first < md.find("## Scenario").unwrap());
+    let findings = &md[first..md.find("## Scenario").unwrap()];
+    assert!(
+        findings.contains("**RBF-SMC on joint 2 does not track**"),
+        "{findings}"
+    );
+    assert!(
+        findings.contains("STA on joint 1: the motor angle tracks")
+            && findings.contains("but the link swings"),
+        "{findings}"
+    );
     let figs = report::figures(&data);
     // Counterparts of Figures 4-15, the overlays, the RBF figures, Table 2, four sweeps.
     for name in [

@@ -334,3 +334,41 @@ fn t_quantile_integrates_to_a_two_sided_95_percent() {
         );
     }
 }
+
+/// A run that did not diverge but has a metric that is not finite keeps its other metrics:
+/// `runs.csv` leaves that one field empty, says `diverged = false`, and reads back the same;
+/// the summary counts it among the finished runs, not the diverged.
+#[test]
+fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
+    let st = short_study(2, false);
+    let mut rows = st.execute(&[0, 1], 1, &|| {}, &|| false);
+    let m = rows[0].metrics.as_mut().unwrap();
+    m.chattering_amplitude = f64::NAN;
+    let dir = tmp("nan-metric");
+    study::write_into(&dir, meta(&st, &rows, None), &rows).unwrap();
+    let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    assert_eq!(first[col("chattering_amplitude")], "");
+    assert_eq!(first[col("diverged")], "false");
+    assert!(first[col("ise")].parse::<f64>().unwrap() > 0.0);
+    let (_, back) = study::read(&dir).unwrap();
+    let m = back[0].metrics.unwrap();
+    assert!(m.chattering_amplitude.is_nan() && m.ise == rows[0].metrics.unwrap().ise);
+    let summary = study::summarize(meta(&st, &rows, None), &rows);
+    let g = &summary.groups[0];
+    assert!(g.diverged.is_empty());
+    let stat = |k: &str| {
+        g.metrics
+            .iter()
+            .find(|(n, _)| n == k)
+            .unwrap()
+            .1
+            .clone()
+            .unwrap()
+    };
+    assert_eq!(stat("ise").n, 2);
+    assert_eq!(stat("chattering_amplitude").n, 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
