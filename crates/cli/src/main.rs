@@ -456,10 +456,10 @@ fn execute(src: Source, args: RunArgs) -> anyhow::Result<()> {
         (Kind::Metrics, "-metrics")
     };
     let out = src.out(args.out, suffix);
-    let dest = Destination::claim(&out, src.made(kind), args.force)?;
     if full {
         check_disk(&jobs, &out, &src.shown)?;
     }
+    let dest = Destination::claim(&out, src.made(kind), args.force)?;
     let plan = if full && sensitivity::is_paper_shaped(&src.spec) {
         sensitivity::plan(&src.spec, &src.origin)?
     } else {

@@ -327,21 +327,16 @@ impl Destination {
             .parent()
             .expect("a path with a last component has a parent")
             .to_path_buf();
-        let dest = |lock| Destination {
-            path: path.to_path_buf(),
-            resolved: resolved.clone(),
-            origin: origin.clone(),
-            _lock: lock,
-        };
         // Refuse what can be refused before creating anything.
-        dest(Lock {
-            path: PathBuf::new(),
-            file: None,
-        })
-        .admit(force)?;
+        admit(path, &resolved, &origin, force)?;
         fs::create_dir_all(&parent).map_err(LabError::io(&parent))?;
         let lock = lock(&parent.join(format!(".{name}.lock")), path)?;
-        let d = dest(lock);
+        let d = Destination {
+            path: path.to_path_buf(),
+            resolved,
+            origin,
+            _lock: lock,
+        };
         d.recover()?;
         d.admit(force)?;
         Ok(d)
@@ -366,87 +361,7 @@ impl Destination {
 
     /// Whether the destination as it is now may receive this result.
     fn admit(&self, force: bool) -> Result<(), LabError> {
-        let p = &self.path;
-        let meta = match fs::symlink_metadata(&self.resolved) {
-            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
-            Err(e) => {
-                return Err(LabError::Io {
-                    path: p.clone(),
-                    source: e,
-                });
-            }
-            Ok(m) => m,
-        };
-        if meta.is_symlink() {
-            return Err(refused(p, "is a symbolic link: choose another --out"));
-        }
-        if !meta.is_dir() {
-            return Err(refused(
-                p,
-                "exists and is not a folder: choose another --out",
-            ));
-        }
-        let Some(stamp) = Stamp::read(&self.resolved)? else {
-            if fs::read_dir(&self.resolved)
-                .map_err(LabError::io(p))?
-                .next()
-                .is_none()
-            {
-                return Ok(());
-            }
-            let older = [
-                "metrics.json",
-                "study.json",
-                "tune.json",
-                "compare.json",
-                "verify.json",
-            ]
-            .iter()
-            .any(|m| self.resolved.join(m).is_file());
-            return Err(refused(
-                p,
-                if older {
-                    "looks like the output of an older supertwist (it has no supertwist.json), \
-                     which is never replaced: move it away or choose another --out"
-                } else {
-                    "is a folder supertwist did not write (it has no supertwist.json); it is never \
-                     replaced, with or without --force: choose another --out"
-                },
-            ));
-        };
-        if stamp.origin.kind != self.origin.kind {
-            return Err(refused(
-                p,
-                format!(
-                    "holds {}, which {} never replaces: choose another --out",
-                    stamp.origin.kind.noun(),
-                    self.origin.kind.noun()
-                ),
-            ));
-        }
-        if let Some(f) = stamp.stranger(&self.resolved)? {
-            return Err(refused(
-                p,
-                format!(
-                    "holds '{f}', which supertwist did not write there; it is never replaced, \
-                     with or without --force: move that away or choose another --out"
-                ),
-            ));
-        }
-        if !force
-            && (stamp.origin.source != self.origin.source || stamp.origin.sets != self.origin.sets)
-        {
-            return Err(refused(
-                p,
-                format!(
-                    "holds the result of {}, not of {}: pass --force to replace it, or choose \
-                     another --out",
-                    stamp.origin.describe(),
-                    self.origin.describe()
-                ),
-            ));
-        }
-        Ok(())
+        admit(&self.path, &self.resolved, &self.origin, force)
     }
 
     /// Clears what killed runs left beside the destination: temporary folders (by their
@@ -561,6 +476,88 @@ impl Destination {
         }
         Ok(())
     }
+}
+
+/// Whether `resolved` (shown as `p`) as it is now may receive a result of `origin`.
+fn admit(p: &Path, resolved: &Path, origin: &Origin, force: bool) -> Result<(), LabError> {
+    let meta = match fs::symlink_metadata(resolved) {
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => {
+            return Err(LabError::Io {
+                path: p.to_path_buf(),
+                source: e,
+            });
+        }
+        Ok(m) => m,
+    };
+    if meta.is_symlink() {
+        return Err(refused(p, "is a symbolic link: choose another --out"));
+    }
+    if !meta.is_dir() {
+        return Err(refused(
+            p,
+            "exists and is not a folder: choose another --out",
+        ));
+    }
+    let Some(stamp) = Stamp::read(resolved)? else {
+        if fs::read_dir(resolved)
+            .map_err(LabError::io(p))?
+            .next()
+            .is_none()
+        {
+            return Ok(());
+        }
+        let older = [
+            "metrics.json",
+            "study.json",
+            "tune.json",
+            "compare.json",
+            "verify.json",
+        ]
+        .iter()
+        .any(|m| resolved.join(m).is_file());
+        return Err(refused(
+            p,
+            if older {
+                "looks like the output of an older supertwist (it has no supertwist.json), \
+                 which is never replaced: move it away or choose another --out"
+            } else {
+                "is a folder supertwist did not write (it has no supertwist.json); it is never \
+                 replaced, with or without --force: choose another --out"
+            },
+        ));
+    };
+    if stamp.origin.kind != origin.kind {
+        return Err(refused(
+            p,
+            format!(
+                "holds {}, which {} never replaces: choose another --out",
+                stamp.origin.kind.noun(),
+                origin.kind.noun()
+            ),
+        ));
+    }
+    if let Some(f) = stamp.stranger(resolved)? {
+        return Err(refused(
+            p,
+            format!(
+                "holds '{f}', which supertwist did not write there; it is never replaced, \
+                 with or without --force: move that away or choose another --out"
+            ),
+        ));
+    }
+    if !force && (stamp.origin.source != origin.source || stamp.origin.sets != origin.sets) {
+        return Err(refused(
+            p,
+            format!(
+                "holds the result of {}, not of {}: pass --force to replace it, or choose \
+                 another --out",
+                stamp.origin.describe(),
+                origin.describe()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn is_pid(s: &str) -> bool {
