@@ -583,12 +583,18 @@ fn remove_written(dir: &Path, stamp: Option<&Stamp>) -> Result<(), LabError> {
     Ok(())
 }
 
+/// What a lock file holds, so that a file of that name supertwist did not write is never
+/// taken for one (nor removed).
+const LOCK_MARK: &[u8] = b"supertwist lock\n";
+
 /// Takes the lock file at `path` (created if absent) without waiting.
 fn lock(path: &Path, shown: &Path) -> Result<Lock, LabError> {
+    use std::io::{Read, Write};
     for _ in 0..8 {
-        let file = File::options()
+        let mut file = File::options()
             .create(true)
             .truncate(false)
+            .read(true)
             .write(true)
             .open(path)
             .map_err(LabError::io(path))?;
@@ -609,6 +615,22 @@ fn lock(path: &Path, shown: &Path) -> Result<Lock, LabError> {
             }
         }
         if same_file(&file, path) {
+            let mut held = vec![];
+            file.read_to_end(&mut held).map_err(LabError::io(path))?;
+            if !held.is_empty() && held != LOCK_MARK {
+                // Not ours: leave it, and it must not be removed when the lock is dropped.
+                return Err(refused(
+                    shown,
+                    format!(
+                        "cannot be locked: '{}' beside it is a file supertwist did not write; \
+                         move it away or choose another --out",
+                        path.display()
+                    ),
+                ));
+            }
+            if held.is_empty() {
+                file.write_all(LOCK_MARK).map_err(LabError::io(path))?;
+            }
             return Ok(Lock {
                 path: path.to_path_buf(),
                 file: Some(file),
@@ -787,6 +809,16 @@ mod tests {
         drop(Destination::claim(&out, origin(), false).unwrap());
         assert!(!dir.join(".o.old-4000004").exists());
         assert_eq!(fs::read_to_string(out.join("metrics.json")).unwrap(), "old");
+        fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_lock_file_supertwist_did_not_write_is_left_alone() {
+        let dir = scratch("foreign-lock");
+        fs::write(dir.join(".o.lock"), "my notes").unwrap();
+        let err = Destination::claim(&dir.join("o"), origin(), false).unwrap_err();
+        assert!(err.to_string().contains("did not write"), "{err}");
+        assert_eq!(fs::read_to_string(dir.join(".o.lock")).unwrap(), "my notes");
         fs::remove_dir_all(dir).unwrap();
     }
 

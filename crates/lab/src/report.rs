@@ -1512,14 +1512,12 @@ fn write_documents(dir: &Path, markdown_name: &str, blocks: &[Block]) -> Result<
 }
 
 /// Figures (SVG and PNG, rendered on up to `threads` threads) and `report.md`,
-/// `report.html` for the output directory `dir`.
+/// `report.html` for the output directory `dir`, a folder being written (a destination's
+/// temporary folder): figures of the same names are overwritten, nothing is deleted.
 pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
     let data = crate::outdir::load(dir)?;
     let figs = figures(&data);
     let fdir = dir.join("figures");
-    if fdir.exists() {
-        std::fs::remove_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-    }
     std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
     let rendered = crate::runner::parallel_map(figs.len(), threads, &|i, _| {
         figures::render(&figs[i], &fdir)
