@@ -127,16 +127,33 @@ impl Stamp {
     /// Reads the stamp of `dir`; `Ok(None)` if it has none.
     pub fn read(dir: &Path) -> Result<Option<Stamp>, LabError> {
         let p = dir.join(STAMP);
-        match fs::read_to_string(&p) {
-            Ok(text) => serde_json::from_str(&text)
-                .map(Some)
-                .map_err(|e| LabError::Refused {
-                    path: p.clone(),
-                    message: format!("is not a supertwist stamp: {e}"),
-                }),
-            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(LabError::Io { path: p, source: e }),
+        let text = match fs::read_to_string(&p) {
+            Ok(text) => text,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(LabError::Io { path: p, source: e }),
+        };
+        let stamp: Stamp = serde_json::from_str(&text).map_err(|e| LabError::Refused {
+            path: p.clone(),
+            message: format!("is not a supertwist stamp: {e}"),
+        })?;
+        // Every listed file lies inside the folder: a stamp naming `..`, an absolute path or
+        // an empty one could otherwise send a report's copy outside it.
+        let inside = |rel: &str| {
+            !rel.is_empty()
+                && Path::new(rel)
+                    .components()
+                    .all(|c| matches!(c, Component::Normal(_)))
+        };
+        if let Some(e) = stamp.files.iter().find(|e| !inside(&e.path)) {
+            return Err(LabError::Refused {
+                path: p,
+                message: format!(
+                    "lists '{}', which is not a file inside the folder: not a stamp supertwist wrote",
+                    e.path
+                ),
+            });
         }
+        Ok(Some(stamp))
     }
 
     /// The files listed whose size or hash no longer matches what was written (missing ones
@@ -368,7 +385,7 @@ impl Destination {
     /// marker) and an old result moved aside (put back if the new one never arrived).
     fn recover(&self) -> Result<(), LabError> {
         let name = self
-            .path
+            .resolved
             .file_name()
             .expect("claimed paths have a name")
             .to_string_lossy()
@@ -466,6 +483,8 @@ impl Destination {
             if let Some((old, _)) = &old {
                 let _ = fs::rename(old, &self.resolved);
             }
+            // Marked again, so that write() (or the next claim) clears it.
+            let _ = File::create(tmp.join(PARTIAL_MARK));
             return Err(LabError::Io {
                 path: self.path.clone(),
                 source: e,
@@ -819,6 +838,34 @@ mod tests {
         let err = Destination::claim(&dir.join("o"), origin(), false).unwrap_err();
         assert!(err.to_string().contains("did not write"), "{err}");
         assert_eq!(fs::read_to_string(dir.join(".o.lock")).unwrap(), "my notes");
+        fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_path_ending_in_dotdot_is_claimed_by_what_it_resolves_to() {
+        let dir = scratch("dotdot");
+        fs::create_dir_all(dir.join("o/a")).unwrap();
+        fs::remove_dir(dir.join("o/a")).unwrap();
+        Destination::claim(&dir.join("o/a/.."), origin(), false)
+            .unwrap()
+            .write(|t| fill(t, "x"))
+            .unwrap();
+        assert_eq!(fs::read_to_string(dir.join("o/metrics.json")).unwrap(), "x");
+        fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_stamp_listing_a_path_outside_its_folder_is_refused() {
+        let dir = scratch("forged");
+        for bad in ["../secret", "/etc/passwd", "a/../../b", ""] {
+            let stamp = serde_json::json!({
+                "supertwist": "0.1.0", "kind": "run", "source": "builtin:nominal", "sets": [],
+                "files": [{ "path": bad, "bytes": 1 }],
+            });
+            fs::write(dir.join(STAMP), stamp.to_string()).unwrap();
+            let err = Stamp::read(&dir).unwrap_err().to_string();
+            assert!(err.contains("not a file inside the folder"), "{bad}: {err}");
+        }
         fs::remove_dir_all(dir).unwrap();
     }
 
