@@ -104,8 +104,11 @@ proptest! {
             _ => net.dphi_dcenter(j, x).iter().map(|g| (w[j] * g).powi(2)).sum(),
         }).sum();
         let predicted = -1e-6 * zeta * grad2;
-        prop_assert!(change * zeta <= 0.0, "law {law}: zeta {zeta}, f_hat change {change}");
-        prop_assert!((change - predicted).abs() <= 1e-3 * predicted.abs() + 1e-18,
+        // `change` is a difference of two outputs, each rounded: it carries a few ulp of
+        // their size, which bounds how closely a tiny change can match its prediction.
+        let rounding = 8.0 * f64::EPSILON * (net.output(x).abs() + st.net.output(x).abs()) + 1e-18;
+        prop_assert!(change * zeta <= rounding * zeta.abs(), "law {law}: zeta {zeta}, f_hat change {change}");
+        prop_assert!((change - predicted).abs() <= 1e-3 * predicted.abs() + rounding,
             "law {law}: change {change}, first-order prediction {predicted}");
     }
 
