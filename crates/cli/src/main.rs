@@ -6,11 +6,10 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use supertwist_lab::folder::{Destination, Kind, Origin, default_folder};
-use supertwist_lab::{
-    BUILTINS, LabError, Scenario, apply_overrides, build, output, parse_scenario,
-    runner::run_all_with, sensitivity, table,
-};
+use supertwist_lab::results::folder::{Destination, Kind, Origin, default_folder_of};
+use supertwist_lab::workflow::{self, Progress};
+use supertwist_lab::{BUILTINS, LabError, Source, parse_scenario};
+use supertwist_report::{folders, terminal};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -210,24 +209,13 @@ fn jobs_in_range(s: &str) -> Result<usize, String> {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Paper { scenario, run } => {
-            if !BUILTINS.iter().any(|b| b.name == scenario) {
-                let names: Vec<_> = BUILTINS.iter().map(|b| b.name).collect();
-                return Err(LabError::Invalid {
-                    origin: "--scenario".into(),
-                    path: scenario,
-                    message: format!("no such built-in scenario (allowed: {})", names.join(", ")),
-                }
-                .into());
-            }
-            execute(Source::builtin(&scenario, &run.sets)?, run)
-        }
+        Command::Paper { scenario, run } => execute(Source::builtin(&scenario, &run.sets)?, run),
         Command::Run { file, run } => execute(Source::open(&file, &run.sets)?, run),
         Command::Check { file, sets } => {
             let src = Source::open(&file, &sets)?;
             let origin = &src.origin;
-            let jobs = build(&src.spec, origin, 0, &[])?;
-            supertwist_lab::runner::check_memory(&jobs, false, origin)?;
+            let plan = workflow::plan_run(&src, workflow::RunOptions::default())?;
+            let jobs = plan.jobs();
             let samples = jobs.first().map_or(0, |j| j.setup.samples);
             let mut sections = String::new();
             if src.spec.study.is_some() {
@@ -248,9 +236,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 src.spec.name,
                 src.spec.joints.len(),
                 jobs.len(),
-                supertwist_lab::runner::format_bytes(supertwist_lab::runner::memory_estimate(
-                    &jobs, true
-                )),
+                supertwist_lab::run::format_bytes(supertwist_lab::run::memory_estimate(jobs, true)),
             );
             Ok(())
         }
@@ -262,9 +248,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 verify::Effort::Full
             };
-            let checks = verify::run_checks(effort, jobs)?;
-            verify::write(dest, &checks)?;
-            print!("{}", verify::table(&checks));
+            let checks = workflow::verify(effort, jobs)?;
+            folders::verify(dest, &checks)?;
+            print!("{}", terminal::verify_table(&checks));
             println!("wrote {}", out.join("report.html").display());
             let failed = checks
                 .iter()
@@ -276,7 +262,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Report { dir } => {
-            supertwist_lab::report::remake(&dir, 0)?;
+            folders::remake(&dir, 0)?;
             let shown = ["report.html", "summary.md"]
                 .iter()
                 .map(|f| dir.join(f))
@@ -304,11 +290,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare { file, runs, args } => compare(file, args, runs),
         Command::Merge { dirs, out, force } => {
             let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
-            let (meta, rows) = supertwist_lab::study::merge(&dirs)?;
+            let (meta, rows) = workflow::merge(&dirs)?;
             let origin = Origin::new(Kind::Study, format!("merge:{}", meta.fingerprint), &[]);
             let dest = Destination::claim(&out, origin, force)?;
             let n = meta.completed.len();
-            supertwist_lab::study::write(dest, meta, &rows)?;
+            folders::study(dest, meta, &rows)?;
             println!(
                 "merged {} shard(s), {n} runs: wrote {}",
                 dirs.len(),
@@ -326,109 +312,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// A scenario as the command line names it: a file, or a built-in scenario by name when no
-/// such file exists, with the `--set` overrides applied.
-struct Source {
-    /// The TOML text, overrides applied.
-    text: String,
-    /// How errors name it (`scenarios/paper.toml` for a built-in): also what relative paths
-    /// inside it are resolved against.
-    origin: String,
-    /// The same, saying so after `--set` (line numbers are those of the rewritten file).
-    shown: String,
-    /// What made a result, for its folder's stamp.
-    key: String,
-    /// The overrides.
-    sets: Vec<String>,
-    spec: Scenario,
-}
-
-impl Source {
-    fn builtin(name: &str, sets: &[String]) -> Result<Self, LabError> {
-        let b = BUILTINS
-            .iter()
-            .find(|b| b.name == name)
-            .expect("callers check the name");
-        Self::new(
-            b.toml.to_string(),
-            format!("scenarios/{}.toml", b.name),
-            format!("builtin:{}", b.name),
-            sets,
-        )
-    }
-
-    fn open(file: &Path, sets: &[String]) -> Result<Self, LabError> {
-        let name = file.to_string_lossy();
-        if !file.exists() && BUILTINS.iter().any(|b| b.name == name) {
-            return Self::builtin(&name, sets);
-        }
-        let origin = file.display().to_string();
-        let text = read_scenario(file)?;
-        let key = std::fs::canonicalize(file).map_or(origin.clone(), |p| p.display().to_string());
-        Self::new(text, origin, key, sets)
-    }
-
-    fn new(text: String, origin: String, key: String, sets: &[String]) -> Result<Self, LabError> {
-        let shown = if sets.is_empty() {
-            origin.clone()
-        } else {
-            format!("{origin} (with --set)")
-        };
-        let text = apply_overrides(&text, &shown, sets)?;
-        let spec = parse_scenario(&text, &shown)?;
-        Ok(Source {
-            text,
-            origin,
-            shown,
-            key,
-            sets: sets.to_vec(),
-            spec,
-        })
-    }
-
-    /// The stamp's origin of a result of `kind` made from this scenario.
-    fn made(&self, kind: Kind) -> Origin {
-        Origin::new(kind, self.key.clone(), &self.sets)
-    }
-
-    /// `--out`, or the default folder of a result of this scenario.
-    fn out(&self, out: Option<PathBuf>, suffix: &str) -> PathBuf {
-        out.unwrap_or_else(|| default_folder(&self.spec.name, suffix, &self.sets))
-    }
-}
-
-/// Reads a scenario file: a regular file of valid UTF-8 (a FIFO or a device would block or
-/// never end), with the position of the first invalid byte.
-fn read_scenario(file: &Path) -> Result<String, LabError> {
-    let bad = |message: String| LabError::Parse {
-        origin: file.display().to_string(),
-        message,
-    };
-    let meta =
-        std::fs::metadata(file).map_err(|e| bad(format!("cannot read the scenario: {e}")))?;
-    if !meta.is_file() {
-        return Err(bad(
-            "is not a regular file: a scenario is a TOML file (a folder, FIFO or device is not read)"
-                .into(),
-        ));
-    }
-    if meta.len() > 64 << 20 {
-        return Err(bad(format!(
-            "is {} bytes long; a scenario file is at most 64 MiB",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(file).map_err(|e| bad(format!("cannot read the scenario: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let text = &e.as_bytes()[..at];
-        let line = text.iter().filter(|&&b| b == b'\n').count() + 1;
-        let column = at - text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) + 1;
-        bad(format!(
-            "is not valid UTF-8: invalid byte 0x{:02x} at line {line}, column {column}",
-            e.as_bytes()[at]
-        ))
-    })
+/// The folder a command writes: `--out`, or the default folder of its kind of result.
+fn out_of(out: Option<PathBuf>, kind: Kind, src: &Source) -> PathBuf {
+    out.unwrap_or_else(|| default_folder_of(kind, src))
 }
 
 /// A progress bar on a terminal; nothing in CI or a pipe.
@@ -448,45 +334,37 @@ fn progress(len: usize) -> ProgressBar {
 
 fn execute(src: Source, args: RunArgs) -> anyhow::Result<()> {
     let full = !args.metrics_only;
-    let jobs = build(&src.spec, &src.origin, 0, &[])?;
-    supertwist_lab::runner::check_memory(&jobs, full, &src.shown)?;
-    let (kind, suffix) = if full {
-        (Kind::Run, "")
-    } else {
-        (Kind::Metrics, "-metrics")
-    };
-    let out = src.out(args.out, suffix);
+    let plan = workflow::plan_run(
+        &src,
+        workflow::RunOptions {
+            trajectories: full,
+            sensitivity: full,
+            threads: args.jobs,
+        },
+    )?;
+    let kind = if full { Kind::Run } else { Kind::Metrics };
+    let out = out_of(args.out, kind, &src);
     if full {
-        check_disk(&jobs, &out, &src.shown)?;
+        check_disk(plan.jobs(), &out, &src.shown)?;
     }
-    let dest = Destination::claim(&out, src.made(kind), args.force)?;
-    let plan = if full && sensitivity::is_paper_shaped(&src.spec) {
-        sensitivity::plan(&src.spec, &src.origin)?
-    } else {
-        vec![]
-    };
-    let bar = progress(jobs.len() + sensitivity::count(&plan));
+    let dest = Destination::claim(&out, Origin::of(kind, &src), args.force)?;
+    let bar = progress(plan.runs());
     bar.set_message("simulating");
-    let results = run_all_with(&jobs, full, args.jobs, &|| bar.inc(1));
-    let sens = (!plan.is_empty()).then(|| {
-        bar.set_message("sensitivity");
-        sensitivity::run(plan, args.jobs, &|| bar.inc(1))
+    let outcome = plan.execute(Progress {
+        done: &|| bar.inc(1),
+        stop: &|| false,
     });
     bar.set_message("figures");
-    dest.write(|tmp| {
-        output::write_results(tmp, &src.spec, &results)?;
-        if let Some(s) = &sens {
-            let path = tmp.join("sensitivity.json");
-            let json = serde_json::to_string_pretty(s).expect("sweeps serialize");
-            std::fs::write(&path, json + "\n").map_err(|source| LabError::Io { path, source })?;
-        }
-        if full {
-            supertwist_lab::report::write_report(tmp, args.jobs)?;
-        }
-        Ok(())
-    })?;
+    folders::run(
+        dest,
+        &src.spec,
+        &outcome.results,
+        outcome.sensitivity.as_ref(),
+        full,
+        args.jobs,
+    )?;
     bar.finish_and_clear();
-    print!("{}", table::metrics_table(&results));
+    print!("{}", terminal::metrics_table(&outcome.results));
     if full {
         println!("wrote {}", out.join("report.html").display());
     } else {
@@ -498,7 +376,7 @@ fn execute(src: Source, args: RunArgs) -> anyhow::Result<()> {
 /// Refuses, before anything runs, CSVs that would not fit on the destination's file system, and
 /// says how much a large output will take.
 fn check_disk(jobs: &[supertwist_lab::Job], out: &Path, origin: &str) -> Result<(), LabError> {
-    use supertwist_lab::runner::{format_bytes, output_estimate};
+    use supertwist_lab::run::{format_bytes, output_estimate};
     let need = output_estimate(jobs);
     let free = free_space(out);
     if free.is_some_and(|free| need > free) {
@@ -575,36 +453,37 @@ fn rate_bar(len: usize, what: &str) -> ProgressBar {
     bar
 }
 
+impl TuneArgs {
+    fn options(&self) -> workflow::TuneOptions {
+        workflow::TuneOptions {
+            budget: self.budget,
+            seed: self.seed,
+            threads: self.jobs,
+        }
+    }
+}
+
 fn tune(file: PathBuf, resume: bool, args: TuneArgs) -> anyhow::Result<()> {
-    use supertwist_lab::tune::{self, Tune};
     let src = Source::open(&file, &args.sets)?;
-    let (text, origin, spec) = (&src.text, &src.origin, &src.spec);
-    let t = Tune::new(spec, origin, args.budget, args.seed)?;
-    let out = src.out(args.out.clone(), "-tune");
-    let dest = Destination::claim(&out, src.made(Kind::Tune), args.force)?;
-    let recorded = if resume && out.join(tune::TUNE_MARKER).is_file() {
-        tune::read_history(&out, &t)?
-    } else {
-        vec![]
-    };
+    let out = out_of(args.out.clone(), Kind::Tune, &src);
+    let dest = Destination::claim(&out, Origin::of(Kind::Tune, &src), args.force)?;
+    let plan = workflow::plan_tune(&src, args.options(), resume.then_some(out.as_path()))?;
+    let total = plan.evaluations();
     let stop = stop_on_signals();
-    let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
+    let bar = rate_bar(total, "evaluations");
     bar.set_message("tuning");
     let started = std::time::Instant::now();
-    let result = t.run_with(
-        args.jobs,
-        &|| bar.inc(1),
-        &|| stop.load(Ordering::SeqCst),
-        &recorded,
-    )?;
+    let result = plan.execute(Progress {
+        done: &|| bar.inc(1),
+        stop: &|| stop.load(Ordering::SeqCst),
+    })?;
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    tune::write(dest, spec, text, origin, &result)?;
+    folders::tune(dest, &src.spec, &src.text, &src.origin, &result)?;
     let evaluations = result.evaluations();
     if !result.complete {
         println!(
-            "stopped after {evaluations} of {} evaluations; `--resume --out {}` continues",
-            t.targets.len() as u64 * t.budget,
+            "stopped after {evaluations} of {total} evaluations; `--resume --out {}` continues",
             out.display()
         );
         return Ok(());
@@ -629,82 +508,40 @@ fn stop_on_signals() -> std::sync::Arc<AtomicBool> {
 }
 
 fn print_tune(result: &supertwist_lab::tune::TuneResult) {
-    for t in &result.targets {
-        let params: Vec<String> = t
-            .target
-            .params
-            .iter()
-            .zip(&t.best().values)
-            .map(|(p, v)| format!("{} {}", p.key, table::format_value(*v)))
-            .collect();
-        println!(
-            "joint {} {:<10} cost {} -> {}  ({})",
-            t.target.joint,
-            t.target.label,
-            table::format_value(t.start().cost),
-            table::format_value(t.best().cost),
-            params.join(", ")
-        );
-    }
+    print!("{}", terminal::tune_lines(result));
 }
 
 fn compare(file: PathBuf, args: TuneArgs, runs: Option<u64>) -> anyhow::Result<()> {
-    use supertwist_lab::{compare, study, tune, tune::Tune};
     let src = Source::open(&file, &args.sets)?;
-    let (text, origin, spec) = (&src.text, &src.origin, &src.spec);
-    let t = Tune::new(spec, origin, args.budget, args.seed)?;
-    let out = src.out(args.out.clone(), "-compare");
-    let dest = Destination::claim(&out, src.made(Kind::Compare), args.force)?;
-    let baseline = spec
-        .tune
-        .as_ref()
-        .and_then(|t| t.baseline.clone())
-        .unwrap_or_else(|| "given".into());
-    // Check the study before spending the tune's time.
-    let probe = compare::study_of(spec, origin, runs, None)?;
+    let plan = workflow::plan_compare(&src, args.options(), runs)?;
+    let out = out_of(args.out.clone(), Kind::Compare, &src);
+    let dest = Destination::claim(&out, Origin::of(Kind::Compare, &src), args.force)?;
     let started = std::time::Instant::now();
-    let bar = rate_bar(t.targets.len() * t.budget as usize, "evaluations");
-    bar.set_message("tuning");
-    let result = t.run(args.jobs, &|| bar.inc(1));
-    bar.finish_and_clear();
-    print_tune(&result);
-    let tuned_text = tune::tuned_scenario(text, origin, &result)?;
-    let tuned = parse_scenario(&tuned_text, &format!("{origin} (tuned)"))?;
-    let both = compare::combined(spec, &tuned, &result, &baseline);
-    let st = compare::study_of(&both, origin, Some(probe.runs), None)?;
-    let bar = rate_bar(st.runs as usize, "runs");
-    bar.set_message("study");
-    let all = study::shard_runs(st.runs, None);
-    let rows = st.execute(&all, args.jobs, &|| bar.inc(1), &|| false);
-    bar.finish_and_clear();
-    let meta = st.meta(all, None);
-    let summary = study::summarize(meta.clone(), &rows);
-    let comparison = compare::compare(&result, spec, &baseline, &meta, &rows);
-    let jobs = build(&tuned, origin, 0, &[])?;
-    let results = run_all_with(&jobs, true, args.jobs, &|| {});
-    dest.write(|tmp| {
-        let dir = tmp.join("tune");
-        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
-            path: dir.clone(),
-            source,
-        })?;
-        tune::write_into(&dir, spec, text, origin, &result)?;
-        let dir = tmp.join("study");
-        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
-            path: dir.clone(),
-            source,
-        })?;
-        study::write_into(&dir, meta, &rows)?;
-        let dir = tmp.join("tuned-run");
-        std::fs::create_dir_all(&dir).map_err(|source| LabError::Io {
-            path: dir.clone(),
-            source,
-        })?;
-        output::write_results(&dir, &tuned, &results)?;
-        supertwist_lab::report::write_report(&dir, args.jobs)?;
-        compare::write_into(tmp, &comparison, &result, &summary, &rows)
-    })?;
-    for v in comparison.verdicts.iter().filter(|v| v.metric == "cost") {
+    let tuning = rate_bar(plan.evaluations(), "evaluations");
+    tuning.set_message("tuning");
+    let studying = rate_bar(plan.study_runs() as usize, "runs");
+    let c = plan.execute(
+        &src,
+        Progress {
+            done: &|| tuning.inc(1),
+            stop: &|| false,
+        },
+        Progress {
+            done: &|| {
+                if studying.position() == 0 {
+                    tuning.finish_and_clear();
+                    studying.set_message("study");
+                }
+                studying.inc(1)
+            },
+            stop: &|| false,
+        },
+    )?;
+    tuning.finish_and_clear();
+    studying.finish_and_clear();
+    print_tune(&c.tune);
+    folders::compare(dest, &src, &c, args.jobs)?;
+    for v in c.comparison.verdicts.iter().filter(|v| v.metric == "cost") {
         let shown: Vec<&str> = v
             .against
             .iter()
@@ -724,11 +561,8 @@ fn compare(file: PathBuf, args: TuneArgs, runs: Option<u64>) -> anyhow::Result<(
     }
     println!(
         "{} runs of {} versions in {:.1} s in all: wrote {}",
-        st.runs,
-        both.joints
-            .iter()
-            .map(|j| j.controllers.len())
-            .sum::<usize>(),
+        c.study_runs,
+        c.versions,
         started.elapsed().as_secs_f64(),
         out.join("report.html").display()
     );
@@ -749,59 +583,40 @@ fn study(
     force: bool,
     sets: Vec<String>,
 ) -> anyhow::Result<()> {
-    use supertwist_lab::study::{self, Study};
     let shard = shard.as_deref().map(parse_shard).transpose()?;
     let src = Source::open(&file, &sets)?;
-    let mut st = Study::new(&src.spec, &src.origin, runs, seed, vertices)?;
-    st.batched = !no_lanes;
-    let out = src.out(out, "-study");
-    let dest = Destination::claim(&out, src.made(Kind::Study), force)?;
-    let (mut rows, todo) = if resume {
-        study::pending(&out, &st, shard)?
-    } else {
-        (vec![], study::shard_runs(st.runs, shard))
+    let options = workflow::StudyOptions {
+        runs,
+        seed,
+        vertices,
+        shard,
+        lanes: !no_lanes,
+        threads: jobs,
     };
+    let out = out_of(out, Kind::Study, &src);
+    // Checked before the folder is claimed, so that a bad scenario leaves nothing behind.
+    workflow::plan_study(&src, options, None)?;
+    let dest = Destination::claim(&out, Origin::of(Kind::Study, &src), force)?;
+    let plan = workflow::plan_study(&src, options, resume.then_some(out.as_path()))?;
     let stop = stop_on_signals();
-    let bar = progress(todo.len());
+    let bar = progress(plan.todo());
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}")
             .expect("a valid template")
             .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let new = st.execute(&todo, jobs, &|| bar.inc(1), &|| stop.load(Ordering::SeqCst));
+    let outcome = plan.execute(Progress {
+        done: &|| bar.inc(1),
+        stop: &|| stop.load(Ordering::SeqCst),
+    });
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    let mut ran: Vec<u64> = new.iter().map(|r| r.run).collect();
-    ran.dedup();
-    let ran = ran.len();
-    rows.extend(new);
-    rows.sort_by_key(|r| r.run);
-    let mut completed: Vec<u64> = rows.iter().map(|r| r.run).collect();
-    completed.dedup();
-    let finished_now = completed.len();
-    let meta = st.meta(completed, shard);
-    let summary = study::write(dest, meta, &rows)?;
-    for g in &summary.groups {
-        let mse = g
-            .metrics
-            .iter()
-            .find(|(k, _)| k == "mse")
-            .and_then(|(_, s)| s.clone());
-        println!(
-            "joint {} {:<18} runs {:>6}  diverged {:>4}  mse mean {}  median {}",
-            g.joint,
-            g.label,
-            g.runs,
-            g.diverged.len(),
-            mse.as_ref()
-                .map_or("—".into(), |s| table::format_value(s.mean)),
-            mse.as_ref()
-                .map_or("—".into(), |s| table::format_value(s.median)),
-        );
-    }
-    let expected = study::shard_runs(st.runs, shard).len();
-    if finished_now < expected {
+    let (ran, complete, expected) = (outcome.ran, outcome.complete(), outcome.expected);
+    let finished_now = outcome.meta.completed.len();
+    let summary = folders::study(dest, outcome.meta, &outcome.rows)?;
+    print!("{}", terminal::study_lines(&summary));
+    if !complete {
         println!(
             "stopped after {finished_now} of {expected} runs; `--resume --out {}` continues",
             out.display()

@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use supertwist_lab::{Metrics, outdir, report, table::format_value};
+use supertwist_lab::results::run as outdir;
+use supertwist_lab::{Metrics, text::format_value};
+use supertwist_report::pages::run as report;
 
 fn supertwist(args: &[&str], dir: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_supertwist"))

@@ -1,95 +1,41 @@
 #![doc = include_str!("../README.md")]
+//!
+//! # Layout
+//!
+//! - [`scenario`]: what a scenario file says, parsed and checked, with `--set` overrides and the
+//!   built-in scenarios.
+//! - [`run`]: a scenario built into simulator runs ([`run::build`]), run and recorded, with
+//!   [`metrics`] computed from the records.
+//! - [`study`], [`tune`], [`compare`], [`sensitivity`], [`verify`]: the workflows built on runs.
+//! - [`results`]: every file a result folder holds, written and read back, and the folder
+//!   itself ([`results::folder`]: claiming, stamping, replacing atomically).
+//! - [`workflow`]: each command's work as a function with typed options and results: what the
+//!   binary, a user's program and the Python package call.
+//! - [`parallel`]: the one way work is spread over threads.
+//!
+//! Nothing here draws or formats a document: that is `supertwist-report`, which depends on
+//! this crate and never the reverse.
 
-pub mod build;
-pub mod cmaes;
 pub mod compare;
 mod error;
-pub mod figures;
-pub mod folder;
-pub mod load;
 pub mod metrics;
-pub mod outdir;
-pub mod output;
-#[cfg(feature = "parquet")]
-pub mod parquet_out;
-pub mod report;
-pub mod runner;
+pub mod parallel;
+pub mod results;
+pub mod run;
 pub mod scenario;
 pub mod seeds;
 pub mod sensitivity;
 pub mod study;
-pub mod table;
+pub mod text;
 pub mod tune;
 pub mod verify;
+pub mod workflow;
 
-pub use build::{Draw, Job, build};
 pub use error::LabError;
-pub use load::{apply_overrides, parse_scenario};
 pub use metrics::Metrics;
-pub use runner::{Diagnostics, Row, RunResult, run_all, run_job};
+pub use run::build::{Draw, Job, build};
+pub use run::{Diagnostics, Row, RunResult, run_all, run_job};
 pub use scenario::Scenario;
-
-/// A scenario that ships with supertwist.
-#[derive(Clone, Copy, Debug)]
-pub struct Builtin {
-    /// Its name (`supertwist paper --scenario NAME`).
-    pub name: &'static str,
-    /// The TOML text, as in `scenarios/NAME.toml`.
-    pub toml: &'static str,
-}
-
-/// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
-/// are docs/spec.md §6's; the others are examples to learn from.
-pub const BUILTINS: [Builtin; 11] = [
-    Builtin {
-        name: "paper",
-        toml: include_str!("../../../scenarios/paper.toml"),
-    },
-    Builtin {
-        name: "nominal",
-        toml: include_str!("../../../scenarios/nominal.toml"),
-    },
-    Builtin {
-        name: "double-integrator",
-        toml: include_str!("../../../scenarios/double-integrator.toml"),
-    },
-    Builtin {
-        name: "model-free-sta",
-        toml: include_str!("../../../scenarios/model-free-sta.toml"),
-    },
-    Builtin {
-        name: "encoder-levant",
-        toml: include_str!("../../../scenarios/encoder-levant.toml"),
-    },
-    Builtin {
-        name: "torque-limited",
-        toml: include_str!("../../../scenarios/torque-limited.toml"),
-    },
-    Builtin {
-        name: "paper-printed-plant",
-        toml: include_str!("../../../scenarios/paper-printed-plant.toml"),
-    },
-    Builtin {
-        name: "open-loop-chirp",
-        toml: include_str!("../../../scenarios/open-loop-chirp.toml"),
-    },
-    Builtin {
-        name: "paper-robustness",
-        toml: include_str!("../../../scenarios/paper-robustness.toml"),
-    },
-    Builtin {
-        name: "paper-fair",
-        toml: include_str!("../../../scenarios/paper-fair.toml"),
-    },
-    Builtin {
-        name: "open-loop-csv",
-        toml: include_str!("../../../scenarios/open-loop-csv.toml"),
-    },
-];
-
-/// A built-in scenario by name.
-pub fn builtin(name: &str) -> Option<Scenario> {
-    BUILTINS.iter().find(|b| b.name == name).map(|b| {
-        parse_scenario(b.toml, &format!("scenarios/{name}.toml")).expect("built-in scenarios parse")
-    })
-}
+pub use scenario::builtin::{BUILTINS, Builtin, builtin};
+pub use scenario::load::{apply_overrides, parse_scenario};
+pub use scenario::source::Source;

@@ -1,10 +1,10 @@
 //! What moves the paper's conclusions: the same scenario re-run with one choice changed at a
 //! time (the sliding slope `k`, which adaptive laws run, the sensor, a computation delay).
 
-use crate::build::{Job, build};
 use crate::error::LabError;
 use crate::metrics::Metrics;
-use crate::runner::run_all_with;
+use crate::run::build::{Job, build};
+use crate::run::{Workers, run_all_in};
 use crate::scenario::*;
 use serde::{Deserialize, Serialize};
 
@@ -217,16 +217,17 @@ pub fn count(plan: &Plan) -> usize {
     plan.iter().flat_map(|(_, j)| j.iter().map(Vec::len)).sum()
 }
 
-/// Runs a plan (metrics only).
-pub fn run(
-    plan: Vec<(Sweep, Vec<Vec<Job>>)>,
-    threads: usize,
-    done: &(dyn Fn() + Sync),
-) -> Sensitivity {
+/// Runs a plan (metrics only) on `threads` threads (0: every core).
+pub fn run(plan: Plan, threads: usize, done: &(dyn Fn() + Sync)) -> Sensitivity {
+    run_in(&Workers::new(threads), plan, done)
+}
+
+/// [`run`] on `pool`'s threads.
+pub fn run_in(pool: &Workers, plan: Plan, done: &(dyn Fn() + Sync)) -> Sensitivity {
     let mut sweeps = Vec::new();
     for (mut sweep, jobs) in plan {
         for (setting, jobs) in sweep.settings.iter_mut().zip(jobs) {
-            let results = run_all_with(&jobs, false, threads, done);
+            let results = run_all_in(pool, &jobs, false, done);
             setting.runs = results
                 .into_iter()
                 .map(|r| SettingRun {

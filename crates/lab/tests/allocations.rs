@@ -7,7 +7,7 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use supertwist_lab::runner::Recorder;
+use supertwist_lab::run::Recorder;
 use supertwist_lab::{build, builtin};
 use supertwist_sim::simulate;
 
@@ -90,7 +90,7 @@ fn a_run_allocates_nothing_per_sample() {
 /// `duration` seconds, metrics included: one count per job of the scenario.
 fn batched_allocations(duration: f64) -> Vec<usize> {
     use supertwist_lab::apply_overrides;
-    use supertwist_lab::runner::{Workspace, run_jobs_batched};
+    use supertwist_lab::run::{Workspace, run_jobs_batched};
     let text = supertwist_lab::BUILTINS
         .iter()
         .find(|b| b.name == "paper-robustness")

@@ -1,7 +1,8 @@
 //! The built-in scenarios end to end: every run finishes, every metric is finite, results are
 //! reproducible and independent of the thread count, and the outputs follow docs/spec.md §7.
 
-use supertwist_lab::{BUILTINS, build, builtin, output, parse_scenario, run_all};
+use supertwist_lab::results::run as output;
+use supertwist_lab::{BUILTINS, build, builtin, parse_scenario, run_all};
 
 #[test]
 fn builtin_scenarios_run_every_pair_without_divergence() {
@@ -94,10 +95,10 @@ fn outputs_follow_the_interface() {
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
     let results = run_all(&jobs, true, 0);
     let claim = |d: &std::path::Path| {
-        use supertwist_lab::folder::{Destination, Kind, Origin};
+        use supertwist_lab::results::folder::{Destination, Kind, Origin};
         Destination::claim(d, Origin::new(Kind::Run, "builtin:nominal", &[]), false)
     };
-    output::write_outputs(claim(&dir).unwrap(), &spec, &results).unwrap();
+    output::write_folder(claim(&dir).unwrap(), &spec, &results, None).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json["scenario"], "nominal");
@@ -129,7 +130,7 @@ fn outputs_follow_the_interface() {
     .unwrap();
     assert_eq!(back, spec);
     // An output directory is replaced; a foreign non-empty one is refused.
-    output::write_outputs(claim(&dir).unwrap(), &spec, &results).unwrap();
+    output::write_folder(claim(&dir).unwrap(), &spec, &results, None).unwrap();
     let foreign = dir.with_extension("foreign");
     std::fs::create_dir_all(&foreign).unwrap();
     std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
@@ -267,9 +268,9 @@ fn lanes_in_run_all_give_the_numbers_of_one_by_one() {
             );
         }
         let lanes = supertwist_lab::run_all(&jobs, false, 2);
-        let mut rec = supertwist_lab::runner::Recorder::new(false);
+        let mut rec = supertwist_lab::run::Recorder::new(false);
         for (job, lane) in jobs.iter().zip(&lanes) {
-            let alone = supertwist_lab::runner::run_job_with(job, false, &mut rec);
+            let alone = supertwist_lab::run::run_job_with(job, false, &mut rec);
             assert_eq!(lane.outcome, alone.outcome, "{name} {}", job.label);
             assert_eq!(lane.metrics, alone.metrics, "{name} {}", job.label);
             assert_eq!(lane.diagnostics, alone.diagnostics, "{name} {}", job.label);
@@ -281,7 +282,7 @@ fn lanes_in_run_all_give_the_numbers_of_one_by_one() {
 /// trajectory row with figures, the log of the runs under way without.
 #[test]
 fn memory_estimates_cover_what_a_run_keeps() {
-    use supertwist_lab::runner::{check_memory, memory_estimate, memory_limit};
+    use supertwist_lab::run::{check_memory, memory_estimate, memory_limit};
     let spec = builtin("nominal").unwrap();
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
     let samples: u64 = jobs.iter().map(|j| j.setup.samples as u64).sum();
@@ -295,7 +296,7 @@ fn memory_estimates_cover_what_a_run_keeps() {
     let mut long = spec.clone();
     let per_sample = memory_estimate(&jobs, true) / jobs[0].setup.samples as u64;
     let samples = (memory_limit() / per_sample + 1) as f64 * 1.01;
-    if samples > supertwist_lab::build::MAX_SAMPLES as f64 {
+    if samples > supertwist_lab::run::build::MAX_SAMPLES as f64 {
         return;
     }
     long.duration = samples * long.ts;
@@ -311,7 +312,7 @@ fn memory_estimates_cover_what_a_run_keeps() {
 /// plant, draws and initial weights), for a plain scenario and a study's drawn plant.
 #[test]
 fn a_controller_built_alone_is_the_scenarios_job() {
-    use supertwist_lab::build::build_one;
+    use supertwist_lab::run::build::build_one;
     for name in ["paper", "nominal"] {
         let spec = builtin(name).unwrap();
         let all = build(&spec, name, 3, &[]).unwrap();

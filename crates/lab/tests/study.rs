@@ -2,7 +2,7 @@
 //! vertex studies name their worst corner.
 
 use supertwist_lab::study::{self, Study, StudyMeta, StudyRow};
-use supertwist_lab::{apply_overrides, builtin, parse_scenario};
+use supertwist_lab::{apply_overrides, builtin, parse_scenario, results};
 
 fn short_study(runs: u64, vertices: bool) -> Study {
     study_with(runs, vertices, &[])
@@ -83,7 +83,7 @@ fn joint_one_rbf_sta(set: Option<String>) -> supertwist_lab::Job {
 
 /// `jobs` in the lanes of one batch, each lane checked against its job run alone.
 fn lanes_as_alone(jobs: &[supertwist_lab::Job]) -> Vec<supertwist_lab::RunResult> {
-    use supertwist_lab::runner::{Recorder, Workspace, run_job_with, run_jobs_batched};
+    use supertwist_lab::run::{Recorder, Workspace, run_job_with, run_jobs_batched};
     let batch: Vec<_> = jobs.iter().collect();
     let lanes = run_jobs_batched(&batch, &mut Workspace::default());
     for (job, lane) in jobs.iter().zip(&lanes) {
@@ -148,10 +148,10 @@ fn results_do_not_depend_on_threads_or_shards() {
     for (i, d) in dirs.iter().enumerate() {
         let runs = study::shard_runs(9, Some((i as u64, 3)));
         let rows = st.execute(&runs, 2, &|| {}, &|| false);
-        study::write_into(d, meta(&st, &rows, Some((i as u64, 3))), &rows).unwrap();
+        results::study::write(d, meta(&st, &rows, Some((i as u64, 3))), &rows).unwrap();
     }
     let paths: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
-    let (m, merged) = study::merge(&paths).unwrap();
+    let (m, merged) = results::study::merge(&paths).unwrap();
     assert_eq!(merged.len(), one.len());
     // Metrics go through runs.csv: the same to the last digit (shortest round-trip).
     for (a, b) in merged.iter().zip(&one) {
@@ -162,13 +162,13 @@ fn results_do_not_depend_on_threads_or_shards() {
     assert_eq!(m.completed, (0..9).collect::<Vec<_>>());
     // Two shards alone miss runs; a shard twice overlaps.
     assert!(
-        study::merge(&paths[..2])
+        results::study::merge(&paths[..2])
             .unwrap_err()
             .to_string()
             .contains("miss")
     );
     assert!(
-        study::merge(&[paths[0], paths[0], paths[1], paths[2]])
+        results::study::merge(&[paths[0], paths[0], paths[1], paths[2]])
             .unwrap_err()
             .to_string()
             .contains("overlaps")
@@ -181,9 +181,9 @@ fn results_do_not_depend_on_threads_or_shards() {
     let rows = s3.execute(&[0, 3, 6], 1, &|| {}, &|| false);
     let mut m3 = meta(&s3, &rows, Some((0, 3)));
     m3.fingerprint = "different".into();
-    study::write_into(&other, m3, &rows).unwrap();
+    results::study::write(&other, m3, &rows).unwrap();
     assert!(
-        study::merge(&[other.as_path(), paths[1], paths[2]])
+        results::study::merge(&[other.as_path(), paths[1], paths[2]])
             .unwrap_err()
             .to_string()
             .contains("another study")
@@ -209,8 +209,8 @@ fn a_resumed_study_equals_an_uninterrupted_one() {
         &|| count.load(std::sync::atomic::Ordering::SeqCst) >= 3,
     );
     assert!(partial.len() < full.len() && !partial.is_empty());
-    study::write_into(&dir, meta(&st, &partial, None), &partial).unwrap();
-    let (mut rows, todo) = study::pending(&dir, &st, None).unwrap();
+    results::study::write(&dir, meta(&st, &partial, None), &partial).unwrap();
+    let (mut rows, todo) = results::study::pending(&dir, &st, None).unwrap();
     assert_eq!(todo.len() + partial.len() / 6, 8);
     rows.extend(st.execute(&todo, 2, &|| {}, &|| false));
     rows.sort_by_key(|r| r.run);
@@ -345,7 +345,7 @@ fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     let m = rows[0].metrics.as_mut().unwrap();
     m.chattering_amplitude = f64::NAN;
     let dir = tmp("nan-metric");
-    study::write_into(&dir, meta(&st, &rows, None), &rows).unwrap();
+    results::study::write(&dir, meta(&st, &rows, None), &rows).unwrap();
     let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
@@ -353,7 +353,7 @@ fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     assert_eq!(first[col("chattering_amplitude")], "");
     assert_eq!(first[col("diverged")], "false");
     assert!(first[col("ise")].parse::<f64>().unwrap() > 0.0);
-    let (_, back) = study::read(&dir).unwrap();
+    let (_, back) = results::study::read(&dir).unwrap();
     let m = back[0].metrics.unwrap();
     assert!(m.chattering_amplitude.is_nan() && m.ise == rows[0].metrics.unwrap().ise);
     let summary = study::summarize(meta(&st, &rows, None), &rows);

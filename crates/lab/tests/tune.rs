@@ -236,8 +236,8 @@ fn bad_tune_settings_name_their_key() {
 /// deterministic and the recorded costs are replayed, not simulated again.
 #[test]
 fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
-    use supertwist_lab::folder::{Destination, Kind, Origin};
-    use supertwist_lab::tune::{read_history, write};
+    use supertwist_lab::results::folder::{Destination, Kind, Origin};
+    use supertwist_lab::results::tune::{read_history, write};
     let (text, s) = fair(&["tune.budget=24"]);
     let t = Tune::new(&s, "t", None, None).unwrap();
     let full = t.run(2, &|| {});
@@ -253,7 +253,9 @@ fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
     let dir = std::env::temp_dir().join(format!("supertwist-tune-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let claim = || Destination::claim(&dir, Origin::new(Kind::Tune, "t", &[]), false).unwrap();
-    write(claim(), &s, &text, "t", &part).unwrap();
+    claim()
+        .write(|tmp| write(tmp, &s, &text, "t", &part))
+        .unwrap();
     let recorded = read_history(&dir, &t).unwrap();
     assert_eq!(
         recorded.iter().map(Vec::len).sum::<usize>(),

@@ -2,53 +2,36 @@
 //! the paper lacks), our Table 2 beside the paper's, the sensitivity sweeps, and a reading of
 //! where the simulation agrees with the paper's claims, generated from the numbers.
 
-use crate::error::LabError;
-use crate::figures::{self, Figure, INK, PALETTE, Panel, Series, envelope};
-use crate::metrics::{Metrics, steady_state_windows};
-use crate::outdir::{OutputData, RunData};
-use crate::output::csv_name;
-use crate::scenario::*;
-use crate::sensitivity::{Sensitivity, is_paper_shaped};
-use crate::table::format_value;
-use std::fmt::Write as _;
+use super::paper::{
+    Claim, PAPER_KINDS, PAPER_STEADY_ERROR, claims, paper_figure, paper_row, verdict,
+};
+use super::sensitivity::sensitivity_figures;
+use crate::document::Block;
+use crate::figure::{self, Figure, INK, PALETTE, Panel, Series, envelope};
 use std::path::Path;
+use supertwist_lab::LabError;
+use supertwist_lab::metrics::{Metrics, steady_state_windows};
+use supertwist_lab::results::run::csv_name;
+use supertwist_lab::results::run::{OutputData, RunData};
+use supertwist_lab::scenario::*;
+use supertwist_lab::sensitivity::is_paper_shaped;
+use supertwist_lab::text::format_value;
 
-/// The paper's Table 2: `(controller, joint, control effort "J", "ISE", chattering amplitude)`.
-pub const PAPER_TABLE2: [(&str, usize, f64, f64, f64); 6] = [
-    ("sta", 1, 0.2536, 0.0044, 0.1),
-    ("sta", 2, 2.1413, 0.0033, 0.3),
-    ("rbf-smc", 1, 0.7093, 0.0036, 0.2),
-    ("rbf-smc", 2, 2.5255, 0.0026, 0.17),
-    ("rbf-sta", 1, 0.1588, 0.0036, 0.04),
-    ("rbf-sta", 2, 1.8414, 0.0025, 0.015),
-];
-
-/// The paper's steady-state errors (section 5), degrees.
-pub const PAPER_STEADY_ERROR: [(&str, usize, f64); 6] = [
-    ("sta", 1, 0.41),
-    ("sta", 2, 0.38),
-    ("rbf-smc", 1, 0.4),
-    ("rbf-smc", 2, 0.39),
-    ("rbf-sta", 1, 0.4),
-    ("rbf-sta", 2, 0.38),
-];
-
-fn paper_row(controller: &str, joint: usize) -> Option<(f64, f64, f64)> {
-    PAPER_TABLE2
-        .iter()
-        .find(|r| r.0 == controller && r.1 == joint)
-        .map(|r| (r.2, r.3, r.4))
-}
-
-fn paper_figure(kind: &str, controller: &str, joint: usize) -> Option<usize> {
-    let base = match controller {
-        "sta" => 0,
-        "rbf-smc" => 2,
-        "rbf-sta" => 4,
-        _ => return None,
-    };
-    let first = if kind == "tracking" { 4 } else { 10 };
-    (joint == 1 || joint == 2).then_some(first + base + joint - 1)
+/// The figures (SVG and PNG, rendered on up to `threads` threads), `report.md` and
+/// `report.html` of the run folder `dir`, drawn from its files alone. `dir` is a folder being
+/// written (a destination's temporary folder): figures of the same names are overwritten,
+/// nothing is deleted.
+pub fn write(dir: &Path, threads: usize) -> Result<(), LabError> {
+    let data = supertwist_lab::results::run::load(dir)?;
+    let figs = figures(&data);
+    let fdir = dir.join("figures");
+    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
+    let rendered =
+        supertwist_lab::parallel::map(figs.len(), threads, &|i| figure::render(&figs[i], &fdir));
+    if let Some(e) = rendered.into_iter().find_map(Result::err) {
+        return Err(e);
+    }
+    super::write_documents(dir, "report.md", &document(&data, &figs))
 }
 
 /// A colour per controller kind, the same in every figure.
@@ -148,7 +131,7 @@ fn findings(data: &OutputData) -> Vec<String> {
 }
 
 /// A trajectory column by name; `e_true` is the true error `reference - theta`.
-fn column(tr: &crate::outdir::Columns, col: &str) -> Vec<f64> {
+fn column(tr: &supertwist_lab::results::run::Columns, col: &str) -> Vec<f64> {
     if col == "e_true" {
         tr.get("reference")
             .iter()
@@ -544,7 +527,7 @@ fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> 
     for j in &mut s.joints {
         j.controllers.retain(|c| c.kind != ControllerKind::OpenLoop);
     }
-    let jobs = crate::build::build(&s, &origin, 0, &[]).ok()?;
+    let jobs = supertwist_lab::run::build::build(&s, &origin, 0, &[]).ok()?;
     jobs.into_iter()
         .find(|job| job.joint == joint)
         .map(|job| job.setup.plant)
@@ -556,12 +539,6 @@ fn ours<'a>(data: &'a OutputData, controller: &str, joint: usize) -> Option<&'a 
         .find(|r| r.controller == controller && r.joint == joint)
         .and_then(|r| r.metrics.as_ref())
 }
-
-const PAPER_KINDS: [(&str, &str); 3] = [
-    ("sta", "STA"),
-    ("rbf-smc", "RBF-SMC"),
-    ("rbf-sta", "RBF-STA"),
-];
 
 fn table2_figure(data: &OutputData) -> Figure {
     let cats: Vec<String> = [1, 2]
@@ -624,83 +601,6 @@ fn table2_figure(data: &OutputData) -> Figure {
         panel_size: (560, 440),
     }
 }
-
-const SENSITIVITY_METRICS: [(&str, &str); 3] = [
-    ("mse", "MSE (rad^2)"),
-    ("chattering_amplitude", "chattering amplitude (N m)"),
-    ("control_effort", "control effort (N^2 m^2 s)"),
-];
-
-fn sensitivity_figures(s: &Sensitivity) -> Vec<Figure> {
-    s.sweeps
-        .iter()
-        .map(|sweep| {
-            let cats: Vec<String> = sweep.settings.iter().map(|s| s.label.clone()).collect();
-            let mut panels = vec![];
-            for j in [1usize, 2] {
-                for (key, unit) in SENSITIVITY_METRICS {
-                    let series = PAPER_KINDS
-                        .iter()
-                        .enumerate()
-                        .map(|(i, (kind, label))| {
-                            let pts = sweep
-                                .settings
-                                .iter()
-                                .enumerate()
-                                .filter_map(|(x, st)| {
-                                    st.runs
-                                        .iter()
-                                        .find(|r| r.joint == j && r.controller == *kind)
-                                        .and_then(|r| r.metrics.as_ref())
-                                        .and_then(|m| m.get(key))
-                                        .filter(|v| *v > 0.0)
-                                        .map(|v| (x as f64, v))
-                                })
-                                .collect();
-                            Series {
-                                markers: true,
-                                width: 2,
-                                ..Series::line(*label, pts, PALETTE[i])
-                            }
-                        })
-                        .collect();
-                    panels.push(Panel {
-                        title: format!("joint {j}: {}", key.replace('_', " ")),
-                        x_label: sweep.title.to_lowercase(),
-                        y_label: unit.into(),
-                        series,
-                        log_y: true,
-                        categories: Some(cats.clone()),
-                        ..Panel::default()
-                    });
-                }
-            }
-            Figure {
-                name: format!("sensitivity_{}", sweep.key),
-                caption: format!("{}: {} Missing points diverged.", sweep.title, sweep.why),
-                panels,
-                columns: 3,
-                panel_size: (560, 400),
-            }
-        })
-        .collect()
-}
-
-/// A piece of the report, rendered to both Markdown and HTML.
-#[derive(Clone, Debug)]
-pub enum Block {
-    /// Heading of a level (1–3).
-    Heading(u8, String),
-    /// A paragraph.
-    Para(String),
-    /// A bullet list.
-    List(Vec<String>),
-    /// A table: header and rows.
-    Table(Vec<String>, Vec<Vec<String>>),
-    /// A figure by name, with caption.
-    Figure(String, String),
-}
-
 fn num(v: Option<f64>) -> String {
     v.map_or("—".into(), format_value)
 }
@@ -939,85 +839,6 @@ fn reference_text(r: &ReferenceSpec) -> String {
             r.amplitude_deg,
             r.frequency_hz.unwrap_or(0.0)
         ),
-    }
-}
-
-/// One of the paper's conclusions, tested on one joint.
-#[derive(Clone, Debug)]
-pub struct Claim {
-    /// What the paper says.
-    pub text: &'static str,
-    /// Joint.
-    pub joint: usize,
-    /// Whether our numbers agree; `None` if a run is missing or diverged.
-    pub holds: Option<bool>,
-    /// The numbers behind it.
-    pub detail: String,
-}
-
-/// The paper's claims, checked against `(joint, controller) → metrics`.
-pub fn claims(metric: &dyn Fn(usize, &str) -> Option<Metrics>) -> Vec<Claim> {
-    let mut out = vec![];
-    for j in [1usize, 2] {
-        let get = |kind: &str, key: &str| metric(j, kind).and_then(|m| m.get(key));
-        let values = |key: &str| -> Option<[f64; 3]> {
-            Some([get("sta", key)?, get("rbf-smc", key)?, get("rbf-sta", key)?])
-        };
-        let detail = |key: &str, v: Option<[f64; 3]>| match v {
-            Some([a, b, c]) => format!(
-                "{key}: STA {}, RBF-SMC {}, RBF-STA {}",
-                format_value(a),
-                format_value(b),
-                format_value(c)
-            ),
-            None => format!("{key}: a run diverged"),
-        };
-        let lowest =
-            |v: Option<[f64; 3]>, i: usize| v.map(|v| (0..3).all(|k| k == i || v[i] <= v[k]));
-        let highest =
-            |v: Option<[f64; 3]>, i: usize| v.map(|v| (0..3).all(|k| k == i || v[i] >= v[k]));
-        let c = values("chattering_amplitude");
-        out.push(Claim {
-            text: "RBF-STA has the lowest chattering amplitude",
-            joint: j,
-            holds: lowest(c, 2),
-            detail: detail("chattering_amplitude", c),
-        });
-        let e = values("control_effort");
-        out.push(Claim {
-            text: "RBF-STA needs the lowest control effort",
-            joint: j,
-            holds: lowest(e, 2),
-            detail: detail("control_effort", e),
-        });
-        out.push(Claim {
-            text: "RBF-SMC needs the highest control effort",
-            joint: j,
-            holds: highest(e, 1),
-            detail: detail("control_effort", e),
-        });
-        let s = values("mse");
-        out.push(Claim {
-            text: "RBF-STA has the lowest ISE",
-            joint: j,
-            holds: lowest(s, 2),
-            detail: detail("mse", s),
-        });
-        out.push(Claim {
-            text: "STA has the highest ISE",
-            joint: j,
-            holds: highest(s, 0),
-            detail: detail("mse", s),
-        });
-    }
-    out
-}
-
-fn verdict(h: Option<bool>) -> &'static str {
-    match h {
-        Some(true) => "agrees",
-        Some(false) => "does not agree",
-        None => "cannot tell (a run diverged)",
     }
 }
 
@@ -1365,265 +1186,4 @@ fn diag_sentence(data: &OutputData) -> String {
         ),
         _ => String::new(),
     }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// Markdown, with figures as `figures/NAME.png`.
-pub fn markdown(blocks: &[Block]) -> String {
-    let mut out = String::new();
-    for b in blocks {
-        match b {
-            Block::Heading(l, t) => {
-                let _ = writeln!(out, "{} {t}\n", "#".repeat(*l as usize));
-            }
-            Block::Para(t) => {
-                let _ = writeln!(out, "{t}\n");
-            }
-            Block::List(items) => {
-                for i in items {
-                    let _ = writeln!(out, "- {i}");
-                }
-                out.push('\n');
-            }
-            Block::Table(h, rows) => {
-                let cell = |s: &str| s.replace('|', "\\|");
-                let h: Vec<String> = h.iter().map(|c| cell(c)).collect();
-                let _ = writeln!(out, "| {} |", h.join(" | "));
-                let _ = writeln!(out, "|{}|", vec!["---"; h.len()].join("|"));
-                for r in rows {
-                    let r: Vec<String> = r.iter().map(|c| cell(c)).collect();
-                    let _ = writeln!(out, "| {} |", r.join(" | "));
-                }
-                out.push('\n');
-            }
-            Block::Figure(name, caption) => {
-                let _ = writeln!(
-                    out,
-                    "![{name}](figures/{name}.png)\n\n*{caption}* ([SVG](figures/{name}.svg))\n"
-                );
-            }
-        }
-    }
-    out
-}
-
-/// One self-contained HTML file: styles inline, every figure's SVG inline, no external
-/// references of any kind.
-pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
-    let mut out = String::from(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>supertwist report</title>\n<style>\n\
-         body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#1a1a1a;line-height:1.45}\n\
-         table{border-collapse:collapse;margin:1em 0;font-size:0.85em}\nth,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left}\n\
-         th{background:#f2f2f2}\nfigure{margin:1.5em 0}\nfigure svg{max-width:100%;height:auto}\nfigcaption{font-style:italic;font-size:0.9em}\n\
-         code{background:#f4f4f4;padding:0 0.2em}\n</style>\n</head>\n<body>\n",
-    );
-    let inline = |s: &str| {
-        // `code` spans only.
-        let mut o = String::new();
-        for (i, part) in escape(s).split('`').enumerate() {
-            if i % 2 == 1 {
-                let _ = write!(o, "<code>{part}</code>");
-            } else {
-                o.push_str(part);
-            }
-        }
-        o
-    };
-    for b in blocks {
-        match b {
-            Block::Heading(l, t) => {
-                let _ = writeln!(out, "<h{l}>{}</h{l}>", inline(t));
-            }
-            Block::Para(t) => {
-                let _ = writeln!(out, "<p>{}</p>", inline(t));
-            }
-            Block::List(items) => {
-                out.push_str("<ul>\n");
-                for i in items {
-                    let _ = writeln!(out, "<li>{}</li>", inline(i));
-                }
-                out.push_str("</ul>\n");
-            }
-            Block::Table(h, rows) => {
-                out.push_str("<table>\n<tr>");
-                for c in h {
-                    let _ = write!(out, "<th>{}</th>", inline(c));
-                }
-                out.push_str("</tr>\n");
-                for r in rows {
-                    out.push_str("<tr>");
-                    for c in r {
-                        let _ = write!(out, "<td>{}</td>", inline(c));
-                    }
-                    out.push_str("</tr>\n");
-                }
-                out.push_str("</table>\n");
-            }
-            Block::Figure(name, caption) => {
-                let body = svg(name).unwrap_or_default();
-                // Inline SVG in HTML needs no namespace declaration, and without it the page
-                // names no address at all.
-                let body = body.find("<svg").map_or(String::new(), |i| {
-                    body[i..].replace(" xmlns=\"http://www.w3.org/2000/svg\"", "")
-                });
-                let _ = writeln!(
-                    out,
-                    "<figure id=\"{name}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>",
-                    inline(caption)
-                );
-            }
-        }
-    }
-    out.push_str("</body>\n</html>\n");
-    out
-}
-
-/// A page of `blocks` in `dir`: `figs` rendered into `dir/figures` (SVG and PNG), the
-/// Markdown as `markdown_name` and a self-contained `report.html`.
-pub fn write_page(
-    dir: &Path,
-    markdown_name: &str,
-    blocks: &[Block],
-    figs: &[figures::Figure],
-) -> Result<(), LabError> {
-    let fdir = dir.join("figures");
-    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-    for f in figs {
-        figures::render(f, &fdir)?;
-    }
-    write_documents(dir, markdown_name, blocks)
-}
-
-/// `markdown_name` and `report.html` of `blocks`, the figures read from `dir/figures`.
-fn write_documents(dir: &Path, markdown_name: &str, blocks: &[Block]) -> Result<(), LabError> {
-    let fdir = dir.join("figures");
-    let md = dir.join(markdown_name);
-    std::fs::write(&md, markdown(blocks)).map_err(LabError::io(&md))?;
-    let page = html(blocks, &|name| {
-        std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
-    });
-    let h = dir.join("report.html");
-    std::fs::write(&h, page).map_err(LabError::io(&h))
-}
-
-/// Figures (SVG and PNG, rendered on up to `threads` threads) and `report.md`,
-/// `report.html` for the output directory `dir`, a folder being written (a destination's
-/// temporary folder): figures of the same names are overwritten, nothing is deleted.
-pub fn write_report(dir: &Path, threads: usize) -> Result<(), LabError> {
-    let data = crate::outdir::load(dir)?;
-    let figs = figures(&data);
-    let fdir = dir.join("figures");
-    std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-    let rendered = crate::runner::parallel_map(figs.len(), threads, &|i, _| {
-        figures::render(&figs[i], &fdir)
-    });
-    let errors: Vec<LabError> = rendered.into_iter().filter_map(Result::err).collect();
-    if let Some(e) = errors.into_iter().next() {
-        return Err(e);
-    }
-    write_documents(dir, "report.md", &document(&data, &figs))
-}
-
-/// The files a report writes into a result folder, which [`remake`] replaces; everything else
-/// in the folder is what the report is made from.
-fn is_report_file(rel: &str) -> bool {
-    matches!(rel, "report.md" | "report.html" | "summary.md") || rel.starts_with("figures/")
-}
-
-/// Makes the figures and the report of a result folder again from its files, without
-/// simulating, and replaces the folder atomically. Refuses a folder supertwist did not stamp,
-/// one whose inputs were changed after they were written (the metrics would no longer describe
-/// them), and the kinds whose report needs state the folder does not keep.
-pub fn remake(dir: &Path, threads: usize) -> Result<(), LabError> {
-    use crate::folder::{Destination, Kind, Stamp};
-    let refuse = |message: String| LabError::Refused {
-        path: dir.to_path_buf(),
-        message,
-    };
-    let stamp = Stamp::read(dir)?.ok_or_else(|| {
-        refuse(
-            "is not a supertwist result folder (it has no supertwist.json): `report` remakes \
-             the report of a folder written by `run`, `paper` or `study`"
-                .into(),
-        )
-    })?;
-    let again = match stamp.origin.kind {
-        Kind::Run | Kind::Study => None,
-        Kind::Metrics => Some(
-            "holds the metrics of a run made with --metrics-only: there are no trajectories to \
-             draw; run it again without --metrics-only",
-        ),
-        Kind::Tune => Some(
-            "holds a tune, whose report is drawn from the optimizer's state as it ran, which the \
-             folder does not keep; run `supertwist tune` again to remake it",
-        ),
-        Kind::Compare => Some(
-            "holds a comparison, whose report is drawn from the tunes' state as they ran, which \
-             the folder does not keep; run `supertwist compare` again to remake it",
-        ),
-        Kind::Verify => Some(
-            "holds a verification, whose figures come from the checks as they ran; run \
-             `supertwist verify` again (about 12 s) to remake it",
-        ),
-    };
-    if let Some(message) = again {
-        return Err(refuse(message.into()));
-    }
-    let changed: Vec<String> = stamp
-        .changed(dir)
-        .into_iter()
-        .filter(|f| !is_report_file(f))
-        .collect();
-    if let Some(f) = changed.first() {
-        let rerun = match stamp.origin.kind {
-            Kind::Study => format!("supertwist study {}/scenario.toml", dir.display()),
-            _ => format!("supertwist run {}/scenario.toml", dir.display()),
-        };
-        return Err(refuse(format!(
-            "'{f}' is not as the run wrote it (changed or removed), so the results in the folder \
-             no longer belong together; run the scenario again instead (`{rerun}`){}",
-            if changed.len() > 1 {
-                format!(", {} more file(s) changed", changed.len() - 1)
-            } else {
-                String::new()
-            }
-        )));
-    }
-    let kind = stamp.origin.kind;
-    let dest = Destination::claim(dir, stamp.origin.clone(), false)?;
-    dest.write(|tmp| {
-        for e in stamp.files.iter().filter(|e| !is_report_file(&e.path)) {
-            carry(&dir.join(&e.path), &tmp.join(&e.path))?;
-        }
-        match kind {
-            Kind::Study => {
-                let (meta, rows) = crate::study::read(tmp)?;
-                let summary = crate::study::summarize(meta, &rows);
-                write_page(
-                    tmp,
-                    "summary.md",
-                    &crate::study::document(&summary),
-                    &crate::study::figures(&summary, &rows),
-                )
-            }
-            _ => write_report(tmp, threads),
-        }
-    })
-}
-
-/// `from` at `to`: a hard link where the file system allows it (no copy of large CSVs), a copy
-/// where it does not.
-fn carry(from: &Path, to: &Path) -> Result<(), LabError> {
-    if let Some(parent) = to.parent() {
-        std::fs::create_dir_all(parent).map_err(LabError::io(parent))?;
-    }
-    if std::fs::hard_link(from, to).is_err() {
-        std::fs::copy(from, to).map_err(LabError::io(from))?;
-    }
-    Ok(())
 }

@@ -6,6 +6,10 @@
 //! refused where it does not. Units are SI except keys ending in `_deg` (degrees) and `_hz`
 //! (hertz). `docs/scenarios.md` lists every key.
 
+pub mod builtin;
+pub mod load;
+pub mod source;
+
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// A whole experiment.

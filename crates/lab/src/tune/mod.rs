@@ -1,33 +1,30 @@
 //! `supertwist tune`: each tuned controller on each tuned joint is its own bounded problem,
-//! minimized by CMA-ES ([`crate::cmaes`]) under the same budget and cost. A candidate's cost
+//! minimized by CMA-ES ([`crate::tune::cmaes`]) under the same budget and cost. A candidate's cost
 //! is the mean, over `M` plants drawn as the scenario's `[study]` draws them, of a weighted
 //! sum of metrics; a diverged run costs a large finite penalty. The plants are fixed for the
 //! whole tune (runs `2^62 + m` of the tune's seed, so no study run of any seed below 2^62
 //! meets them: a study of the tuned gains is out of sample).
 
-use crate::build::{Draw, Job, build, build_one};
-use crate::cmaes::{self, Settings};
+pub mod cmaes;
+
 use crate::error::LabError;
-use crate::figures::{Figure, PALETTE, Panel, Series};
-use crate::load::apply_overrides;
 use crate::metrics::Metrics;
-use crate::report::Block;
-use crate::runner::{RunResult, parallel_map, run_jobs_batched};
+use crate::run::build::{Draw, Job, build, build_one};
+use crate::run::{RunResult, Workers, run_jobs_batched};
+use crate::scenario::load::apply_overrides;
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use crate::study::Study;
-use crate::table::format_value;
+use crate::text::format_value;
+use cmaes::Settings;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+
 use std::sync::OnceLock;
 use supertwist_sim::Disturbance;
 use supertwist_sim::LANES;
 
 /// The first study run index of a tune's plants.
 pub const TUNE_RUN_BASE: u64 = 1 << 62;
-
-/// The file that marks a directory as a `supertwist tune` output.
-pub const TUNE_MARKER: &str = "tune.json";
 
 /// The default budget per tuned controller and joint.
 pub const DEFAULT_BUDGET: u64 = 200;
@@ -101,7 +98,7 @@ impl Cost {
                     weight *= v;
                 } else {
                     let Some(&key) = Metrics::KEYS.iter().find(|k| **k == token) else {
-                        let hint = crate::load::nearest(token, &Metrics::KEYS)
+                        let hint = crate::scenario::load::nearest(token, &Metrics::KEYS)
                             .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
                         return Err(bad(format!(
                             "'{token}' is not a metric{hint}; metrics: {}",
@@ -150,7 +147,7 @@ impl Cost {
 }
 
 /// The keys a tune may set, where they live in a controller table, and which kinds have them.
-const KEYS: [(&str, &str, &[ControllerKind]); 12] = {
+pub(crate) const KEYS: [(&str, &str, &[ControllerKind]); 12] = {
     use ControllerKind::*;
     const CLOSED: &[ControllerKind] = &[Sta, Smc, RbfSta, RbfSmc];
     const TWISTING: &[ControllerKind] = &[Sta, RbfSta];
@@ -198,7 +195,7 @@ fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
     }
 }
 
-fn set(c: &mut ControllerSpec, key: &str, v: f64) {
+pub(crate) fn set(c: &mut ControllerSpec, key: &str, v: f64) {
     match key {
         "k" => c.k = Some(v),
         "lambda1" => c.lambda1 = Some(v),
@@ -616,17 +613,17 @@ impl Tune {
         }
     }
 
-    /// Evaluates candidates of target `t` on every plant, on `threads` threads, the runs
+    /// Evaluates candidates of target `t` on every plant, on `pool`'s threads, the runs
     /// [`LANES`] at a time in SIMD lanes.
     fn evaluate(
         &self,
         t: &Target,
         candidates: &[Vec<f64>],
-        threads: usize,
+        pool: &Workers,
     ) -> Vec<(f64, usize, Option<Metrics>)> {
         let m = self.plants.len();
         let n = candidates.len() * m;
-        let groups = parallel_map(n.div_ceil(LANES), threads, &|g, ws| {
+        let groups = pool.map(n.div_ceil(LANES), &|g, ws| {
             let items = g * LANES..((g + 1) * LANES).min(n);
             let jobs: Vec<Option<Job>> = items
                 .map(|i| self.job(t, &candidates[i / m], i % m))
@@ -670,6 +667,7 @@ impl Tune {
         stop: &(dyn Fn() -> bool + Sync),
         recorded: &[Vec<Evaluation>],
     ) -> Result<TuneResult, LabError> {
+        let pool = Workers::new(threads);
         let mut stopped = false;
         let mut mismatch = None;
         let mut targets = vec![];
@@ -713,7 +711,7 @@ impl Tune {
                         stopped = true;
                         return vec![self.penalty; values.len()];
                     }
-                    let results = self.evaluate(t, &values, threads);
+                    let results = self.evaluate(t, &values, &pool);
                     let mut costs = vec![];
                     for (v, (cost, diverged, metrics)) in values.into_iter().zip(results) {
                         history.push(Evaluation {
@@ -865,7 +863,7 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
             }
             for key in keys.keys() {
                 if !KEYS.iter().any(|k| k.0 == key) {
-                    let hint = crate::load::nearest(key, &tunable_keys())
+                    let hint = crate::scenario::load::nearest(key, &tunable_keys())
                         .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
                     return Err(invalid(
                         origin,
@@ -919,7 +917,7 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
 }
 
 /// A value as TOML writes it (shortest round trip).
-fn toml_number(v: f64) -> String {
+pub(crate) fn toml_number(v: f64) -> String {
     toml::Value::Float(v).to_string()
 }
 
@@ -958,429 +956,6 @@ pub fn tuned_scenario(text: &str, origin: &str, result: &TuneResult) -> Result<S
         );
     }
     Ok(head + "\n" + &body)
-}
-
-/// `best.toml`: each tuned controller's table as it stands tuned, ready to paste over the
-/// original, with the same values as `--set` lines.
-pub fn best_snippet(scenario: &Scenario, result: &TuneResult) -> String {
-    let mut out = format!(
-        "# Best parameters found by `supertwist tune` (cost \"{}\", mean over {} plant(s)).\n",
-        result.cost, result.plants
-    );
-    for t in &result.targets {
-        let tt = &t.target;
-        let mut c = scenario.joints[tt.joint - 1].controllers[tt.controller_index].clone();
-        for (p, v) in tt.params.iter().zip(&t.best().values) {
-            set(&mut c, &p.key, *v);
-        }
-        let body = toml::to_string(&c).expect("a controller serializes");
-        out += &format!(
-            "\n# joint {} {} ({}): cost {} (the file's own values: {})\n",
-            tt.joint,
-            tt.label,
-            tt.path(),
-            format_value(t.best().cost),
-            format_value(t.start().cost)
-        );
-        for (p, v) in tt.params.iter().zip(&t.best().values) {
-            out += &format!("#   --set {}.{}={}\n", tt.path(), p.path, toml_number(*v));
-        }
-        out += "[[joints.controllers]]\n";
-        for line in body.lines() {
-            match line.strip_prefix('[') {
-                Some(rest) if !line.starts_with("[[") && line.ends_with(']') => {
-                    out += &format!("[joints.controllers.{rest}\n");
-                }
-                _ => {
-                    out += line;
-                    out.push('\n');
-                }
-            }
-        }
-    }
-    out
-}
-
-/// The `history.csv` header.
-fn history_header(result: &TuneResult) -> Vec<String> {
-    let mut h: Vec<String> = [
-        "joint",
-        "controller",
-        "label",
-        "evaluation",
-        "generation",
-        "restart",
-    ]
-    .map(String::from)
-    .to_vec();
-    h.extend(param_columns(result).iter().map(|k| k.to_string()));
-    h.extend(["cost", "best_cost", "diverged"].map(String::from));
-    h.extend(Metrics::KEYS.iter().map(|k| k.to_string()));
-    h
-}
-
-/// Every tuned key of any target, in [`tunable_keys`] order.
-fn param_columns(result: &TuneResult) -> Vec<&'static str> {
-    KEYS.iter()
-        .map(|k| k.0)
-        .filter(|k| {
-            result
-                .targets
-                .iter()
-                .any(|t| t.target.params.iter().any(|p| p.key == *k))
-        })
-        .collect()
-}
-
-fn write_history(path: &Path, result: &TuneResult) -> Result<(), LabError> {
-    let err = |source| LabError::Csv {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut w = csv::Writer::from_path(path).map_err(err)?;
-    w.write_record(history_header(result)).map_err(err)?;
-    let columns = param_columns(result);
-    for t in &result.targets {
-        let mut best = f64::INFINITY;
-        for e in &t.history {
-            best = best.min(e.cost);
-            let mut rec = vec![
-                t.target.joint.to_string(),
-                t.target.controller.clone(),
-                t.target.label.clone(),
-                e.index.to_string(),
-                e.generation.to_string(),
-                e.restart.to_string(),
-            ];
-            for k in &columns {
-                rec.push(
-                    t.target
-                        .params
-                        .iter()
-                        .position(|p| p.key == *k)
-                        .map_or(String::new(), |i| e.values[i].to_string()),
-                );
-            }
-            rec.extend([e.cost.to_string(), best.to_string(), e.diverged.to_string()]);
-            match &e.metrics {
-                Some(m) => rec.extend(m.entries().iter().map(|(_, v)| v.to_string())),
-                None => rec.extend(Metrics::KEYS.iter().map(|_| String::new())),
-            }
-            w.write_record(rec).map_err(err)?;
-        }
-    }
-    w.flush().map_err(LabError::io(path))
-}
-
-/// The convergence figure: best cost so far against evaluations, a panel per joint.
-pub fn convergence_figure(result: &TuneResult) -> Figure {
-    let mut joints: Vec<usize> = result.targets.iter().map(|t| t.target.joint).collect();
-    joints.dedup();
-    let panels: Vec<Panel> = joints
-        .iter()
-        .map(|&j| {
-            let mine: Vec<&TargetResult> = result
-                .targets
-                .iter()
-                .filter(|t| t.target.joint == j)
-                .collect();
-            let positive = mine.iter().all(|t| t.history.iter().all(|e| e.cost > 0.0));
-            let series = mine
-                .iter()
-                .enumerate()
-                .map(|(i, t)| {
-                    let mut best = f64::INFINITY;
-                    let points = t
-                        .history
-                        .iter()
-                        .map(|e| {
-                            best = best.min(e.cost);
-                            ((e.index + 1) as f64, best)
-                        })
-                        .collect();
-                    Series::line(t.target.label.clone(), points, PALETTE[i % PALETTE.len()])
-                })
-                .collect();
-            Panel {
-                title: format!("joint {j}: best cost so far"),
-                x_label: "evaluations".into(),
-                y_label: "cost".into(),
-                series,
-                log_y: positive,
-                ..Panel::default()
-            }
-        })
-        .collect();
-    Figure {
-        name: "tune_convergence".into(),
-        caption: format!(
-            "Best cost so far against evaluations (cost \"{}\", mean over {} plant(s)); evaluation 1 is the file's own values.",
-            result.cost, result.plants
-        ),
-        columns: panels.len().min(2),
-        panels,
-        ..Figure::single("tune_convergence", "", Panel::default())
-    }
-}
-
-/// The summary of a tune, as report blocks.
-pub fn document(result: &TuneResult) -> Vec<Block> {
-    let mut b = vec![
-        Block::Heading(1, format!("supertwist tune: {}", result.scenario)),
-        Block::Para(format!(
-            "CMA-ES with IPOP restarts, {} evaluations per controller (the first is the file's own values), seed {}. A candidate's \
-             cost is `{}` averaged over {} plant(s); a diverged run costs {}.",
-            result.budget,
-            result.seed,
-            result.cost,
-            result.plants,
-            format_value(result.diverged_penalty)
-        )),
-    ];
-    let rows = result
-        .targets
-        .iter()
-        .map(|t| {
-            let (s, e) = (t.start(), t.best());
-            vec![
-                t.target.joint.to_string(),
-                t.target.label.clone(),
-                format_value(s.cost),
-                format_value(e.cost),
-                if s.cost > 0.0 {
-                    format!("{:.1} %", 100.0 * (1.0 - e.cost / s.cost))
-                } else {
-                    "—".into()
-                },
-                format!("{} of {}", e.index + 1, t.history.len()),
-                t.history
-                    .iter()
-                    .filter(|e| e.diverged > 0)
-                    .count()
-                    .to_string(),
-                t.target
-                    .params
-                    .iter()
-                    .zip(&s.values)
-                    .zip(&e.values)
-                    .map(|((p, a), b)| format!("{} {} → {}", p.key, format_value(*a), p.show(*b)))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            ]
-        })
-        .collect();
-    b.push(Block::Table(
-        [
-            "joint",
-            "controller",
-            "cost, file's values",
-            "best cost",
-            "lower by",
-            "best found at",
-            "candidates with a diverged plant",
-            "parameters (file → tuned)",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows,
-    ));
-    b.push(Block::Figure(
-        "tune_convergence".into(),
-        "Best cost so far against evaluations.".into(),
-    ));
-    b.push(Block::Para(
-        "A tuned value marked \"at min\" or \"at max\" lies on its bound: the cost would go lower past it, so the range, not \
-         the controller, decided it."
-            .into(),
-    ));
-    b
-}
-
-/// Writes a tune directory: `tune.json`, `history.csv`, `best.toml`, `tuned.toml`,
-/// `summary.md`, `report.html` and the convergence figure. `text` is the scenario as tuned.
-pub fn write_into(
-    dir: &Path,
-    scenario: &Scenario,
-    text: &str,
-    origin: &str,
-    result: &TuneResult,
-) -> Result<(), LabError> {
-    let put = |name: &str, body: String| {
-        let p = dir.join(name);
-        std::fs::write(&p, body).map_err(LabError::io(&p))
-    };
-    #[derive(Serialize)]
-    struct Brief<'a> {
-        scenario: &'a str,
-        cost: &'a str,
-        budget: u64,
-        seed: u64,
-        plants: u64,
-        diverged_penalty: f64,
-        complete: bool,
-        fingerprint: &'a str,
-        targets: Vec<serde_json::Value>,
-    }
-    let targets = result
-        .targets
-        .iter()
-        .map(|t| {
-            serde_json::json!({
-                "joint": t.target.joint,
-                "controller": t.target.controller,
-                "label": t.target.label,
-                "path": t.target.path(),
-                "params": t.target.params,
-                "evaluations": t.history.len(),
-                "start": t.start(),
-                "best": t.best(),
-            })
-        })
-        .collect();
-    let brief = Brief {
-        scenario: &result.scenario,
-        cost: &result.cost,
-        budget: result.budget,
-        seed: result.seed,
-        plants: result.plants,
-        diverged_penalty: result.diverged_penalty,
-        complete: result.complete,
-        fingerprint: &result.fingerprint,
-        targets,
-    };
-    put(
-        TUNE_MARKER,
-        serde_json::to_string_pretty(&brief).expect("serializes") + "\n",
-    )?;
-    write_history(&dir.join("history.csv"), result)?;
-    put("best.toml", best_snippet(scenario, result))?;
-    put("tuned.toml", tuned_scenario(text, origin, result)?)?;
-    crate::report::write_page(
-        dir,
-        "summary.md",
-        &document(result),
-        &[convergence_figure(result)],
-    )
-}
-
-/// [`write_into`] a claimed destination, which it replaces atomically; a tune that was
-/// stopped writes what [`read_history`] needs to resume it, and a summary that says so.
-pub fn write(
-    dest: crate::folder::Destination,
-    scenario: &Scenario,
-    text: &str,
-    origin: &str,
-    result: &TuneResult,
-) -> Result<(), LabError> {
-    if result.complete {
-        dest.write(|tmp| write_into(tmp, scenario, text, origin, result))
-    } else {
-        dest.write(|tmp| write_stopped(tmp, result))
-    }
-}
-
-/// What a stopped tune keeps: `tune.json` (its fingerprint, `"complete": false`), every
-/// whole evaluation in `history.csv`, and a `summary.md` saying how far it got.
-fn write_stopped(dir: &Path, result: &TuneResult) -> Result<(), LabError> {
-    let put = |name: &str, body: String| {
-        let p = dir.join(name);
-        std::fs::write(&p, body).map_err(LabError::io(&p))
-    };
-    let brief = serde_json::json!({
-        "scenario": result.scenario,
-        "cost": result.cost,
-        "budget": result.budget,
-        "seed": result.seed,
-        "plants": result.plants,
-        "complete": false,
-        "fingerprint": result.fingerprint,
-        "evaluations": result.evaluations(),
-    });
-    put(
-        TUNE_MARKER,
-        serde_json::to_string_pretty(&brief).expect("serializes") + "\n",
-    )?;
-    write_history(&dir.join("history.csv"), result)?;
-    put(
-        "summary.md",
-        format!(
-            "# supertwist tune: {} (stopped)\n\nStopped after {} evaluations of {} controller(s) \
-             at up to {} evaluations each. `supertwist tune ... --resume --out DIR` continues it \
-             from `history.csv` and ends where an uninterrupted tune would.\n",
-            result.scenario,
-            result.evaluations(),
-            result.targets.len(),
-            result.budget
-        ),
-    )
-}
-
-/// The evaluations a tune folder holds, per target of `tune`, to resume it with
-/// [`Tune::run_with`]: refuses a folder of another tune (its fingerprint differs).
-pub fn read_history(dir: &Path, tune: &Tune) -> Result<Vec<Vec<Evaluation>>, LabError> {
-    let refuse = |p: &Path, message: String| LabError::Refused {
-        path: p.to_path_buf(),
-        message,
-    };
-    let marker = dir.join(TUNE_MARKER);
-    let text = std::fs::read_to_string(&marker).map_err(LabError::io(&marker))?;
-    let brief: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| refuse(&marker, format!("is not a tune's description: {e}")))?;
-    if brief["fingerprint"].as_str() != Some(tune.fingerprint.as_str()) {
-        return Err(refuse(
-            dir,
-            "holds another tune (scenario, cost, budget, seed or tuned keys differ, or it was \
-             written by an older supertwist): cannot resume it"
-                .into(),
-        ));
-    }
-    let path = dir.join("history.csv");
-    let err = |source| LabError::Csv {
-        path: path.clone(),
-        source,
-    };
-    let mut r = csv::Reader::from_path(&path).map_err(err)?;
-    let header: Vec<String> = r.headers().map_err(err)?.iter().map(String::from).collect();
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let bad = |row: usize| refuse(&path, format!("row {row} does not read as an evaluation"));
-    let mut out: Vec<Vec<Evaluation>> = vec![vec![]; tune.targets.len()];
-    for (row, rec) in r.records().enumerate() {
-        let rec = rec.map_err(err)?;
-        let field = |name: &str| col(name).and_then(|i| rec.get(i)).unwrap_or("");
-        let num = |name: &str| field(name).parse::<f64>().ok();
-        let joint: usize = field("joint").parse().map_err(|_| bad(row + 1))?;
-        let Some(ti) = tune
-            .targets
-            .iter()
-            .position(|t| t.joint == joint && t.label == field("label"))
-        else {
-            return Err(bad(row + 1));
-        };
-        let t = &tune.targets[ti];
-        let values = t
-            .params
-            .iter()
-            .map(|p| num(&p.key))
-            .collect::<Option<Vec<f64>>>()
-            .ok_or_else(|| bad(row + 1))?;
-        let diverged: usize = field("diverged").parse().map_err(|_| bad(row + 1))?;
-        let metrics = (!field(Metrics::KEYS[0]).is_empty()).then(|| {
-            Metrics::from_values(std::array::from_fn(|k| {
-                num(Metrics::KEYS[k]).unwrap_or(f64::NAN)
-            }))
-        });
-        let index = out[ti].len();
-        out[ti].push(Evaluation {
-            index,
-            generation: field("generation").parse().map_err(|_| bad(row + 1))?,
-            restart: field("restart").parse().map_err(|_| bad(row + 1))?,
-            values,
-            cost: num("cost").ok_or_else(|| bad(row + 1))?,
-            diverged,
-            metrics,
-        });
-    }
-    Ok(out)
 }
 
 #[cfg(test)]

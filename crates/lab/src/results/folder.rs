@@ -52,6 +52,18 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// What a default folder of this kind ends with after the scenario's name.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Kind::Run => "",
+            Kind::Metrics => "-metrics",
+            Kind::Study => "-study",
+            Kind::Tune => "-tune",
+            Kind::Compare => "-compare",
+            Kind::Verify => "-verify",
+        }
+    }
+
     /// How messages name a result of this kind.
     pub fn noun(self) -> &'static str {
         match self {
@@ -77,6 +89,11 @@ pub struct Origin {
 }
 
 impl Origin {
+    /// The origin of a result of `kind` made from `src`.
+    pub fn of(kind: Kind, src: &crate::scenario::source::Source) -> Self {
+        Origin::new(kind, src.key.clone(), &src.sets)
+    }
+
     /// An origin of `kind` from `source` with `sets`.
     pub fn new(kind: Kind, source: impl Into<String>, sets: &[String]) -> Self {
         Origin {
@@ -697,6 +714,11 @@ pub fn folder_name(label: &str) -> String {
     let mut s = s.trim_end_matches('-').to_string();
     s.truncate(80);
     if s.is_empty() { "scenario".into() } else { s }
+}
+
+/// The default folder of a result of `kind` made from `src` ([`default_folder`]).
+pub fn default_folder_of(kind: Kind, src: &crate::scenario::source::Source) -> PathBuf {
+    default_folder(&src.spec.name, kind.suffix(), &src.sets)
 }
 
 /// The default folder of a result: `out/<name><suffix>`, and with overrides

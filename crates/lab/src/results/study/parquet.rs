@@ -3,8 +3,9 @@
 //! label, doubles for the drawn variations and the metrics (null where the run diverged), a
 //! boolean `diverged` and a nullable `diverged_time`.
 
+use super::csv_header;
 use crate::metrics::Metrics;
-use crate::study::{PARAMETERS, StudyRow, csv_header};
+use crate::study::{PARAMETERS, StudyRow};
 use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;

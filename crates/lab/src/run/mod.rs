@@ -1,10 +1,11 @@
 //! Runs jobs, in parallel, and turns each log into metrics and diagnostics.
 
-use crate::build::Job;
+pub mod build;
+
 use crate::metrics::{self, Logged, Metrics, RunSums};
+use crate::parallel::Pool;
+use crate::run::build::Job;
 use serde::Serialize;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use supertwist_core::Real;
 use supertwist_sim::{
     LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record, Setup,
@@ -204,15 +205,6 @@ impl<T: Real> SignalLog<T> {
     /// Samples logged.
     fn len(&self) -> usize {
         self.e.len()
-    }
-
-    /// Bytes its buffers hold.
-    fn retained_bytes(&self) -> usize {
-        let per_run: usize = [&self.e, &self.zeta, &self.u]
-            .iter()
-            .map(|v| v.capacity())
-            .sum();
-        per_run * size_of::<T>() + self.segment.capacity() * size_of::<u64>()
     }
 
     /// The metrics of the `wanted` lanes.
@@ -569,18 +561,19 @@ fn result_from(job: &Job, outcome: Outcome, finished: Finished) -> RunResult {
 /// Runs every job on up to `threads` threads (0: all cores); results keep the jobs' order
 /// and do not depend on the thread count.
 pub fn run_all(jobs: &[Job], keep_trajectories: bool, threads: usize) -> Vec<RunResult> {
-    run_all_with(jobs, keep_trajectories, threads, &|| {})
+    run_all_in(&Workers::new(threads), jobs, keep_trajectories, &|| {})
 }
 
-/// [`run_all`], calling `done` after each finished job (for a progress bar).
-pub fn run_all_with(
+/// [`run_all`] on `pool`'s threads, calling `done` after each finished job (for a progress
+/// bar).
+pub fn run_all_in(
+    pool: &Workers,
     jobs: &[Job],
     keep_trajectories: bool,
-    threads: usize,
     done: &(dyn Fn() + Sync),
 ) -> Vec<RunResult> {
     if keep_trajectories {
-        return parallel_map(jobs.len(), threads, &|i, ws| {
+        return pool.map(jobs.len(), &|i, ws| {
             let r = run_job_with(&jobs[i], true, ws.recorder());
             done();
             r
@@ -598,7 +591,7 @@ pub fn run_all_with(
             None => groups.push(vec![i]),
         }
     }
-    let per_group = parallel_map(groups.len(), threads, &|g, ws| {
+    let per_group = pool.map(groups.len(), &|g, ws| {
         let batch: Vec<&Job> = groups[g].iter().map(|&i| &jobs[i]).collect();
         let results = run_jobs_batched(&batch, ws);
         for _ in &results {
@@ -624,16 +617,10 @@ pub struct Workspace {
     lanes: LaneRecorder,
 }
 
-impl Workspace {
-    /// Bytes its buffers hold.
-    fn retained_bytes(&self) -> usize {
-        self.recorders
-            .iter()
-            .map(|r| r.log.retained_bytes())
-            .sum::<usize>()
-            + self.lanes.log.retained_bytes()
-    }
+/// Threads with a [`Workspace`] each: what runs many jobs (see [`crate::parallel`]).
+pub type Workers = Pool<Workspace>;
 
+impl Workspace {
     /// The first recorder.
     pub fn recorder(&mut self) -> &mut Recorder {
         &mut self.recorders(1)[0]
@@ -646,85 +633,6 @@ impl Workspace {
         }
         &mut self.recorders[..n]
     }
-}
-
-/// Workspaces that [`parallel_map`]'s workers leave for the next call's workers. Sweeps, tunes
-/// and benchmarks map again and again, and a new workspace pays for its buffers at their first
-/// touch: some 900 page faults a `run_all` of `nominal`, 0.8 ms of its 7.6 ms on this
-/// project's machine. At most as many are kept as the last call had workers, each of at most
-/// [`SPARE_BYTES`], so that a long run's buffers are given back.
-static SPARE: Mutex<Vec<Workspace>> = Mutex::new(Vec::new());
-
-/// The largest workspace [`SPARE`] keeps: 64 MiB, some 380 000 samples of a batch's log
-/// (six minutes at 1 kHz).
-const SPARE_BYTES: usize = 64 << 20;
-
-/// A spare workspace if there is one, else a new one.
-fn take_workspace() -> Workspace {
-    SPARE
-        .lock()
-        .ok()
-        .and_then(|mut spare| spare.pop())
-        .unwrap_or_default()
-}
-
-/// Keeps `ws` for a later call, if it is small enough and fewer than `workers` are kept.
-fn give_back(ws: Workspace, workers: usize) {
-    if ws.retained_bytes() <= SPARE_BYTES
-        && let Ok(mut spare) = SPARE.lock()
-        && spare.len() < workers
-    {
-        spare.push(ws);
-    }
-}
-
-/// `f(i, workspace)` for `i` in `0..n` on up to `threads` threads (0: all cores), each thread
-/// with its own reused [`Workspace`]; results in index order, whatever the thread count.
-/// Workspaces are reused from call to call (see [`SPARE`]); they hold no results, only
-/// buffers, so that a result never depends on which workspace computed it.
-pub fn parallel_map<T: Send>(
-    n: usize,
-    threads: usize,
-    f: &(dyn Fn(usize, &mut Workspace) -> T + Sync),
-) -> Vec<T> {
-    let threads = if threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        threads
-    }
-    .min(n)
-    .max(1);
-    let next = AtomicUsize::new(0);
-    let work = || {
-        let mut mine = Vec::new();
-        let mut ws = take_workspace();
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= n {
-                give_back(ws, threads);
-                break mine;
-            }
-            mine.push((i, f(i, &mut ws)));
-        }
-    };
-    // The calling thread is one of the workers. Were it to wait for them instead, the last
-    // one spawned could start on the core of the first, while the caller's core idles until
-    // the scheduler moves it: on this project's machine that cost `nominal` some 2 ms of
-    // its 6 on two threads.
-    let mut out: Vec<(usize, T)> = std::thread::scope(|scope| {
-        // A thread the system refuses is one worker fewer: the queue is shared, so the result
-        // is the same.
-        let workers: Vec<_> = (1..threads)
-            .map_while(|_| std::thread::Builder::new().spawn_scoped(scope, work).ok())
-            .collect();
-        let mut all = work();
-        for w in workers {
-            all.extend(w.join().expect("a worker thread panicked"));
-        }
-        all
-    });
-    out.sort_by_key(|(i, _)| *i);
-    out.into_iter().map(|(_, t)| t).collect()
 }
 
 /// Bytes a run holds per sample: the log the metrics are taken from (`e`, `zeta`, `u`, the

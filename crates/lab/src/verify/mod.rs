@@ -2,12 +2,13 @@
 //! check measures something the theory predicts, compares it with the prediction, and draws
 //! one figure. The same functions are the integration tests (with [`Effort::Quick`]).
 
-use crate::build::build;
+pub mod plot;
+
 use crate::error::LabError;
-use crate::figures::{Figure, INK, PALETTE, Panel, Series};
-use crate::report::Block;
+use crate::run::build::build;
 use crate::scenario::*;
-use crate::table::format_value;
+use crate::text::format_value;
+use plot::{Curve, Plot, PlotPanel, Role};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::Serialize;
@@ -55,7 +56,7 @@ pub struct Check {
     pub detail: String,
     /// The figure's name.
     #[serde(skip)]
-    pub figure: Option<Figure>,
+    pub figure: Option<Plot>,
 }
 
 fn within(x: f64, lo: f64, hi: f64) -> Status {
@@ -168,49 +169,43 @@ pub fn sliding_accuracy(_effort: Effort) -> Vec<Check> {
         .map(|&t| sup(Switching::first_order(2.0).expect("gain"), t))
         .collect();
     let (ps, pm) = (log_slope(&ts, &sta), log_slope(&ts, &smc));
-    let fig = Figure::single(
+    let fig = Plot::single(
         "verify_sliding_accuracy",
         "Steady-state sup |zeta| on a double integrator disturbed by sin t, against the sample time (log-log), with \
          reference slopes 2 and 1.",
-        Panel {
+        PlotPanel {
             title: "sliding accuracy against sample time".into(),
             x_label: "sample time Ts (s)".into(),
             y_label: "sup |zeta| for t in [2, 4] s (rad/s)".into(),
-            series: vec![
-                Series {
-                    markers: true,
-                    width: 2,
-                    ..Series::line(
-                        format!("sta, slope {ps:.2}"),
-                        ts.iter().copied().zip(sta.iter().copied()).collect(),
-                        PALETTE[0],
-                    )
-                },
-                Series {
-                    markers: true,
-                    width: 2,
-                    ..Series::line(
-                        format!("smc, slope {pm:.2}"),
-                        ts.iter().copied().zip(smc.iter().copied()).collect(),
-                        PALETTE[4],
-                    )
-                },
-                Series::line(
+            curves: vec![
+                Curve::line(
+                    format!("sta, slope {ps:.2}"),
+                    ts.iter().copied().zip(sta.iter().copied()).collect(),
+                    Role::Measured(0),
+                )
+                .points(),
+                Curve::line(
+                    format!("smc, slope {pm:.2}"),
+                    ts.iter().copied().zip(smc.iter().copied()).collect(),
+                    Role::Measured(4),
+                )
+                .points(),
+                Curve::line(
                     "Ts^2",
                     ts.iter()
                         .map(|&t| (t, sta[0] * (t / ts[0]).powi(2)))
                         .collect(),
-                    INK,
+                    Role::Theory,
                 ),
-                Series::line(
+                Curve::line(
                     "Ts",
                     ts.iter().map(|&t| (t, smc[0] * t / ts[0])).collect(),
-                    PALETTE[6],
+                    Role::Band,
                 ),
             ],
             log_x: true,
             log_y: true,
-            ..Panel::default()
+            ..PlotPanel::default()
         },
     );
     vec![
@@ -316,31 +311,28 @@ pub fn sta_convergence(effort: Effort) -> Vec<Check> {
             .step_by(20)
             .map(|(&a, &b)| (a, b.max(1e-16)))
             .collect();
-        series.push(Series {
-            width: 2,
-            ..Series::line(format!("kappa = {kappa}"), pts, PALETTE[i])
-        });
+        series.push(Curve::line(format!("kappa = {kappa}"), pts, Role::Measured(i)).emphasized());
     }
-    series.push(Series::line(
+    series.push(Curve::line(
         "sampling band",
         vec![(0.0, band), (20.0, band)],
-        PALETTE[6],
+        Role::Band,
     ));
-    let fig = Figure::single(
+    let fig = Plot::single(
         "verify_sta_convergence",
         format!(
             "V = xi^T P xi along the sampled STA (k1 = {k1}, k2 = {k2}, Ts = {ts} s) from x1 = kappa², x2 = 0: it falls to \
              the sampling band and never rises above it; the Moreno-Osorio bound 2 sqrt(V0)/gamma = {} s is conservative.",
             format_value(bound)
         ),
-        Panel {
+        PlotPanel {
             title: "Moreno-Osorio Lyapunov function of the unperturbed STA".into(),
             x_label: "time t (s)".into(),
             y_label: "V".into(),
-            series,
+            curves: series,
             log_y: true,
             x_range: Some((0.0, 20.0)),
-            ..Panel::default()
+            ..PlotPanel::default()
         },
     );
     let homog_err = ratios
@@ -436,70 +428,60 @@ pub fn levant(effort: Effort) -> Vec<Check> {
     let tau_noise = if effort == Effort::Full { 1e-5 } else { 2e-5 };
     let noisy: Vec<f64> = eps.iter().map(|&e| errors(tau_noise, e, 7).1).collect();
     let sn = log_slope(&eps, &noisy);
-    let fig = Figure {
+    let fig = Plot {
         name: "verify_levant".into(),
         caption: format!(
             "First-order Levant differentiator (L = {lipschitz}) on sin t: steady-state errors against the sample step, \
              and the derivative's error against the noise bound at tau = {tau_noise} s (log-log)."
         ),
         panels: vec![
-            Panel {
+            PlotPanel {
                 title: "error against the sample step".into(),
                 x_label: "sample step tau (s)".into(),
                 y_label: "max error, second half".into(),
-                series: vec![
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line(
-                            format!("z0, slope {s0:.2}"),
-                            taus.iter().copied().zip(e0.iter().copied()).collect(),
-                            PALETTE[0],
-                        )
-                    },
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line(
-                            format!("z1, slope {s1:.2}"),
-                            taus.iter().copied().zip(e1.iter().copied()).collect(),
-                            PALETTE[1],
-                        )
-                    },
+                curves: vec![
+                    Curve::line(
+                        format!("z0, slope {s0:.2}"),
+                        taus.iter().copied().zip(e0.iter().copied()).collect(),
+                        Role::Measured(0),
+                    )
+                    .points(),
+                    Curve::line(
+                        format!("z1, slope {s1:.2}"),
+                        taus.iter().copied().zip(e1.iter().copied()).collect(),
+                        Role::Measured(1),
+                    )
+                    .points(),
                 ],
                 log_x: true,
                 log_y: true,
-                ..Panel::default()
+                ..PlotPanel::default()
             },
-            Panel {
+            PlotPanel {
                 title: "derivative error against noise".into(),
                 x_label: "noise bound epsilon".into(),
                 y_label: "max |z1 - cos t|".into(),
-                series: vec![
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line(
-                            format!("z1, slope {sn:.2}"),
-                            eps.iter().copied().zip(noisy.iter().copied()).collect(),
-                            PALETTE[2],
-                        )
-                    },
-                    Series::line(
+                curves: vec![
+                    Curve::line(
+                        format!("z1, slope {sn:.2}"),
+                        eps.iter().copied().zip(noisy.iter().copied()).collect(),
+                        Role::Measured(2),
+                    )
+                    .points(),
+                    Curve::line(
                         "epsilon^1/2",
                         eps.iter()
                             .map(|&e| (e, noisy[0] * (e / eps[0]).sqrt()))
                             .collect(),
-                        INK,
+                        Role::Theory,
                     ),
                 ],
                 log_x: true,
                 log_y: true,
-                ..Panel::default()
+                ..PlotPanel::default()
             },
         ],
         columns: 2,
-        panel_size: (620, 440),
     };
     vec![
         Check {
@@ -626,18 +608,18 @@ pub fn plant(effort: Effort) -> Vec<Check> {
     let hs: Vec<f64> = ns.iter().map(|&n| 4e-3 / n as f64).collect();
     let errs: Vec<f64> = ns.iter().map(|&n| rk_err(n)).collect();
     let order = log_slope(&hs, &errs);
-    let fig = Figure {
+    let fig = Plot {
         name: "verify_plant".into(),
         caption: format!(
             "The flexible joint (Table 1, joint 1): relative energy drift of the undamped, unforced joint under RK4 \
              (h = 0.1 ms), and RK4's error against the matrix exponential for a torque held per 4 ms sample (order {order:.2})."
         ),
         panels: vec![
-            Panel {
+            PlotPanel {
                 title: "energy of the undamped joint".into(),
                 x_label: "time t (s)".into(),
                 y_label: "|E - E0| / E0".into(),
-                series: vec![Series::line(
+                curves: vec![Curve::line(
                     "RK4, 10 substeps of 0.1 ms",
                     traj.iter()
                         .zip(&drift)
@@ -645,40 +627,36 @@ pub fn plant(effort: Effort) -> Vec<Check> {
                         .step_by(10)
                         .map(|(k, (_, &e))| ((k + 1) as f64 * 1e-3, e.max(1e-17)))
                         .collect(),
-                    PALETTE[0],
+                    Role::Measured(0),
                 )],
                 log_y: true,
-                ..Panel::default()
+                ..PlotPanel::default()
             },
-            Panel {
+            PlotPanel {
                 title: "RK4 against the matrix exponential".into(),
                 x_label: "step h (s)".into(),
                 y_label: "max state error".into(),
-                series: vec![
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line(
-                            format!("RK4, slope {order:.2}"),
-                            hs.iter().copied().zip(errs.iter().copied()).collect(),
-                            PALETTE[1],
-                        )
-                    },
-                    Series::line(
+                curves: vec![
+                    Curve::line(
+                        format!("RK4, slope {order:.2}"),
+                        hs.iter().copied().zip(errs.iter().copied()).collect(),
+                        Role::Measured(1),
+                    )
+                    .points(),
+                    Curve::line(
                         "h^4",
                         hs.iter()
                             .map(|&h| (h, errs[0] * (h / hs[0]).powi(4)))
                             .collect(),
-                        INK,
+                        Role::Theory,
                     ),
                 ],
                 log_x: true,
                 log_y: true,
-                ..Panel::default()
+                ..PlotPanel::default()
             },
         ],
         columns: 2,
-        panel_size: (620, 440),
     };
     vec![
         Check {
@@ -798,7 +776,7 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         }
     }
     type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
-    let traces: Vec<Option<Trace>> = crate::runner::parallel_map(jobs.len(), threads, &|i, _| {
+    let traces: Vec<Option<Trace>> = crate::parallel::map(jobs.len(), threads, &|i| {
         let mut d = Drift {
             every,
             rows: vec![],
@@ -809,18 +787,18 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         Some((d.rows, o.diverged, d.sup_zeta, d.max_w))
     });
     let mut checks = vec![];
-    let mut panels: Vec<Panel> = [
+    let mut panels: Vec<PlotPanel> = [
         ("weight norm |W|", "|W| (rad/s^2)"),
         ("smallest width", "min_j b_j"),
         ("largest center", "max |c_ij|"),
     ]
     .iter()
-    .map(|(title, unit)| Panel {
+    .map(|(title, unit)| PlotPanel {
         title: format!("{title} over {duration} s"),
         x_label: "time t (s)".into(),
         y_label: unit.to_string(),
         log_y: true,
-        ..Panel::default()
+        ..PlotPanel::default()
     })
     .collect();
     for (i, ((sigma, job), tr)) in jobs.iter().zip(&traces).enumerate() {
@@ -842,15 +820,17 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             f64::INFINITY
         };
         let name = format!("{} joint {}, sigma {sigma}", job.label, job.joint);
-        let c = PALETTE[i % PALETTE.len()];
+        let c = Role::Measured(i);
         for (q, panel) in panels.iter_mut().enumerate() {
             let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .map(|r| (r.0, [r.1, r.2, r.3][q].max(1e-12)))
                 .collect();
-            panel.series.push(Series {
-                width: if *sigma > 0.0 { 2 } else { 1 },
-                ..Series::line(name.clone(), pts, c)
+            let curve = Curve::line(name.clone(), pts, c);
+            panel.curves.push(if *sigma > 0.0 {
+                curve.emphasized()
+            } else {
+                curve
             });
         }
         let half = rows.len() / 2;
@@ -905,7 +885,7 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         });
     }
     if let Some(first) = checks.first_mut() {
-        first.figure = Some(Figure {
+        first.figure = Some(Plot {
             name: "verify_drift".into(),
             caption: format!(
                 "The paper scenario for {duration} s with a random disturbance (std 0.15 / 0.008 N m, 2 Hz): the weight norm, \
@@ -914,7 +894,6 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             ),
             panels,
             columns: 1,
-            panel_size: (1000, 420),
         });
     }
     Ok(checks)
@@ -978,29 +957,26 @@ pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
         }
     }
     if let Some(first) = checks.first_mut() {
-        first.figure = Some(Figure::single(
+        first.figure = Some(Plot::single(
             "verify_paper_bound",
             "rbf-sta on the nominal scenario: the time for |zeta| to enter its steady band after each square-wave jump, \
              against the paper's bound (4.23) with V(0) = ½ zeta(0)² (log scale).",
-            Panel {
+            PlotPanel {
                 title: "convergence after each jump against (4.23)".into(),
                 x_label: "joint and jump time".into(),
                 y_label: "time (s)".into(),
-                series: vec![
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line("measured", measured_pts, PALETTE[2])
-                    },
-                    Series {
-                        markers: true,
-                        width: 2,
-                        ..Series::line("bound 4 V0^(1/4) / (lambda1 2^(3/4))", bound_pts, INK)
-                    },
+                curves: vec![
+                    Curve::line("measured", measured_pts, Role::Measured(2)).points(),
+                    Curve::line(
+                        "bound 4 V0^(1/4) / (lambda1 2^(3/4))",
+                        bound_pts,
+                        Role::Theory,
+                    )
+                    .points(),
                 ],
                 log_y: true,
                 categories: Some(cats),
-                ..Panel::default()
+                ..PlotPanel::default()
             },
         ));
     }
@@ -1016,131 +992,4 @@ pub fn run_checks(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError
     all.extend(drift(effort, threads)?);
     all.extend(paper_bound(effort)?);
     Ok(all)
-}
-
-/// The terminal table.
-pub fn table(checks: &[Check]) -> String {
-    let mut out = format!(
-        "{:<3} {:<58} {:<40} {:<34} {}\n",
-        "#", "check", "measured", "expected", "result"
-    );
-    for c in checks {
-        let status = match c.status {
-            Status::Pass => "pass",
-            Status::Fail => "FAIL",
-            Status::Info => "info",
-        };
-        let cut = |s: &str, n: usize| {
-            if s.chars().count() > n {
-                format!("{}…", s.chars().take(n - 1).collect::<String>())
-            } else {
-                s.to_string()
-            }
-        };
-        out.push_str(&format!(
-            "{:<3} {:<58} {:<40} {:<34} {status}\n",
-            c.group,
-            cut(&c.name, 58),
-            cut(&c.measured, 40),
-            cut(&c.expected, 34)
-        ));
-    }
-    out
-}
-
-const GROUPS: [(&str, &str); 6] = [
-    (
-        "Sliding accuracy",
-        "Levant (1993, 2007): sampled at Ts, super-twisting keeps the sliding variable within O(Ts²), first-order SMC only within O(Ts). A double integrator (second-order, c = s = 0) disturbed by sin t, model-based laws, the plant integrated with 20 RK4 substeps.",
-    ),
-    (
-        "Finite-time convergence of the STA",
-        "For x1' = -k1 |x1|^½ sign x1 + x2, x2' = -k2 sign x1, Moreno and Osorio's V = xi^T P xi, xi = [|x1|^½ sign x1, x2], decreases along trajectories and bounds the convergence time by 2 sqrt(V(0))/gamma; the algorithm is homogeneous, so scaling (x1, x2) by (kappa², kappa) scales time by kappa. Measured on the sampled closed loop (the zeta subsystem of model-based STA on a double integrator).",
-    ),
-    (
-        "The Levant differentiator",
-        "Levant (1998, 2003): with sampling step tau the first-order differentiator's errors are O(tau²) for z0 and O(tau) for z1; with noise bounded by epsilon the derivative's error grows as epsilon^½.",
-    ),
-    (
-        "The plant",
-        "The corrected flexible joint oscillates freely at omega² = Ks (1/Jm + 1/Jl), conserves energy without damping and input, and RK4 converges to the matrix exponential with order 4.",
-    ),
-    (
-        "Parameter drift of the adaptive laws",
-        "The paper's laws have no leakage or projection beyond our width floor; over a long run with a random disturbance their parameters can drift. With leakage sigma > 0 the Euler weight law contracts, so |W| can never exceed max(|W(0)|, sqrt(J) sup|zeta| / (eta_w sigma)): checked over every sample.",
-    ),
-    (
-        "The paper's convergence-time bound (4.23)",
-        "T <= 4 V(0)^¼ / (lambda1 2^¾) after each jump, with V(0) = ½ zeta(0)², the part of V that is known; the parameter-error part N(0) only enlarges the bound.",
-    ),
-];
-
-/// The verification report's blocks.
-pub fn document(checks: &[Check]) -> Vec<Block> {
-    let fails = checks.iter().filter(|c| c.status == Status::Fail).count();
-    let passes = checks.iter().filter(|c| c.status == Status::Pass).count();
-    let mut b = vec![
-        Block::Heading(1, "supertwist verification".into()),
-        Block::Para(format!(
-            "The simulator held against what sliding-mode theory proves: {passes} checks pass, {fails} fail, {} are reported \
-             without a prediction to fail. `supertwist verify` made this report; the integration tests run the same checks \
-             on shorter runs.",
-            checks.len() - passes - fails
-        )),
-    ];
-    for (g, (title, text)) in GROUPS.iter().enumerate() {
-        let group: Vec<&Check> = checks
-            .iter()
-            .filter(|c| c.group as usize == g + 1)
-            .collect();
-        b.push(Block::Heading(2, format!("{}. {title}", g + 1)));
-        b.push(Block::Para(text.to_string()));
-        b.push(Block::Table(
-            ["check", "measured", "expected", "result", "note"]
-                .map(String::from)
-                .to_vec(),
-            group
-                .iter()
-                .map(|c| {
-                    vec![
-                        c.name.clone(),
-                        c.measured.clone(),
-                        c.expected.clone(),
-                        format!("{:?}", c.status).to_lowercase(),
-                        c.detail.clone(),
-                    ]
-                })
-                .collect(),
-        ));
-        for c in group {
-            if let Some(f) = &c.figure {
-                b.push(Block::Figure(f.name.clone(), f.caption.clone()));
-            }
-        }
-    }
-    b
-}
-
-/// Writes `verify.json`, the figures and `report.md`/`report.html` into a claimed destination,
-/// which it replaces atomically.
-pub fn write(dest: crate::folder::Destination, checks: &[Check]) -> Result<(), LabError> {
-    dest.write(|tmp| {
-        let fdir = tmp.join("figures");
-        std::fs::create_dir_all(&fdir).map_err(LabError::io(&fdir))?;
-        for f in checks.iter().filter_map(|c| c.figure.as_ref()) {
-            crate::figures::render(f, &fdir)?;
-        }
-        let json = serde_json::to_string_pretty(&serde_json::json!({ "verify": checks }))
-            .expect("checks serialize");
-        let path = tmp.join("verify.json");
-        std::fs::write(&path, json + "\n").map_err(LabError::io(&path))?;
-        let blocks = document(checks);
-        let md = tmp.join("report.md");
-        std::fs::write(&md, crate::report::markdown(&blocks)).map_err(LabError::io(&md))?;
-        let html = crate::report::html(&blocks, &|name| {
-            std::fs::read_to_string(fdir.join(format!("{name}.svg"))).ok()
-        });
-        let h = tmp.join("report.html");
-        std::fs::write(&h, html).map_err(LabError::io(&h))
-    })
 }

@@ -1,14 +1,14 @@
 //! Figures: a small description (panels of named series) rendered to SVG and PNG by plotters,
 //! with text from a font that ships inside the binary (no system fonts are needed).
 
-use crate::error::LabError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
+use supertwist_lab::LabError;
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 fn register_font() {
     static ONCE: Once = Once::new();

@@ -1,0 +1,129 @@
+//! The tables the command line prints.
+
+use std::fmt::Write;
+use supertwist_lab::RunResult;
+use supertwist_lab::study::Summary;
+use supertwist_lab::text::format_value;
+use supertwist_lab::tune::TuneResult;
+use supertwist_lab::verify::{Check, Status};
+
+/// Columns of the terminal table: key, heading, decimals in scientific notation or fixed.
+const COLUMNS: [(&str, &str); 7] = [
+    ("ise", "ISE"),
+    ("mse", "MSE"),
+    ("control_effort", "effort"),
+    ("chattering_amplitude", "chatter"),
+    ("steady_state_error_deg", "ss err deg"),
+    ("max_abs_u", "max|u|"),
+    ("sliding_sup", "sup|zeta|"),
+];
+
+/// A fixed-width table of the main metrics, one line per run.
+pub fn metrics_table(results: &[RunResult]) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "{:<8} {:<18}", "joint", "controller");
+    for (_, h) in COLUMNS {
+        let _ = write!(out, " {h:>11}");
+    }
+    out.push('\n');
+    for r in results {
+        let _ = write!(out, "{:<8} {:<18}", r.joint, r.label);
+        match (&r.metrics, r.outcome.diverged) {
+            (_, Some(t)) => {
+                let _ = write!(out, " diverged at t = {t:.3} s");
+            }
+            (Some(m), None) => {
+                let entries = m.entries();
+                for (key, _) in COLUMNS {
+                    let v = entries
+                        .iter()
+                        .find(|(k, _)| *k == key)
+                        .map_or(f64::NAN, |e| e.1);
+                    let _ = write!(out, " {:>11}", format_value(v));
+                }
+            }
+            (None, None) => {
+                let _ = write!(out, " no metrics");
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The verification as a table: one line per check.
+pub fn verify_table(checks: &[Check]) -> String {
+    let mut out = format!(
+        "{:<3} {:<58} {:<40} {:<34} {}\n",
+        "#", "check", "measured", "expected", "result"
+    );
+    for c in checks {
+        let status = match c.status {
+            Status::Pass => "pass",
+            Status::Fail => "FAIL",
+            Status::Info => "info",
+        };
+        let cut = |s: &str, n: usize| {
+            if s.chars().count() > n {
+                format!("{}…", s.chars().take(n - 1).collect::<String>())
+            } else {
+                s.to_string()
+            }
+        };
+        out.push_str(&format!(
+            "{:<3} {:<58} {:<40} {:<34} {status}\n",
+            c.group,
+            cut(&c.name, 58),
+            cut(&c.measured, 40),
+            cut(&c.expected, 34)
+        ));
+    }
+    out
+}
+
+/// A study's main lines: per controller and joint its runs, divergences and MSE.
+pub fn study_lines(summary: &Summary) -> String {
+    let mut out = String::new();
+    for g in &summary.groups {
+        let mse = g
+            .metrics
+            .iter()
+            .find(|(k, _)| k == "mse")
+            .and_then(|(_, s)| s.as_ref());
+        let _ = writeln!(
+            out,
+            "joint {} {:<18} runs {:>6}  diverged {:>4}  mse mean {}  median {}",
+            g.joint,
+            g.label,
+            g.runs,
+            g.diverged.len(),
+            mse.map_or("—".into(), |s| format_value(s.mean)),
+            mse.map_or("—".into(), |s| format_value(s.median)),
+        );
+    }
+    out
+}
+
+/// A tune's result: per tuned controller and joint its cost before and after, and the values.
+pub fn tune_lines(result: &TuneResult) -> String {
+    let mut out = String::new();
+    for t in &result.targets {
+        let params: Vec<String> = t
+            .target
+            .params
+            .iter()
+            .zip(&t.best().values)
+            .map(|(p, v)| format!("{} {}", p.key, format_value(*v)))
+            .collect();
+        let _ = writeln!(
+            out,
+            "joint {} {:<10} cost {} -> {}  ({})",
+            t.target.joint,
+            t.target.label,
+            format_value(t.start().cost),
+            format_value(t.best().cost),
+            params.join(", ")
+        );
+    }
+    out
+}
