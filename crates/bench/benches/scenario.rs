@@ -4,8 +4,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use supertwist_lab::run::{Workers, run_all_in};
 use supertwist_lab::scenario::IntegratorKind;
-use supertwist_lab::{build, builtin, run_all};
+use supertwist_lab::{build, builtin};
 
 fn scenario(c: &mut Criterion) {
     let mut g = c.benchmark_group("scenario");
@@ -21,13 +22,16 @@ fn scenario(c: &mut Criterion) {
             s.integrator.substeps = 1;
         }
         let jobs = build(&s, "nominal", 0, &[]).unwrap();
+        // One pool for every iteration, as a workflow keeps one: its workspaces are reused.
+        let pool = Workers::new(threads);
         g.bench_function(name, |b| {
-            b.iter(|| black_box(run_all(&jobs, false, threads)))
+            b.iter(|| black_box(run_all_in(&pool, &jobs, false, &|| {})))
         });
     }
     let jobs = build(&builtin("paper").unwrap(), "paper", 0, &[]).unwrap();
+    let pool = Workers::new(2);
     g.bench_function("paper rk4, 2 threads", |b| {
-        b.iter(|| black_box(run_all(&jobs, false, 2)))
+        b.iter(|| black_box(run_all_in(&pool, &jobs, false, &|| {})))
     });
     g.finish();
     // paper-robustness: each run is 2 joints × 3 controllers × 20 s at 1 kHz, 10 RK4 substeps.

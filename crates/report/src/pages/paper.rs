@@ -11,31 +11,39 @@ pub const PAPER_KINDS: [(&str, &str); 3] = [
     ("rbf-sta", "RBF-STA"),
 ];
 
-/// The paper's Table 2: `(controller, joint, control effort "J", "ISE", chattering amplitude)`.
-pub const PAPER_TABLE2: [(&str, usize, f64, f64, f64); 6] = [
-    ("sta", 1, 0.2536, 0.0044, 0.1),
-    ("sta", 2, 2.1413, 0.0033, 0.3),
-    ("rbf-smc", 1, 0.7093, 0.0036, 0.2),
-    ("rbf-smc", 2, 2.5255, 0.0026, 0.17),
-    ("rbf-sta", 1, 0.1588, 0.0036, 0.04),
-    ("rbf-sta", 2, 1.8414, 0.0025, 0.015),
+/// The paper's Table 2, `(controller, joint, [control effort "J", "ISE", chattering
+/// amplitude])`, with the digits the paper prints.
+pub const PAPER_TABLE2: [(&str, usize, [&str; 3]); 6] = [
+    ("sta", 1, ["0.2536", "0.0044", "0.1"]),
+    ("sta", 2, ["2.1413", "0.0033", "0.3"]),
+    ("rbf-smc", 1, ["0.7093", "0.0036", "0.2"]),
+    ("rbf-smc", 2, ["2.5255", "0.0026", "0.17"]),
+    ("rbf-sta", 1, ["0.1588", "0.0036", "0.04"]),
+    ("rbf-sta", 2, ["1.8414", "0.0025", "0.015"]),
 ];
 
-/// The paper's steady-state errors (section 5), degrees.
-pub const PAPER_STEADY_ERROR: [(&str, usize, f64); 6] = [
-    ("sta", 1, 0.41),
-    ("sta", 2, 0.38),
-    ("rbf-smc", 1, 0.4),
-    ("rbf-smc", 2, 0.39),
-    ("rbf-sta", 1, 0.4),
-    ("rbf-sta", 2, 0.38),
+/// The paper's steady-state errors (section 5), degrees, as it prints them.
+pub const PAPER_STEADY_ERROR: [(&str, usize, &str); 6] = [
+    ("sta", 1, "0.41"),
+    ("sta", 2, "0.38"),
+    ("rbf-smc", 1, "0.4"),
+    ("rbf-smc", 2, "0.39"),
+    ("rbf-sta", 1, "0.4"),
+    ("rbf-sta", 2, "0.38"),
 ];
 
-pub(crate) fn paper_row(controller: &str, joint: usize) -> Option<(f64, f64, f64)> {
+/// Table 2's row of `controller` on `joint`, as printed.
+pub(crate) fn paper_printed(controller: &str, joint: usize) -> Option<[&'static str; 3]> {
     PAPER_TABLE2
         .iter()
         .find(|r| r.0 == controller && r.1 == joint)
-        .map(|r| (r.2, r.3, r.4))
+        .map(|r| r.2)
+}
+
+/// Table 2's row of `controller` on `joint`: effort, ISE, chattering amplitude.
+pub(crate) fn paper_row(controller: &str, joint: usize) -> Option<(f64, f64, f64)> {
+    let value = |s: &str| s.parse::<f64>().expect("the paper's numbers parse");
+    paper_printed(controller, joint).map(|[e, i, c]| (value(e), value(i), value(c)))
 }
 
 pub(crate) fn paper_figure(kind: &str, controller: &str, joint: usize) -> Option<usize> {

@@ -3,7 +3,7 @@
 //! where the simulation agrees with the paper's claims, generated from the numbers.
 
 use super::paper::{
-    Claim, PAPER_KINDS, PAPER_STEADY_ERROR, claims, paper_figure, paper_row, verdict,
+    Claim, PAPER_KINDS, PAPER_STEADY_ERROR, claims, paper_figure, paper_printed, paper_row, verdict,
 };
 use super::sensitivity::sensitivity_figures;
 use crate::document::Block;
@@ -903,18 +903,18 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
         let mut rows = vec![];
         for j in [1usize, 2] {
             for (kind, label) in PAPER_KINDS {
-                let p = paper_row(kind, j);
+                let p = |i: usize| paper_printed(kind, j).map_or("—", |p| p[i]).to_string();
                 let o = ours(data, kind, j);
                 let g = |k: &str| num(o.and_then(|m| m.get(k)));
                 rows.push(vec![
                     label.to_string(),
                     j.to_string(),
-                    num(p.map(|p| p.0)),
+                    p(0),
                     g("control_effort"),
-                    num(p.map(|p| p.1)),
+                    p(1),
                     g("ise"),
                     g("mse"),
-                    num(p.map(|p| p.2)),
+                    p(2),
                     g("chattering_amplitude"),
                 ]);
             }
@@ -960,7 +960,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
                         .map_or(*kind, |k| k.1)
                         .to_string(),
                     j.to_string(),
-                    format_value(*p),
+                    p.to_string(),
                     num(o.and_then(|m| m.get("steady_state_error_deg"))),
                     num(o.and_then(|m| m.get("max_steady_state_error_deg"))),
                 ]
