@@ -41,6 +41,10 @@ fn plant_oscillates_conserves_energy_and_rk4_has_order_four() {
     assert_passes(&verify::plant(Effort::Quick), 3);
 }
 
+/// With leakage (sigma > 0) the weight law is a contraction plus a bounded input, and the
+/// bound on |W| is asserted. Without it (the paper's laws) theory bounds nothing: gradient laws
+/// without leakage may drift (the classic failure of adaptive control under disturbance), so
+/// those four runs are reported and cannot fail.
 #[test]
 fn leakage_keeps_the_adaptive_parameters_bounded() {
     let checks = verify::drift(Effort::Quick, 0).unwrap();
@@ -52,11 +56,18 @@ fn leakage_keeps_the_adaptive_parameters_bounded() {
     );
 }
 
+/// After every square-wave jump (4 per joint in `nominal`'s 20 s), rbf-sta's sliding variable
+/// reaches its steady band in finite time, within the first half of the segment, and that band
+/// is below a tenth of the jump's |zeta(0)|. The paper's bound (4.23) is reported beside: it
+/// needs a term the simulation does not know, which only enlarges it.
 #[test]
-fn paper_bound_is_reported_after_every_jump() {
+fn rbf_sta_converges_after_every_jump() {
     let checks = verify::paper_bound(Effort::Quick).unwrap();
     assert_passes(&checks, 8);
-    assert!(checks.iter().all(|c| c.status == Status::Info));
+    assert!(
+        checks.iter().all(|c| c.status == Status::Pass),
+        "{checks:#?}"
+    );
 }
 
 #[test]

@@ -945,12 +945,24 @@ pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
                 group: 6,
                 name: format!("bound (4.23) after the jump at t = {} s, joint {}", tr.t[start], job.joint),
                 measured: format!("{} s to |zeta| <= {}", format_value(measured), format_value(band)),
-                expected: format!("<= {} s (V(0) = ½ zeta(0)², zeta(0) = {})", format_value(bound), format_value(z0)),
-                status: Status::Info,
-                detail: if measured <= bound {
-                    "within the bound evaluated on the known part of V".into()
+                expected: format!(
+                    "entry before the segment's second half, into a band below a tenth of |zeta(0)| = {}; (4.23) with V(0) = ½ zeta(0)²: {} s",
+                    format_value(z0.abs()),
+                    format_value(bound)
+                ),
+                // What the theory guarantees here is finite-time convergence to a band after
+                // each jump, and that is what passes or fails. The bound (4.23) itself cannot
+                // fail: it needs V(0)'s parameter-error term N(0), which the simulation does
+                // not know and which only enlarges it, so it is reported beside.
+                status: if entered < w.start && band <= 0.1 * z0.abs() {
+                    Status::Pass
                 } else {
-                    "exceeds it: the bound needs V(0)'s unknown parameter-error term N(0), which only enlarges it".into()
+                    Status::Fail
+                },
+                detail: if measured <= bound {
+                    "within (4.23) evaluated on the known part of V(0)".into()
+                } else {
+                    "beyond (4.23) evaluated on the known part of V(0): the bound with V(0)'s unknown parameter-error term N(0) is larger".into()
                 },
                 figure: None,
             });
