@@ -25,7 +25,7 @@ pub struct SettingRun {
     /// Joint number.
     pub joint: usize,
     /// Controller kind.
-    pub controller: String,
+    pub controller: crate::scenario::ControllerKind,
     /// Label.
     pub label: String,
     /// `None` if it diverged.
@@ -232,7 +232,7 @@ pub fn run_in(pool: &Workers, plan: Plan, done: &(dyn Fn() + Sync)) -> Sensitivi
                 .into_iter()
                 .map(|r| SettingRun {
                     joint: r.joint,
-                    controller: r.controller.to_string(),
+                    controller: r.controller,
                     label: r.label,
                     metrics: r.metrics,
                     diverged_time: r.outcome.diverged,

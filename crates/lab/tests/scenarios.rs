@@ -2,6 +2,7 @@
 //! reproducible and independent of the thread count, and the outputs follow docs/spec.md §7.
 
 use supertwist_lab::results::run as output;
+use supertwist_lab::scenario::ControllerKind;
 use supertwist_lab::{BUILTINS, build, builtin, parse_scenario, run_all};
 
 #[test]
@@ -13,7 +14,11 @@ fn builtin_scenarios_run_every_pair_without_divergence() {
         assert_eq!(jobs.len(), 6, "{}: two joints × three controllers", b.name);
         let kinds: Vec<_> = jobs.iter().map(|j| (j.joint, j.controller)).collect();
         for joint in [1, 2] {
-            for c in ["sta", "rbf-smc", "rbf-sta"] {
+            for c in [
+                ControllerKind::Sta,
+                ControllerKind::RbfSmc,
+                ControllerKind::RbfSta,
+            ] {
                 assert!(
                     kinds.contains(&(joint, c)),
                     "{}: missing {c} on joint {joint}",
@@ -41,7 +46,13 @@ fn builtin_scenarios_run_every_pair_without_divergence() {
                     r.label
                 );
             }
-            assert_eq!(r.diagnostics.is_some(), r.controller.starts_with("rbf"));
+            assert_eq!(
+                r.diagnostics.is_some(),
+                matches!(
+                    r.controller,
+                    ControllerKind::RbfSta | ControllerKind::RbfSmc
+                )
+            );
         }
     }
 }
@@ -68,7 +79,7 @@ fn model_based_sta_tracks_the_nominal_plant_closely() {
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
     for r in run_all(&jobs, false, 0)
         .iter()
-        .filter(|r| r.controller == "sta")
+        .filter(|r| r.controller == ControllerKind::Sta)
     {
         let m = r.metrics.unwrap();
         assert!(
@@ -228,7 +239,7 @@ fn a_diverging_run_is_reported_with_its_time_and_null_metrics() {
     let results = run_all(&jobs, false, 0);
     let sta2 = results
         .iter()
-        .find(|r| r.joint == 2 && r.controller == "sta")
+        .find(|r| r.joint == 2 && r.controller == ControllerKind::Sta)
         .unwrap();
     let t = sta2.outcome.diverged.expect("joint 2 STA diverges");
     assert!(t > 0.0 && t < 20.0, "diverged at {t}");

@@ -5,8 +5,8 @@
 use crate::error::LabError;
 use crate::metrics::Metrics;
 use crate::run::{CSV_COLUMNS, Diagnostics, NetworkLog, RunResult};
-use crate::scenario::Scenario;
 use crate::scenario::load::parse_scenario;
+use crate::scenario::{ControllerKind, Scenario};
 use crate::sensitivity::Sensitivity;
 use serde_json::{Map, Value, json};
 use std::fs;
@@ -251,7 +251,7 @@ pub struct RunData {
     /// Joint name.
     pub joint_name: String,
     /// Controller kind.
-    pub controller: String,
+    pub controller: crate::scenario::ControllerKind,
     /// Label.
     pub label: String,
     /// `None` if it diverged.
@@ -306,9 +306,11 @@ pub fn load(dir: &Path) -> Result<OutputData, LabError> {
     let stext = std::fs::read_to_string(&spath).map_err(LabError::io(&spath))?;
     let scenario = parse_scenario(&stext, &spath.display().to_string())?;
     let mut runs = Vec::new();
-    for r in json["runs"]
+    for (i, r) in json["runs"]
         .as_array()
         .ok_or_else(|| bad(&mpath, "has no runs"))?
+        .iter()
+        .enumerate()
     {
         let csv = r["csv"].as_str().map(str::to_string);
         let trajectory = match &csv {
@@ -322,7 +324,10 @@ pub fn load(dir: &Path) -> Result<OutputData, LabError> {
         runs.push(RunData {
             joint: r["joint"].as_u64().unwrap_or(0) as usize,
             joint_name: r["joint_name"].as_str().unwrap_or_default().to_string(),
-            controller: r["controller"].as_str().unwrap_or_default().to_string(),
+            controller: r["controller"]
+                .as_str()
+                .and_then(ControllerKind::from_name)
+                .ok_or_else(|| bad(&mpath, format!("run {i} names no controller kind")))?,
             label: r["label"].as_str().unwrap_or_default().to_string(),
             metrics: serde_json::from_value(r.clone()).ok(),
             diverged_time: r["diverged_time"].as_f64(),

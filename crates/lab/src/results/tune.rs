@@ -98,7 +98,7 @@ fn write_history(path: &Path, result: &TuneResult) -> Result<(), LabError> {
             best = best.min(e.cost);
             let mut rec = vec![
                 t.target.joint.to_string(),
-                t.target.controller.clone(),
+                t.target.controller.to_string(),
                 t.target.label.clone(),
                 e.index.to_string(),
                 e.generation.to_string(),

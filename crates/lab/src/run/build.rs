@@ -31,7 +31,7 @@ pub struct Job {
     /// The joint's display name.
     pub joint_name: String,
     /// `sta`, `smc`, `rbf-sta`, `rbf-smc` or `open-loop`.
-    pub controller: &'static str,
+    pub controller: crate::scenario::ControllerKind,
     /// Display label.
     pub label: String,
     /// Plant, sensor, reference, …
@@ -1093,7 +1093,7 @@ fn build_selected<'a>(
                     .name
                     .clone()
                     .unwrap_or_else(|| format!("joint {joint}")),
-                controller: c.kind.name(),
+                controller: c.kind,
                 label: c.label(),
                 setup: setup.clone(),
                 law,

@@ -89,7 +89,7 @@ pub struct RunResult {
     /// Joint name.
     pub joint_name: String,
     /// Controller kind.
-    pub controller: &'static str,
+    pub controller: crate::scenario::ControllerKind,
     /// Label.
     pub label: String,
     /// How the run ended.

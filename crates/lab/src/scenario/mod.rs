@@ -467,8 +467,9 @@ pub struct ControllerSpec {
     pub input: Option<InputSpec>,
 }
 
-/// Controller kinds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+/// Controller kinds. Their names (`rbf-sta`) are what scenario files, `metrics.json` and the
+/// CSVs say.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
     /// Conventional super-twisting (paper 2.7).
@@ -484,6 +485,20 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
+    /// Every kind.
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::Sta,
+        ControllerKind::Smc,
+        ControllerKind::RbfSta,
+        ControllerKind::RbfSmc,
+        ControllerKind::OpenLoop,
+    ];
+
+    /// The kind of `name` (as [`ControllerKind::name`] gives it).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The kind's name as in files and `metrics.json`.
     pub fn name(self) -> &'static str {
         match self {
@@ -493,6 +508,12 @@ impl ControllerKind {
             ControllerKind::RbfSmc => "rbf-smc",
             ControllerKind::OpenLoop => "open-loop",
         }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -61,7 +61,7 @@ pub struct StudyRow {
     /// Joint number.
     pub joint: usize,
     /// Controller kind.
-    pub controller: String,
+    pub controller: crate::scenario::ControllerKind,
     /// Label.
     pub label: String,
     /// The drawn relative variations, Table 1's order.
@@ -340,7 +340,7 @@ impl Study {
                             run,
                             seed: self.seed,
                             joint: self.joint_numbers[k],
-                            controller: r.controller.to_string(),
+                            controller: r.controller,
                             label: r.label.clone(),
                             variation: self.variation(run, k),
                             metrics: r.metrics,

@@ -148,7 +148,7 @@ pub struct Group {
     /// Label.
     pub label: String,
     /// Controller kind.
-    pub controller: String,
+    pub controller: crate::scenario::ControllerKind,
     /// Runs.
     pub runs: usize,
     /// Runs that diverged (not averaged in).
@@ -210,9 +210,9 @@ pub fn paired_difference(
 
 /// Summarizes rows.
 pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
-    let mut keys: Vec<(usize, String, String)> = vec![];
+    let mut keys: Vec<(usize, String, crate::scenario::ControllerKind)> = vec![];
     for r in rows {
-        let k = (r.joint, r.label.clone(), r.controller.clone());
+        let k = (r.joint, r.label.clone(), r.controller);
         if !keys.contains(&k) {
             keys.push(k);
         }
@@ -260,7 +260,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
             Group {
                 joint: *j,
                 label: label.clone(),
-                controller: controller.clone(),
+                controller: *controller,
                 runs: mine.len(),
                 diverged,
                 metrics,

@@ -282,7 +282,7 @@ pub struct Target {
     /// Index of the controller in the joint's list.
     pub controller_index: usize,
     /// Kind.
-    pub controller: String,
+    pub controller: crate::scenario::ControllerKind,
     /// Label.
     pub label: String,
     /// Its entry in `[tune.params]` (its label or its kind).
@@ -885,7 +885,7 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
             out.push(Target {
                 joint: ji + 1,
                 controller_index: ci,
-                controller: c.kind.name().to_string(),
+                controller: c.kind,
                 label,
                 entry: name.clone(),
                 params,

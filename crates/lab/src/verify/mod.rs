@@ -904,7 +904,7 @@ pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
     let s = crate::builtin("nominal").expect("built in");
     let jobs: Vec<_> = build(&s, "scenarios/nominal.toml", 0, &[])?
         .into_iter()
-        .filter(|j| j.controller == "rbf-sta")
+        .filter(|j| j.controller == ControllerKind::RbfSta)
         .collect();
     let mut checks = vec![];
     let mut cats = vec![];

@@ -2,38 +2,36 @@
 //! what, and the claims its conclusions make, each tested against our numbers.
 
 use supertwist_lab::metrics::Metrics;
+use supertwist_lab::scenario::ControllerKind::{self, RbfSmc, RbfSta, Sta};
 use supertwist_lab::text::format_value;
 
 /// The paper's three controllers, as kinds and as the paper names them.
-pub const PAPER_KINDS: [(&str, &str); 3] = [
-    ("sta", "STA"),
-    ("rbf-smc", "RBF-SMC"),
-    ("rbf-sta", "RBF-STA"),
-];
+pub const PAPER_KINDS: [(ControllerKind, &str); 3] =
+    [(Sta, "STA"), (RbfSmc, "RBF-SMC"), (RbfSta, "RBF-STA")];
 
 /// The paper's Table 2, `(controller, joint, [control effort "J", "ISE", chattering
 /// amplitude])`, with the digits the paper prints.
-pub const PAPER_TABLE2: [(&str, usize, [&str; 3]); 6] = [
-    ("sta", 1, ["0.2536", "0.0044", "0.1"]),
-    ("sta", 2, ["2.1413", "0.0033", "0.3"]),
-    ("rbf-smc", 1, ["0.7093", "0.0036", "0.2"]),
-    ("rbf-smc", 2, ["2.5255", "0.0026", "0.17"]),
-    ("rbf-sta", 1, ["0.1588", "0.0036", "0.04"]),
-    ("rbf-sta", 2, ["1.8414", "0.0025", "0.015"]),
+pub const PAPER_TABLE2: [(ControllerKind, usize, [&str; 3]); 6] = [
+    (Sta, 1, ["0.2536", "0.0044", "0.1"]),
+    (Sta, 2, ["2.1413", "0.0033", "0.3"]),
+    (RbfSmc, 1, ["0.7093", "0.0036", "0.2"]),
+    (RbfSmc, 2, ["2.5255", "0.0026", "0.17"]),
+    (RbfSta, 1, ["0.1588", "0.0036", "0.04"]),
+    (RbfSta, 2, ["1.8414", "0.0025", "0.015"]),
 ];
 
 /// The paper's steady-state errors (section 5), degrees, as it prints them.
-pub const PAPER_STEADY_ERROR: [(&str, usize, &str); 6] = [
-    ("sta", 1, "0.41"),
-    ("sta", 2, "0.38"),
-    ("rbf-smc", 1, "0.4"),
-    ("rbf-smc", 2, "0.39"),
-    ("rbf-sta", 1, "0.4"),
-    ("rbf-sta", 2, "0.38"),
+pub const PAPER_STEADY_ERROR: [(ControllerKind, usize, &str); 6] = [
+    (Sta, 1, "0.41"),
+    (Sta, 2, "0.38"),
+    (RbfSmc, 1, "0.4"),
+    (RbfSmc, 2, "0.39"),
+    (RbfSta, 1, "0.4"),
+    (RbfSta, 2, "0.38"),
 ];
 
 /// Table 2's row of `controller` on `joint`, as printed.
-pub(crate) fn paper_printed(controller: &str, joint: usize) -> Option<[&'static str; 3]> {
+pub(crate) fn paper_printed(controller: ControllerKind, joint: usize) -> Option<[&'static str; 3]> {
     PAPER_TABLE2
         .iter()
         .find(|r| r.0 == controller && r.1 == joint)
@@ -41,16 +39,16 @@ pub(crate) fn paper_printed(controller: &str, joint: usize) -> Option<[&'static 
 }
 
 /// Table 2's row of `controller` on `joint`: effort, ISE, chattering amplitude.
-pub(crate) fn paper_row(controller: &str, joint: usize) -> Option<(f64, f64, f64)> {
+pub(crate) fn paper_row(controller: ControllerKind, joint: usize) -> Option<(f64, f64, f64)> {
     let value = |s: &str| s.parse::<f64>().expect("the paper's numbers parse");
     paper_printed(controller, joint).map(|[e, i, c]| (value(e), value(i), value(c)))
 }
 
-pub(crate) fn paper_figure(kind: &str, controller: &str, joint: usize) -> Option<usize> {
+pub(crate) fn paper_figure(kind: &str, controller: ControllerKind, joint: usize) -> Option<usize> {
     let base = match controller {
-        "sta" => 0,
-        "rbf-smc" => 2,
-        "rbf-sta" => 4,
+        Sta => 0,
+        RbfSmc => 2,
+        RbfSta => 4,
         _ => return None,
     };
     let first = if kind == "tracking" { 4 } else { 10 };
@@ -71,12 +69,12 @@ pub struct Claim {
 }
 
 /// The paper's claims, checked against `(joint, controller) → metrics`.
-pub fn claims(metric: &dyn Fn(usize, &str) -> Option<Metrics>) -> Vec<Claim> {
+pub fn claims(metric: &dyn Fn(usize, ControllerKind) -> Option<Metrics>) -> Vec<Claim> {
     let mut out = vec![];
     for j in [1usize, 2] {
-        let get = |kind: &str, key: &str| metric(j, kind).and_then(|m| m.get(key));
+        let get = |kind: ControllerKind, key: &str| metric(j, kind).and_then(|m| m.get(key));
         let values = |key: &str| -> Option<[f64; 3]> {
-            Some([get("sta", key)?, get("rbf-smc", key)?, get("rbf-sta", key)?])
+            Some([get(Sta, key)?, get(RbfSmc, key)?, get(RbfSta, key)?])
         };
         let detail = |key: &str, v: Option<[f64; 3]>| match v {
             Some([a, b, c]) => format!(

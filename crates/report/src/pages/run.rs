@@ -35,12 +35,12 @@ pub fn write(dir: &Path, threads: usize) -> Result<(), LabError> {
 }
 
 /// A colour per controller kind, the same in every figure.
-fn color(controller: &str, label: &str, i: usize) -> plotters::style::RGBColor {
+fn color(controller: ControllerKind, label: &str, i: usize) -> plotters::style::RGBColor {
     match (controller, label) {
-        ("sta", "STA") => PALETTE[0],
-        ("rbf-smc", _) => PALETTE[1],
-        ("rbf-sta", _) => PALETTE[2],
-        ("smc", "SMC") => PALETTE[3],
+        (ControllerKind::Sta, "STA") => PALETTE[0],
+        (ControllerKind::RbfSmc, _) => PALETTE[1],
+        (ControllerKind::RbfSta, _) => PALETTE[2],
+        (ControllerKind::Smc, "SMC") => PALETTE[3],
         _ => PALETTE[(i + 3) % PALETTE.len()],
     }
 }
@@ -206,10 +206,10 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
     for &(i, r) in &with_traj {
         let tr = r.trajectory.as_ref().expect("filtered");
         let t = tr.get("t");
-        let c = color(&r.controller, &r.label, i);
+        let c = color(r.controller, &r.label, i);
         let fig_no = |kind| {
             paper
-                .then(|| paper_figure(kind, &r.controller, r.joint))
+                .then(|| paper_figure(kind, r.controller, r.joint))
                 .flatten()
                 .map_or(String::new(), |n| {
                     format!(" The counterpart of the paper's Figure {n}.")
@@ -294,7 +294,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
                     Series::line(
                         r.label.clone(),
                         points(tr.get("t"), &y, scale),
-                        color(&r.controller, &r.label, i),
+                        color(r.controller, &r.label, i),
                     )
                 })
                 .collect()
@@ -373,7 +373,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
                                 ..Series::line(
                                     r.label.clone(),
                                     pts,
-                                    color(&r.controller, &r.label, i),
+                                    color(r.controller, &r.label, i),
                                 )
                             }
                         })
@@ -412,7 +412,12 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
         let rbf: Vec<(usize, &RunData)> = runs
             .iter()
             .copied()
-            .filter(|(_, r)| r.controller.starts_with("rbf"))
+            .filter(|(_, r)| {
+                matches!(
+                    r.controller,
+                    ControllerKind::RbfSta | ControllerKind::RbfSmc
+                )
+            })
             .collect();
         if !rbf.is_empty() {
             let plant = true_plant(data, j);
@@ -445,7 +450,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
                     series.push(Series::line(
                         format!("f_hat of {}", r.label),
                         points(t, f_hat, 1.0),
-                        color(&r.controller, &r.label, i),
+                        color(r.controller, &r.label, i),
                     ));
                     let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
                     Panel {
@@ -533,7 +538,7 @@ fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> 
         .map(|job| job.setup.plant)
 }
 
-fn ours<'a>(data: &'a OutputData, controller: &str, joint: usize) -> Option<&'a Metrics> {
+fn ours(data: &OutputData, controller: ControllerKind, joint: usize) -> Option<&Metrics> {
     data.runs
         .iter()
         .find(|r| r.controller == controller && r.joint == joint)
@@ -549,16 +554,17 @@ fn table2_figure(data: &OutputData) -> Figure {
         let mut paper_pts = vec![];
         let mut our_pts = vec![];
         for (ji, j) in [1usize, 2].iter().enumerate() {
-            let paper_sta = paper_row("sta", *j).map(pick);
-            let our_sta = ours(data, "sta", *j).and_then(|m| m.get(key));
+            let paper_sta = paper_row(ControllerKind::Sta, *j).map(pick);
+            let our_sta = ours(data, ControllerKind::Sta, *j).and_then(|m| m.get(key));
             for (ki, (kind, _)) in PAPER_KINDS.iter().enumerate() {
                 let x = (ji * 3 + ki) as f64;
                 // Side by side within a category; markers only, since the categories are
                 // not a sequence a line could join.
-                if let (Some(p), Some(s)) = (paper_row(kind, *j).map(pick), paper_sta) {
+                if let (Some(p), Some(s)) = (paper_row(*kind, *j).map(pick), paper_sta) {
                     paper_pts.push((x - 0.12, p / s));
                 }
-                if let (Some(o), Some(s)) = (ours(data, kind, *j).and_then(|m| m.get(key)), our_sta)
+                if let (Some(o), Some(s)) =
+                    (ours(data, *kind, *j).and_then(|m| m.get(key)), our_sta)
                     && s > 0.0
                     && o > 0.0
                 {
@@ -952,12 +958,12 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
         let rows = PAPER_STEADY_ERROR
             .iter()
             .map(|(kind, j, p)| {
-                let o = ours(data, kind, *j);
+                let o = ours(data, *kind, *j);
                 vec![
                     PAPER_KINDS
                         .iter()
                         .find(|k| k.0 == *kind)
-                        .map_or(*kind, |k| k.1)
+                        .map_or(kind.name(), |k| k.1)
                         .to_string(),
                     j.to_string(),
                     p.to_string(),

@@ -5,6 +5,7 @@ use crate::document::Block;
 use crate::figure::{BoxStat, Figure, PALETTE, Panel, Series};
 use std::path::Path;
 use supertwist_lab::LabError;
+use supertwist_lab::scenario::ControllerKind;
 use supertwist_lab::study::{PARAMETERS, Stats, StudyRow, Summary};
 use supertwist_lab::text::format_value;
 
@@ -175,10 +176,10 @@ pub fn document(summary: &Summary) -> Vec<Block> {
 
 /// The study's figures: per main metric a box plot per controller and joint, and a scatter.
 pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
-    let mut kinds: Vec<&str> = vec![];
+    let mut kinds: Vec<ControllerKind> = vec![];
     for g in &summary.groups {
-        if !kinds.contains(&g.controller.as_str()) {
-            kinds.push(&g.controller);
+        if !kinds.contains(&g.controller) {
+            kinds.push(g.controller);
         }
     }
     let mut figs: Vec<Figure> = MAIN_METRICS

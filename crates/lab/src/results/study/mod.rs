@@ -6,6 +6,7 @@ pub mod parquet;
 
 use crate::LabError;
 use crate::metrics::Metrics;
+use crate::scenario::ControllerKind;
 use crate::study::{PARAMETERS, Study, StudyMeta, StudyRow, Summary, shard_runs, summarize};
 use std::path::Path;
 
@@ -32,7 +33,7 @@ fn write_csv(path: &Path, rows: &[StudyRow]) -> Result<(), LabError> {
             r.run.to_string(),
             r.seed.to_string(),
             r.joint.to_string(),
-            r.controller.clone(),
+            r.controller.to_string(),
             r.label.clone(),
         ];
         rec.extend(r.variation.iter().map(|v| v.to_string()));
@@ -76,7 +77,17 @@ fn read_csv(path: &Path) -> Result<Vec<StudyRow>, LabError> {
             run: rec.get(0).unwrap_or("0").parse().unwrap_or(0),
             seed: rec.get(1).unwrap_or("0").parse().unwrap_or(0),
             joint: rec.get(2).unwrap_or("0").parse().unwrap_or(0),
-            controller: rec.get(3).unwrap_or("").to_string(),
+            controller: rec
+                .get(3)
+                .and_then(ControllerKind::from_name)
+                .ok_or_else(|| LabError::Refused {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "row {}: '{}' is not a controller kind",
+                        rows.len() + 1,
+                        rec.get(3).unwrap_or("")
+                    ),
+                })?,
             label: rec.get(4).unwrap_or("").to_string(),
             variation: std::array::from_fn(|p| f(5 + p)),
             metrics,

@@ -26,7 +26,7 @@ fn columns(rows: &[StudyRow]) -> Vec<Column> {
         Column::Int(rows.iter().map(|r| r.run as i64).collect()),
         Column::Int(rows.iter().map(|r| r.seed as i64).collect()),
         Column::Int(rows.iter().map(|r| r.joint as i64).collect()),
-        Column::Text(rows.iter().map(|r| r.controller.as_str().into()).collect()),
+        Column::Text(rows.iter().map(|r| r.controller.name().into()).collect()),
         Column::Text(rows.iter().map(|r| r.label.as_str().into()).collect()),
     ];
     for p in 0..PARAMETERS.len() {
@@ -112,7 +112,7 @@ mod tests {
             run,
             seed: 7,
             joint: 2,
-            controller: "rbf-sta".into(),
+            controller: crate::scenario::ControllerKind::RbfSta,
             label: "RBF-STA".into(),
             variation: [0.1, -0.2, 0.0, 0.05, 0.19],
             metrics: diverged.is_none().then_some(metrics),
