@@ -54,80 +54,171 @@ pub struct Metrics {
     pub sliding_sup: f64,
 }
 
-impl Metrics {
-    /// Every key, in order, with its value.
-    pub fn entries(&self) -> [(&'static str, f64); 16] {
-        [
-            ("ise", self.ise),
-            ("mse", self.mse),
-            ("iae", self.iae),
-            ("itae", self.itae),
-            ("control_effort", self.control_effort),
-            ("mechanical_work", self.mechanical_work),
-            ("link_ise", self.link_ise),
-            ("rms_u", self.rms_u),
-            ("max_abs_u", self.max_abs_u),
-            ("control_variation", self.control_variation),
-            ("chattering_amplitude", self.chattering_amplitude),
-            ("chattering_rms", self.chattering_rms),
-            ("switching_rate", self.switching_rate),
-            ("steady_state_error_deg", self.steady_state_error_deg),
-            (
-                "max_steady_state_error_deg",
-                self.max_steady_state_error_deg,
-            ),
-            ("sliding_sup", self.sliding_sup),
-        ]
-    }
+/// One of the metrics of docs/spec.md §5: the one list of their names, from which
+/// [`Metrics::KEYS`], [`Metrics::entries`] and every selection of metrics are derived.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Metric {
+    /// `Σ e² Ts` (rad²·s).
+    Ise,
+    /// `ise / duration` (rad²).
+    Mse,
+    /// `Σ |e| Ts` (rad·s).
+    Iae,
+    /// `Σ τ |e| Ts`, `τ` since the segment's start (rad·s²).
+    Itae,
+    /// `Σ u² Ts` (N²m²s).
+    ControlEffort,
+    /// `Σ |u theta_dot| Ts` (J).
+    MechanicalWork,
+    /// `Σ (r - phi)² Ts` (rad²·s).
+    LinkIse,
+    /// `sqrt(control_effort / duration)` (N·m).
+    RmsU,
+    /// `max |u|` (N·m).
+    MaxAbsU,
+    /// `Σ_{k≥1} |u_k - u_{k-1}| / duration` (N·m/s).
+    ControlVariation,
+    /// `(P99 - P1)/2` of the high-pass torque in the steady-state windows (N·m).
+    ChatteringAmplitude,
+    /// RMS of the high-pass torque in the windows (N·m).
+    ChatteringRms,
+    /// Sign reversals of `zeta` per second in the windows (1/s).
+    SwitchingRate,
+    /// Mean `|e|` in the windows (degrees).
+    SteadyStateErrorDeg,
+    /// Max `|e|` in the windows (degrees).
+    MaxSteadyStateErrorDeg,
+    /// Max `|zeta|` in the windows (rad/s).
+    SlidingSup,
+}
 
-    /// The metric keys, in order.
-    pub const KEYS: [&'static str; 16] = [
-        "ise",
-        "mse",
-        "iae",
-        "itae",
-        "control_effort",
-        "mechanical_work",
-        "link_ise",
-        "rms_u",
-        "max_abs_u",
-        "control_variation",
-        "chattering_amplitude",
-        "chattering_rms",
-        "switching_rate",
-        "steady_state_error_deg",
-        "max_steady_state_error_deg",
-        "sliding_sup",
+impl Metric {
+    /// Every metric, in docs/spec.md §5's order.
+    pub const ALL: [Metric; 16] = [
+        Metric::Ise,
+        Metric::Mse,
+        Metric::Iae,
+        Metric::Itae,
+        Metric::ControlEffort,
+        Metric::MechanicalWork,
+        Metric::LinkIse,
+        Metric::RmsU,
+        Metric::MaxAbsU,
+        Metric::ControlVariation,
+        Metric::ChatteringAmplitude,
+        Metric::ChatteringRms,
+        Metric::SwitchingRate,
+        Metric::SteadyStateErrorDeg,
+        Metric::MaxSteadyStateErrorDeg,
+        Metric::SlidingSup,
     ];
 
-    /// The value of `key`.
-    pub fn get(&self, key: &str) -> Option<f64> {
-        self.entries()
-            .into_iter()
-            .find(|(k, _)| *k == key)
-            .map(|(_, v)| v)
+    /// Its name in `metrics.json`, the CSVs and scenario files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Metric::Ise => "ise",
+            Metric::Mse => "mse",
+            Metric::Iae => "iae",
+            Metric::Itae => "itae",
+            Metric::ControlEffort => "control_effort",
+            Metric::MechanicalWork => "mechanical_work",
+            Metric::LinkIse => "link_ise",
+            Metric::RmsU => "rms_u",
+            Metric::MaxAbsU => "max_abs_u",
+            Metric::ControlVariation => "control_variation",
+            Metric::ChatteringAmplitude => "chattering_amplitude",
+            Metric::ChatteringRms => "chattering_rms",
+            Metric::SwitchingRate => "switching_rate",
+            Metric::SteadyStateErrorDeg => "steady_state_error_deg",
+            Metric::MaxSteadyStateErrorDeg => "max_steady_state_error_deg",
+            Metric::SlidingSup => "sliding_sup",
+        }
     }
 
-    /// The metrics of `values`, in the order of [`Metrics::KEYS`].
-    pub fn from_values(v: [f64; 16]) -> Metrics {
-        Metrics {
-            ise: v[0],
-            mse: v[1],
-            iae: v[2],
-            itae: v[3],
-            control_effort: v[4],
-            mechanical_work: v[5],
-            link_ise: v[6],
-            rms_u: v[7],
-            max_abs_u: v[8],
-            control_variation: v[9],
-            chattering_amplitude: v[10],
-            chattering_rms: v[11],
-            switching_rate: v[12],
-            steady_state_error_deg: v[13],
-            max_steady_state_error_deg: v[14],
-            sliding_sup: v[15],
+    /// The metric named `name`.
+    pub fn from_name(name: &str) -> Option<Metric> {
+        Metric::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+impl std::fmt::Display for Metric {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Metrics {
+    /// The metric keys, in order.
+    pub const KEYS: [&'static str; 16] = {
+        let mut keys = [""; 16];
+        let mut i = 0;
+        while i < 16 {
+            keys[i] = Metric::ALL[i].name();
+            i += 1;
         }
+        keys
+    };
+
+    /// The value of `metric`.
+    pub fn value(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::Ise => self.ise,
+            Metric::Mse => self.mse,
+            Metric::Iae => self.iae,
+            Metric::Itae => self.itae,
+            Metric::ControlEffort => self.control_effort,
+            Metric::MechanicalWork => self.mechanical_work,
+            Metric::LinkIse => self.link_ise,
+            Metric::RmsU => self.rms_u,
+            Metric::MaxAbsU => self.max_abs_u,
+            Metric::ControlVariation => self.control_variation,
+            Metric::ChatteringAmplitude => self.chattering_amplitude,
+            Metric::ChatteringRms => self.chattering_rms,
+            Metric::SwitchingRate => self.switching_rate,
+            Metric::SteadyStateErrorDeg => self.steady_state_error_deg,
+            Metric::MaxSteadyStateErrorDeg => self.max_steady_state_error_deg,
+            Metric::SlidingSup => self.sliding_sup,
+        }
+    }
+
+    fn value_mut(&mut self, metric: Metric) -> &mut f64 {
+        match metric {
+            Metric::Ise => &mut self.ise,
+            Metric::Mse => &mut self.mse,
+            Metric::Iae => &mut self.iae,
+            Metric::Itae => &mut self.itae,
+            Metric::ControlEffort => &mut self.control_effort,
+            Metric::MechanicalWork => &mut self.mechanical_work,
+            Metric::LinkIse => &mut self.link_ise,
+            Metric::RmsU => &mut self.rms_u,
+            Metric::MaxAbsU => &mut self.max_abs_u,
+            Metric::ControlVariation => &mut self.control_variation,
+            Metric::ChatteringAmplitude => &mut self.chattering_amplitude,
+            Metric::ChatteringRms => &mut self.chattering_rms,
+            Metric::SwitchingRate => &mut self.switching_rate,
+            Metric::SteadyStateErrorDeg => &mut self.steady_state_error_deg,
+            Metric::MaxSteadyStateErrorDeg => &mut self.max_steady_state_error_deg,
+            Metric::SlidingSup => &mut self.sliding_sup,
+        }
+    }
+
+    /// Every key, in order, with its value.
+    pub fn entries(&self) -> [(&'static str, f64); 16] {
+        Metric::ALL.map(|m| (m.name(), self.value(m)))
+    }
+
+    /// The value of the metric named `key`.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        Metric::from_name(key).map(|m| self.value(m))
+    }
+
+    /// The metrics of `values`, in the order of [`Metric::ALL`].
+    pub fn from_values(values: [f64; 16]) -> Metrics {
+        let mut m = Metrics::default();
+        for (metric, v) in Metric::ALL.into_iter().zip(values) {
+            *m.value_mut(metric) = v;
+        }
+        m
     }
 
     /// The mean of each metric over `runs`; `None` if there are none.
@@ -593,6 +684,28 @@ fn finish<T: Real, const N: usize>(
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    /// `Metric::ALL` names every field of `Metrics` once, in the order serde writes them
+    /// (which is `metrics.json`'s), and each name reads back the field it names.
+    #[test]
+    fn the_metric_list_matches_the_struct() {
+        let values: [f64; 16] = std::array::from_fn(|i| i as f64 + 0.5);
+        let m = Metrics::from_values(values);
+        let json = serde_json::to_value(m).unwrap();
+        let fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(fields, Metrics::KEYS);
+        for (i, metric) in Metric::ALL.into_iter().enumerate() {
+            assert_eq!(json[metric.name()], values[i], "{metric}");
+            assert_eq!(m.get(metric.name()), Some(values[i]));
+            assert_eq!(Metric::from_name(metric.name()), Some(metric));
+        }
+        assert_eq!(m.get("no_such_metric"), None);
+    }
 
     struct Owned {
         ts: f64,

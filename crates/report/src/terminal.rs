@@ -2,20 +2,21 @@
 
 use std::fmt::Write;
 use supertwist_lab::RunResult;
+use supertwist_lab::metrics::Metric;
 use supertwist_lab::study::Summary;
 use supertwist_lab::text::format_value;
 use supertwist_lab::tune::TuneResult;
 use supertwist_lab::verify::{Check, Status};
 
 /// Columns of the terminal table: key, heading, decimals in scientific notation or fixed.
-const COLUMNS: [(&str, &str); 7] = [
-    ("ise", "ISE"),
-    ("mse", "MSE"),
-    ("control_effort", "effort"),
-    ("chattering_amplitude", "chatter"),
-    ("steady_state_error_deg", "ss err deg"),
-    ("max_abs_u", "max|u|"),
-    ("sliding_sup", "sup|zeta|"),
+const COLUMNS: [(Metric, &str); 7] = [
+    (Metric::Ise, "ISE"),
+    (Metric::Mse, "MSE"),
+    (Metric::ControlEffort, "effort"),
+    (Metric::ChatteringAmplitude, "chatter"),
+    (Metric::SteadyStateErrorDeg, "ss err deg"),
+    (Metric::MaxAbsU, "max|u|"),
+    (Metric::SlidingSup, "sup|zeta|"),
 ];
 
 /// A fixed-width table of the main metrics, one line per run.
@@ -33,13 +34,8 @@ pub fn metrics_table(results: &[RunResult]) -> String {
                 let _ = write!(out, " diverged at t = {t:.3} s");
             }
             (Some(m), None) => {
-                let entries = m.entries();
-                for (key, _) in COLUMNS {
-                    let v = entries
-                        .iter()
-                        .find(|(k, _)| *k == key)
-                        .map_or(f64::NAN, |e| e.1);
-                    let _ = write!(out, " {:>11}", format_value(v));
+                for (metric, _) in COLUMNS {
+                    let _ = write!(out, " {:>11}", format_value(m.value(metric)));
                 }
             }
             (None, None) => {

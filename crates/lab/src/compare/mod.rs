@@ -6,18 +6,19 @@ use crate::error::LabError;
 use crate::scenario::*;
 use crate::study::{self, Stats, Study, StudyMeta, StudyRow, stats};
 
+use crate::metrics::Metric;
 use crate::tune::{Cost, TuneResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The metrics a comparison reads, after the cost: the paper's Table 2 (control effort,
 /// ISE, chattering) and the steady-state error.
-pub const COMPARED: [&str; 5] = [
-    "control_effort",
-    "ise",
-    "chattering_amplitude",
-    "steady_state_error_deg",
-    "max_abs_u",
+pub const COMPARED: [Metric; 5] = [
+    Metric::ControlEffort,
+    Metric::Ise,
+    Metric::ChatteringAmplitude,
+    Metric::SteadyStateErrorDeg,
+    Metric::MaxAbsU,
 ];
 
 /// The label of a controller's version in the comparison.
@@ -126,7 +127,9 @@ fn value(row: &StudyRow, metric: &str, cost: &Cost) -> Option<f64> {
 
 /// `cost`, then [`COMPARED`]: every metric a comparison reads.
 pub fn metric_names() -> Vec<&'static str> {
-    std::iter::once("cost").chain(COMPARED).collect()
+    std::iter::once("cost")
+        .chain(COMPARED.map(Metric::name))
+        .collect()
 }
 
 fn paired(

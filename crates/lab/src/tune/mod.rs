@@ -8,7 +8,7 @@
 pub mod cmaes;
 
 use crate::error::LabError;
-use crate::metrics::Metrics;
+use crate::metrics::{Metric, Metrics};
 use crate::run::build::{Draw, Job, build, build_one};
 use crate::run::{RunResult, Workers, run_jobs_batched};
 use crate::scenario::load::apply_overrides;
@@ -46,7 +46,7 @@ pub struct Cost {
     /// As written.
     pub text: String,
     /// `(weight, metric)` pairs.
-    pub terms: Vec<(f64, &'static str)>,
+    pub terms: Vec<(f64, Metric)>,
 }
 
 impl Cost {
@@ -54,7 +54,7 @@ impl Cost {
     /// (`2*ise`, `ise*2`, `1e-3 * control_effort`). Errors name `path` in `origin`.
     pub fn parse(text: &str, origin: &str, path: &str) -> Result<Cost, LabError> {
         let bad = |m: String| invalid(origin, path, m);
-        let mut terms: Vec<(f64, &'static str)> = vec![];
+        let mut terms: Vec<(f64, Metric)> = vec![];
         let mut rest = text.trim();
         let mut sign = 1.0;
         if rest.is_empty() {
@@ -66,7 +66,7 @@ impl Cost {
         loop {
             // One term: factors joined by '*'.
             let mut weight = sign;
-            let mut metric: Option<&'static str> = None;
+            let mut metric: Option<Metric> = None;
             loop {
                 rest = rest.trim_start();
                 let end = rest
@@ -97,7 +97,7 @@ impl Cost {
                     }
                     weight *= v;
                 } else {
-                    let Some(&key) = Metrics::KEYS.iter().find(|k| **k == token) else {
+                    let Some(key) = Metric::from_name(token) else {
                         let hint = crate::scenario::load::nearest(token, &Metrics::KEYS)
                             .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
                         return Err(bad(format!(
@@ -139,10 +139,7 @@ impl Cost {
 
     /// The cost of one run's metrics.
     pub fn of(&self, m: &Metrics) -> f64 {
-        self.terms
-            .iter()
-            .map(|(w, k)| w * m.get(k).expect("parsed metric names exist"))
-            .sum()
+        self.terms.iter().map(|(w, k)| w * m.value(*k)).sum()
     }
 }
 
@@ -973,10 +970,10 @@ mod tests {
         assert_eq!(
             c.terms,
             vec![
-                (1.0, "ise"),
-                (0.001, "control_effort"),
-                (10.0, "chattering_amplitude"),
-                (-1e-3, "max_abs_u"),
+                (1.0, Metric::Ise),
+                (0.001, Metric::ControlEffort),
+                (10.0, Metric::ChatteringAmplitude),
+                (-1e-3, Metric::MaxAbsU),
             ]
         );
         let m = Metrics {
@@ -989,7 +986,7 @@ mod tests {
         assert!((c.of(&m) - (2.0 + 1.0 + 1.0 - 0.004)).abs() < 1e-12);
         assert_eq!(
             Cost::parse("ise*1e+2", "f", "p").unwrap().terms,
-            vec![(100.0, "ise")]
+            vec![(100.0, Metric::Ise)]
         );
     }
 

@@ -10,7 +10,7 @@ use crate::document::Block;
 use crate::figure::{self, Figure, INK, PALETTE, Panel, Series, envelope};
 use std::path::Path;
 use supertwist_lab::LabError;
-use supertwist_lab::metrics::{Metrics, steady_state_windows};
+use supertwist_lab::metrics::{Metric, Metrics, steady_state_windows};
 use supertwist_lab::results::run::csv_name;
 use supertwist_lab::results::run::{OutputData, RunData};
 use supertwist_lab::scenario::*;
@@ -550,12 +550,12 @@ fn table2_figure(data: &OutputData) -> Figure {
         .iter()
         .flat_map(|j| PAPER_KINDS.iter().map(move |(_, l)| format!("{l} j{j}")))
         .collect();
-    let metric = |title: &str, ylabel: &str, pick: fn((f64, f64, f64)) -> f64, key: &str| {
+    let metric = |title: &str, ylabel: &str, pick: fn((f64, f64, f64)) -> f64, key: Metric| {
         let mut paper_pts = vec![];
         let mut our_pts = vec![];
         for (ji, j) in [1usize, 2].iter().enumerate() {
             let paper_sta = paper_row(ControllerKind::Sta, *j).map(pick);
-            let our_sta = ours(data, ControllerKind::Sta, *j).and_then(|m| m.get(key));
+            let our_sta = ours(data, ControllerKind::Sta, *j).map(|m| m.value(key));
             for (ki, (kind, _)) in PAPER_KINDS.iter().enumerate() {
                 let x = (ji * 3 + ki) as f64;
                 // Side by side within a category; markers only, since the categories are
@@ -563,8 +563,7 @@ fn table2_figure(data: &OutputData) -> Figure {
                 if let (Some(p), Some(s)) = (paper_row(*kind, *j).map(pick), paper_sta) {
                     paper_pts.push((x - 0.12, p / s));
                 }
-                if let (Some(o), Some(s)) =
-                    (ours(data, *kind, *j).and_then(|m| m.get(key)), our_sta)
+                if let (Some(o), Some(s)) = (ours(data, *kind, *j).map(|m| m.value(key)), our_sta)
                     && s > 0.0
                     && o > 0.0
                 {
@@ -599,9 +598,9 @@ fn table2_figure(data: &OutputData) -> Figure {
                   the paper's absolute numbers use definitions it does not give, so orderings and ratios are what compare."
             .into(),
         panels: vec![
-            metric("control effort relative to STA", "effort / effort of STA", |r| r.0, "control_effort"),
-            metric("paper ISE against our MSE, relative to STA", "ISE / ISE of STA", |r| r.1, "mse"),
-            metric("chattering amplitude relative to STA", "chattering / chattering of STA", |r| r.2, "chattering_amplitude"),
+            metric("control effort relative to STA", "effort / effort of STA", |r| r.0, Metric::ControlEffort),
+            metric("paper ISE against our MSE, relative to STA", "ISE / ISE of STA", |r| r.1, Metric::Mse),
+            metric("chattering amplitude relative to STA", "chattering / chattering of STA", |r| r.2, Metric::ChatteringAmplitude),
         ],
         columns: 3,
         panel_size: (560, 440),
@@ -611,7 +610,14 @@ fn num(v: Option<f64>) -> String {
     v.map_or("—".into(), format_value)
 }
 
-fn run_rows(data: &OutputData, keys: &[&str]) -> Vec<Vec<String>> {
+/// A table of `metrics`, one row per run: the header names them as `metrics.json` does.
+fn metrics_table(data: &OutputData, metrics: &[Metric]) -> Block {
+    let mut header = vec!["joint".to_string(), "controller".to_string()];
+    header.extend(metrics.iter().map(|m| m.name().to_string()));
+    Block::Table(header, run_rows(data, metrics))
+}
+
+fn run_rows(data: &OutputData, keys: &[Metric]) -> Vec<Vec<String>> {
     data.runs
         .iter()
         .map(|r| {
@@ -621,9 +627,7 @@ fn run_rows(data: &OutputData, keys: &[&str]) -> Vec<Vec<String>> {
                     row.push(format!("diverged at t = {t} s"));
                     row.extend(keys.iter().skip(1).map(|_| String::new()));
                 }
-                (m, None) => {
-                    row.extend(keys.iter().map(|k| num(m.as_ref().and_then(|m| m.get(k)))))
-                }
+                (m, None) => row.extend(keys.iter().map(|k| num(m.as_ref().map(|m| m.value(*k))))),
             }
             row
         })
@@ -879,22 +883,36 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
                      (rad²), IAE (rad·s), ITAE (rad·s²), link ISE `Σ(r-phi)²Ts`, the steady-state error (mean and max |e| over the \
                      second half of every reference segment, degrees) and sup |zeta| there (rad/s)."
             .into()),
-        Block::Table(
-            ["joint", "controller", "ise", "mse", "iae", "itae", "link_ise", "steady_state_error_deg", "max_steady_state_error_deg", "sliding_sup"]
-                .map(String::from)
-                .to_vec(),
-            run_rows(data, &["ise", "mse", "iae", "itae", "link_ise", "steady_state_error_deg", "max_steady_state_error_deg", "sliding_sup"]),
+        metrics_table(
+            data,
+            &[
+                Metric::Ise,
+                Metric::Mse,
+                Metric::Iae,
+                Metric::Itae,
+                Metric::LinkIse,
+                Metric::SteadyStateErrorDeg,
+                Metric::MaxSteadyStateErrorDeg,
+                Metric::SlidingSup,
+            ],
         ),
         Block::Para("Effort and chattering, from the torque as applied: control effort `Σu²Ts` (N²m²s), mechanical work `Σ|u theta_dot|Ts` (J), \
                      RMS and max |u| (N·m), total variation per second (N·m/s), and in the steady-state windows the chattering \
                      amplitude (half the P1–P99 spread of u minus its 21-sample centered mean, N·m), its RMS, and the sign \
                      reversals of zeta per second."
             .into()),
-        Block::Table(
-            ["joint", "controller", "control_effort", "mechanical_work", "rms_u", "max_abs_u", "control_variation", "chattering_amplitude", "chattering_rms", "switching_rate"]
-                .map(String::from)
-                .to_vec(),
-            run_rows(data, &["control_effort", "mechanical_work", "rms_u", "max_abs_u", "control_variation", "chattering_amplitude", "chattering_rms", "switching_rate"]),
+        metrics_table(
+            data,
+            &[
+                Metric::ControlEffort,
+                Metric::MechanicalWork,
+                Metric::RmsU,
+                Metric::MaxAbsU,
+                Metric::ControlVariation,
+                Metric::ChatteringAmplitude,
+                Metric::ChatteringRms,
+                Metric::SwitchingRate,
+            ],
         ),
     ];
     if paper {
@@ -911,17 +929,17 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             for (kind, label) in PAPER_KINDS {
                 let p = |i: usize| paper_printed(kind, j).map_or("—", |p| p[i]).to_string();
                 let o = ours(data, kind, j);
-                let g = |k: &str| num(o.and_then(|m| m.get(k)));
+                let g = |k: Metric| num(o.map(|m| m.value(k)));
                 rows.push(vec![
                     label.to_string(),
                     j.to_string(),
                     p(0),
-                    g("control_effort"),
+                    g(Metric::ControlEffort),
                     p(1),
-                    g("ise"),
-                    g("mse"),
+                    g(Metric::Ise),
+                    g(Metric::Mse),
                     p(2),
-                    g("chattering_amplitude"),
+                    g(Metric::ChatteringAmplitude),
                 ]);
             }
         }
@@ -967,8 +985,8 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
                         .to_string(),
                     j.to_string(),
                     p.to_string(),
-                    num(o.and_then(|m| m.get("steady_state_error_deg"))),
-                    num(o.and_then(|m| m.get("max_steady_state_error_deg"))),
+                    num(o.map(|m| m.steady_state_error_deg)),
+                    num(o.map(|m| m.max_steady_state_error_deg)),
                 ]
             })
             .collect();
@@ -1068,7 +1086,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             for st in &sweep.settings {
                 for r in &st.runs {
                     let m = r.metrics.as_ref();
-                    let g = |k: &str| num(m.and_then(|m| m.get(k)));
+                    let g = |k: Metric| num(m.map(|m| m.value(k)));
                     rows.push(vec![
                         format!(
                             "{}{}",
@@ -1080,11 +1098,11 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
                         if r.diverged_time.is_some() {
                             format!("diverged at {} s", num(r.diverged_time))
                         } else {
-                            g("mse")
+                            g(Metric::Mse)
                         },
-                        g("chattering_amplitude"),
-                        g("control_effort"),
-                        g("steady_state_error_deg"),
+                        g(Metric::ChatteringAmplitude),
+                        g(Metric::ControlEffort),
+                        g(Metric::SteadyStateErrorDeg),
                     ]);
                 }
             }

@@ -2,12 +2,13 @@
 
 use super::paper::PAPER_KINDS;
 use crate::figure::{Figure, PALETTE, Panel, Series};
+use supertwist_lab::metrics::Metric;
 use supertwist_lab::sensitivity::Sensitivity;
 
-const SENSITIVITY_METRICS: [(&str, &str); 3] = [
-    ("mse", "MSE (rad^2)"),
-    ("chattering_amplitude", "chattering amplitude (N m)"),
-    ("control_effort", "control effort (N^2 m^2 s)"),
+const SENSITIVITY_METRICS: [(Metric, &str); 3] = [
+    (Metric::Mse, "MSE (rad^2)"),
+    (Metric::ChatteringAmplitude, "chattering amplitude (N m)"),
+    (Metric::ControlEffort, "control effort (N^2 m^2 s)"),
 ];
 
 pub(crate) fn sensitivity_figures(s: &Sensitivity) -> Vec<Figure> {
@@ -31,7 +32,7 @@ pub(crate) fn sensitivity_figures(s: &Sensitivity) -> Vec<Figure> {
                                         .iter()
                                         .find(|r| r.joint == j && r.controller == *kind)
                                         .and_then(|r| r.metrics.as_ref())
-                                        .and_then(|m| m.get(key))
+                                        .map(|m| m.value(key))
                                         .filter(|v| *v > 0.0)
                                         .map(|v| (x as f64, v))
                                 })
@@ -44,7 +45,7 @@ pub(crate) fn sensitivity_figures(s: &Sensitivity) -> Vec<Figure> {
                         })
                         .collect();
                     panels.push(Panel {
-                        title: format!("joint {j}: {}", key.replace('_', " ")),
+                        title: format!("joint {j}: {}", key.name().replace('_', " ")),
                         x_label: sweep.title.to_lowercase(),
                         y_label: unit.into(),
                         series,

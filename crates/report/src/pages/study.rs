@@ -5,6 +5,7 @@ use crate::document::Block;
 use crate::figure::{BoxStat, Figure, PALETTE, Panel, Series};
 use std::path::Path;
 use supertwist_lab::LabError;
+use supertwist_lab::metrics::Metric;
 use supertwist_lab::scenario::ControllerKind;
 use supertwist_lab::study::{PARAMETERS, Stats, StudyRow, Summary};
 use supertwist_lab::text::format_value;
@@ -20,13 +21,13 @@ pub fn write(dir: &Path, summary: &Summary, rows: &[StudyRow]) -> Result<(), Lab
 }
 
 /// Metrics shown in `summary.md` and the figures.
-pub const MAIN_METRICS: [&str; 6] = [
-    "mse",
-    "control_effort",
-    "chattering_amplitude",
-    "steady_state_error_deg",
-    "max_abs_u",
-    "sliding_sup",
+pub const MAIN_METRICS: [Metric; 6] = [
+    Metric::Mse,
+    Metric::ControlEffort,
+    Metric::ChatteringAmplitude,
+    Metric::SteadyStateErrorDeg,
+    Metric::MaxAbsU,
+    Metric::SlidingSup,
 ];
 
 pub fn document(summary: &Summary) -> Vec<Block> {
@@ -71,7 +72,7 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                 let s = g
                     .metrics
                     .iter()
-                    .find(|(k, _)| k == key)
+                    .find(|(k, _)| k == key.name())
                     .and_then(|(_, s)| s.clone());
                 let f = |v: Option<f64>| v.map_or("—".into(), format_value);
                 vec![
@@ -89,7 +90,7 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                     f(s.as_ref().map(|s| s.max)),
                     g.worst_corner
                         .iter()
-                        .find(|w| w.0 == key)
+                        .find(|w| w.0 == key.name())
                         .map_or(String::new(), |w| format!("corner {}", w.1)),
                 ]
             })
@@ -117,7 +118,7 @@ pub fn document(summary: &Summary) -> Vec<Block> {
         let pairs: Vec<Vec<String>> = summary
             .paired
             .iter()
-            .filter(|p| p.metric == key)
+            .filter(|p| p.metric == key.name())
             .map(|p| {
                 let d = p.difference.as_ref();
                 vec![
@@ -195,7 +196,7 @@ pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
                 .iter()
                 .enumerate()
                 .filter_map(|(i, g)| {
-                    let s = g.metrics.iter().find(|(k, _)| k == key)?.1.clone()?;
+                    let s = g.metrics.iter().find(|(k, _)| k == key.name())?.1.clone()?;
                     let positive = s.p5 > 0.0;
                     positive.then_some(BoxStat {
                         x: i as f64,
@@ -214,7 +215,7 @@ pub fn figures(summary: &Summary, rows: &[StudyRow]) -> Vec<Figure> {
                 Panel {
                     title: format!("{key} over the study's runs"),
                     x_label: "controller and joint".into(),
-                    y_label: key.replace('_', " "),
+                    y_label: key.name().replace('_', " "),
                     boxes,
                     log_y: true,
                     categories: Some(cats),
