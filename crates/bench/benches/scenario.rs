@@ -48,7 +48,7 @@ fn scenario(c: &mut Criterion) {
             let mode = if batched { "in lanes" } else { "one by one" };
             g.bench_function(
                 format!("paper-robustness, 16 runs {mode}, {threads} thread(s)"),
-                |b| b.iter(|| black_box(st.execute(&runs, threads, &|| {}, &|| false))),
+                |b| b.iter(|| black_box(st.execute(&runs, threads, &|| {}, &|| false).unwrap())),
             );
         }
     }

@@ -609,7 +609,7 @@ fn study(
     let outcome = plan.execute(Progress {
         done: &|| bar.inc(1),
         stop: &|| stop.load(Ordering::SeqCst),
-    });
+    })?;
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
     let (ran, complete, expected) = (outcome.ran, outcome.complete(), outcome.expected);

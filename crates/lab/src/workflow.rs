@@ -219,13 +219,13 @@ impl StudyPlan {
     }
 
     /// Makes the runs still to do, stopping early when `progress.stop` says so.
-    pub fn execute(self, progress: Progress) -> StudyOutcome {
+    pub fn execute(self, progress: Progress) -> Result<StudyOutcome, LabError> {
         let new = self.study.execute(
             &self.todo,
             self.options.threads,
             progress.done,
             progress.stop,
-        );
+        )?;
         let mut ran: Vec<u64> = new.iter().map(|r| r.run).collect();
         ran.dedup();
         let mut rows = self.done;
@@ -233,12 +233,12 @@ impl StudyPlan {
         rows.sort_by_key(|r| r.run);
         let mut completed: Vec<u64> = rows.iter().map(|r| r.run).collect();
         completed.dedup();
-        StudyOutcome {
+        Ok(StudyOutcome {
             meta: self.study.meta(completed, self.options.shard),
             rows,
             ran: ran.len(),
             expected: shard_runs(self.study.runs, self.options.shard).len(),
-        }
+        })
     }
 }
 
@@ -388,7 +388,7 @@ impl ComparePlan {
         let both = compare::combined(&src.spec, &tuned, &result, &self.baseline);
         let st = compare::study_of(&both, origin, Some(self.runs), None)?;
         let all = shard_runs(st.runs, None);
-        let rows = st.execute(&all, self.options.threads, study.done, &|| false);
+        let rows = st.execute(&all, self.options.threads, study.done, &|| false)?;
         let meta = st.meta(all, None);
         let summary = summarize(meta.clone(), &rows);
         let comparison = compare::compare(&result, &src.spec, &self.baseline, &meta, &rows);

@@ -56,11 +56,13 @@ fn tmp(name: &str) -> std::path::PathBuf {
 fn lanes_give_the_numbers_of_one_by_one() {
     let mut st = short_study(10, false);
     let all: Vec<u64> = (0..10).collect();
-    let lanes = st.execute(&all, 2, &|| {}, &|| false);
+    let lanes = st.execute(&all, 2, &|| {}, &|| false).unwrap();
     // Other batches: the runs in another order, so each meets other lane-mates.
-    let shuffled = st.execute(&[7, 2, 9, 4, 0, 5, 1, 8, 3, 6], 1, &|| {}, &|| false);
+    let shuffled = st
+        .execute(&[7, 2, 9, 4, 0, 5, 1, 8, 3, 6], 1, &|| {}, &|| false)
+        .unwrap();
     st.batched = false;
-    let alone = st.execute(&all, 1, &|| {}, &|| false);
+    let alone = st.execute(&all, 1, &|| {}, &|| false).unwrap();
     assert_eq!(lanes, alone);
     let mut sorted = shuffled.clone();
     sorted.sort_by_key(|r| r.run);
@@ -131,8 +133,8 @@ fn a_lane_of_large_values_within_the_limit_goes_on() {
 fn results_do_not_depend_on_threads_or_shards() {
     let st = short_study(9, false);
     let all: Vec<u64> = (0..9).collect();
-    let one = st.execute(&all, 1, &|| {}, &|| false);
-    let two = st.execute(&all, 2, &|| {}, &|| false);
+    let one = st.execute(&all, 1, &|| {}, &|| false).unwrap();
+    let two = st.execute(&all, 2, &|| {}, &|| false).unwrap();
     assert_eq!(one, two);
     assert_eq!(one.len(), 9 * 6);
     // Common random numbers: every controller of a run met the same plant.
@@ -147,7 +149,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     let dirs: Vec<_> = (0..3).map(|i| tmp(&format!("shard{i}"))).collect();
     for (i, d) in dirs.iter().enumerate() {
         let runs = study::shard_runs(9, Some((i as u64, 3)));
-        let rows = st.execute(&runs, 2, &|| {}, &|| false);
+        let rows = st.execute(&runs, 2, &|| {}, &|| false).unwrap();
         results::study::write(d, meta(&st, &rows, Some((i as u64, 3))), &rows).unwrap();
     }
     let paths: Vec<&std::path::Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -178,7 +180,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     let st2 = Study::new(&st.scenario.clone(), "x", Some(9), Some(99), false);
     assert!(st2.is_err(), "the built scenario has no [study] left");
     let s3 = short_study(9, false);
-    let rows = s3.execute(&[0, 3, 6], 1, &|| {}, &|| false);
+    let rows = s3.execute(&[0, 3, 6], 1, &|| {}, &|| false).unwrap();
     let mut m3 = meta(&s3, &rows, Some((0, 3)));
     m3.fingerprint = "different".into();
     results::study::write(&other, m3, &rows).unwrap();
@@ -196,23 +198,27 @@ fn results_do_not_depend_on_threads_or_shards() {
 #[test]
 fn a_resumed_study_equals_an_uninterrupted_one() {
     let st = short_study(8, false);
-    let full = st.execute(&(0..8).collect::<Vec<_>>(), 2, &|| {}, &|| false);
+    let full = st
+        .execute(&(0..8).collect::<Vec<_>>(), 2, &|| {}, &|| false)
+        .unwrap();
     let dir = tmp("resume");
     // Stop after a few runs, as Ctrl-C would.
     let count = std::sync::atomic::AtomicUsize::new(0);
-    let partial = st.execute(
-        &(0..8).collect::<Vec<_>>(),
-        1,
-        &|| {
-            count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        },
-        &|| count.load(std::sync::atomic::Ordering::SeqCst) >= 3,
-    );
+    let partial = st
+        .execute(
+            &(0..8).collect::<Vec<_>>(),
+            1,
+            &|| {
+                count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            },
+            &|| count.load(std::sync::atomic::Ordering::SeqCst) >= 3,
+        )
+        .unwrap();
     assert!(partial.len() < full.len() && !partial.is_empty());
     results::study::write(&dir, meta(&st, &partial, None), &partial).unwrap();
     let (mut rows, todo) = results::study::pending(&dir, &st, None).unwrap();
     assert_eq!(todo.len() + partial.len() / 6, 8);
-    rows.extend(st.execute(&todo, 2, &|| {}, &|| false));
+    rows.extend(st.execute(&todo, 2, &|| {}, &|| false).unwrap());
     rows.sort_by_key(|r| r.run);
     assert_eq!(rows.len(), full.len());
     for (a, b) in rows.iter().zip(&full) {
@@ -225,7 +231,9 @@ fn a_resumed_study_equals_an_uninterrupted_one() {
 fn vertex_studies_run_the_32_corners_and_name_the_worst() {
     let st = short_study(5, true);
     assert_eq!(st.runs, 32);
-    let rows = st.execute(&(0..32).collect::<Vec<_>>(), 2, &|| {}, &|| false);
+    let rows = st
+        .execute(&(0..32).collect::<Vec<_>>(), 2, &|| {}, &|| false)
+        .unwrap();
     let corners: std::collections::BTreeSet<String> =
         rows.iter().map(|r| format!("{:?}", r.variation)).collect();
     assert_eq!(corners.len(), 32 * 2 / 2, "32 distinct corners");
@@ -341,7 +349,7 @@ fn t_quantile_integrates_to_a_two_sided_95_percent() {
 #[test]
 fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     let st = short_study(2, false);
-    let mut rows = st.execute(&[0, 1], 1, &|| {}, &|| false);
+    let mut rows = st.execute(&[0, 1], 1, &|| {}, &|| false).unwrap();
     let m = rows[0].metrics.as_mut().unwrap();
     m.chattering_amplitude = f64::NAN;
     let dir = tmp("nan-metric");

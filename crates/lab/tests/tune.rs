@@ -129,7 +129,7 @@ fn compare_meets_every_version_with_the_same_draws() {
     assert_eq!(both.joints[0].controllers.len(), 6);
     let st = compare::study_of(&both, "t", None, None).unwrap();
     let runs = shard_runs(st.runs, None);
-    let rows = st.execute(&runs, 0, &|| {}, &|| false);
+    let rows = st.execute(&runs, 0, &|| {}, &|| false).unwrap();
     assert_eq!(rows.len(), 3 * 12);
     // The two versions of a controller differ only in gains: the same drawn plant.
     for run in 0..3 {

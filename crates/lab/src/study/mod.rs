@@ -302,26 +302,28 @@ impl Study {
 
     /// Runs the given run indices on `threads` threads (0: all cores); rows in run order,
     /// then the scenario's order of joints and controllers. `stop` ends the study early:
-    /// the runs finished by then are returned, complete.
+    /// the runs finished by then are returned, complete. A run whose drawn plant cannot be
+    /// built is an error naming the key path (every draw keeps the plant's parameters
+    /// positive, so this is not expected; it is reported, never a panic).
     pub fn execute(
         &self,
         runs: &[u64],
         threads: usize,
         done: &(dyn Fn() + Sync),
         stop: &(dyn Fn() -> bool + Sync),
-    ) -> Vec<StudyRow> {
+    ) -> Result<Vec<StudyRow>, LabError> {
         // Runs go in groups of LANES: job j of every run of a group is one batch. Once
         // `stop` says so, the groups not yet begun return nothing.
         let group = if self.batched { LANES } else { 1 };
         let groups: Vec<&[u64]> = runs.chunks(group).collect();
         let per_group = Workers::new(threads).map(groups.len(), &|g, ws| {
             if stop() {
-                return None;
+                return Ok(None);
             }
             let jobs: Vec<Vec<Job>> = groups[g]
                 .iter()
-                .map(|&run| self.jobs(run).expect("validated when the study was made"))
-                .collect();
+                .map(|&run| self.jobs(run))
+                .collect::<Result<_, _>>()?;
             let mut results: Vec<Vec<RunResult>> = jobs.iter().map(|_| Vec::new()).collect();
             for j in 0..jobs[0].len() {
                 let batch: Vec<&Job> = jobs.iter().map(|run| &run[j]).collect();
@@ -349,9 +351,13 @@ impl Study {
                     })
                 })
                 .collect();
-            Some(rows)
+            Ok(Some(rows))
         });
-        per_group.into_iter().flatten().flatten().collect()
+        let mut rows = vec![];
+        for group in per_group {
+            rows.extend(group?.into_iter().flatten());
+        }
+        Ok(rows)
     }
 }
 

@@ -776,15 +776,20 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         }
     }
     type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
-    let traces: Vec<Option<Trace>> = crate::parallel::map(jobs.len(), threads, &|i| {
+    let traces: Vec<Result<Trace, LabError>> = crate::parallel::map(jobs.len(), threads, &|i| {
         let mut d = Drift {
             every,
             rows: vec![],
             sup_zeta: 0.0,
             max_w: 0.0,
         };
-        let o = simulate(&jobs[i].1.setup, &jobs[i].1.law, &mut d).expect("validated");
-        Some((d.rows, o.diverged, d.sup_zeta, d.max_w))
+        let o =
+            simulate(&jobs[i].1.setup, &jobs[i].1.law, &mut d).map_err(|e| LabError::Invalid {
+                origin: "scenarios/paper.toml".into(),
+                path: "verify drift".into(),
+                message: e.to_string(),
+            })?;
+        Ok((d.rows, o.diverged, d.sup_zeta, d.max_w))
     });
     let mut checks = vec![];
     let mut panels: Vec<PlotPanel> = [
@@ -801,8 +806,9 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         ..PlotPanel::default()
     })
     .collect();
-    for (i, ((sigma, job), tr)) in jobs.iter().zip(&traces).enumerate() {
-        let (rows, diverged, sup_zeta, max_w) = tr.clone().expect("every drift job ran");
+    let traces = traces.into_iter().collect::<Result<Vec<Trace>, _>>()?;
+    for (i, ((sigma, job), tr)) in jobs.iter().zip(traces).enumerate() {
+        let (rows, diverged, sup_zeta, max_w) = tr;
         // With leakage the Euler weight law is a contraction plus a bounded input:
         // |W_k+1| <= (1 - Ts sigma)|W_k| + (Ts/eta_w) |zeta| sqrt(J), so
         // |W| <= max(|W_0|, sqrt(J) sup|zeta| / (eta_w sigma)) for the whole run.
