@@ -12,7 +12,8 @@ use core::ops::{Add, Div, Mul, Neg, Sub};
 /// Comparisons return flags, 1.0 where they hold and 0.0 where not, so that branches become
 /// arithmetic that vectorizes.
 pub trait Real:
-    Copy
+    kernels::Kernels
+    + Copy
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
@@ -47,30 +48,41 @@ pub trait Real:
     fn lt_flag(self, other: Self) -> Self;
     /// 1.0 where `|self| <= limit`, else 0.0 (also for NaN): the divergence test's flag.
     fn within_flag(self, limit: f64) -> Self;
-    /// `2^n` from `t = n + 1.5·2^52` holding the integer `n` in its low mantissa bits.
-    fn pow2_of_shifted(t: Self) -> Self;
-    /// `self` where `x >= floor`, 0 where `x < floor`; `self` finite.
-    fn zero_below(self, x: Self, floor: f64) -> Self;
+}
 
-    /// What a loop over a network's neurons works on: one run's neurons four at a time for
-    /// `f64` on processors with vectors (so that one run fills the vector registers too; one
-    /// at a time elsewhere), one neuron of every run for [`Lanes`].
-    type Chunk: Real;
-    /// Neurons per [`Self::Chunk`].
-    const CHUNK: usize;
-    /// `self` in every neuron of a chunk.
-    fn widen(self) -> Self::Chunk;
-    /// The chunk of the first [`Self::CHUNK`] neurons of `values` (which has that many).
-    fn load(values: &[Self]) -> Self::Chunk;
-    /// Writes `chunk` into the first [`Self::CHUNK`] neurons of `values`.
-    fn store(chunk: Self::Chunk, values: &mut [Self]);
-    /// `self + c_0 + c_1 + …` over the chunk's neurons, in neuron order (a float sum is never
-    /// reordered).
-    fn add_in_order(self, chunk: Self::Chunk) -> Self;
-    /// The sum of a chunk's neurons (for whole numbers, which add exactly in any order).
-    fn sum_of(chunk: Self::Chunk) -> Self;
-    /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
-    fn product_of(chunk: Self::Chunk) -> Self;
+/// What the controllers' loops need of a number type beyond arithmetic: the exponential's
+/// bit trick, the neuron chunks a network loop works on. Public only in name (the module is
+/// private), so that users of [`Real`] see its arithmetic and nothing of how the loops are
+/// laid out; every `Real` is one of the crate's own types.
+pub(crate) mod kernels {
+    use super::Real;
+
+    pub trait Kernels: Copy {
+        /// `2^n` from `t = n + 1.5·2^52` holding the integer `n` in its low mantissa bits.
+        fn pow2_of_shifted(t: Self) -> Self;
+        /// `self` where `x >= floor`, 0 where `x < floor`; `self` finite.
+        fn zero_below(self, x: Self, floor: f64) -> Self;
+
+        /// What a loop over a network's neurons works on: one run's neurons four at a time for
+        /// `f64` on processors with vectors (so that one run fills the vector registers too; one
+        /// at a time elsewhere), one neuron of every run for [`Lanes`].
+        type Chunk: Real;
+        /// Neurons per [`Self::Chunk`].
+        const CHUNK: usize;
+        /// `self` in every neuron of a chunk.
+        fn widen(self) -> Self::Chunk;
+        /// The chunk of the first [`Self::CHUNK`] neurons of `values` (which has that many).
+        fn load(values: &[Self]) -> Self::Chunk;
+        /// Writes `chunk` into the first [`Self::CHUNK`] neurons of `values`.
+        fn store(chunk: Self::Chunk, values: &mut [Self]);
+        /// `self + c_0 + c_1 + …` over the chunk's neurons, in neuron order (a float sum is never
+        /// reordered).
+        fn add_in_order(self, chunk: Self::Chunk) -> Self;
+        /// The sum of a chunk's neurons (for whole numbers, which add exactly in any order).
+        fn sum_of(chunk: Self::Chunk) -> Self;
+        /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
+        fn product_of(chunk: Self::Chunk) -> Self;
+    }
 }
 
 /// Neurons per chunk of a single run's network loop: four `f64` fill one AVX2 register (or
@@ -134,6 +146,9 @@ impl Real for f64 {
     fn within_flag(self, limit: f64) -> Self {
         if self.abs() <= limit { 1.0 } else { 0.0 }
     }
+}
+
+impl kernels::Kernels for f64 {
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
         const SHIFT_BITS: i64 = 0x4338_0000_0000_0000; // 1.5 * 2^52
@@ -317,9 +332,12 @@ impl<const N: usize> Real for Lanes<N> {
     fn within_flag(self, limit: f64) -> Self {
         self.map(|a| a.within_flag(limit))
     }
+}
+
+impl<const N: usize> kernels::Kernels for Lanes<N> {
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
-        t.map(<f64 as Real>::pow2_of_shifted)
+        t.map(<f64 as kernels::Kernels>::pow2_of_shifted)
     }
     #[inline(always)]
     fn zero_below(self, x: Self, floor: f64) -> Self {
@@ -356,6 +374,7 @@ impl<const N: usize> Real for Lanes<N> {
 
 #[cfg(all(test, feature = "std"))]
 mod tests {
+    use super::kernels::Kernels;
     use super::*;
 
     #[test]
@@ -399,10 +418,10 @@ mod tests {
         same(x.within_flag(1e6), &|a, _| {
             if a.abs() <= 1e6 { 1.0 } else { 0.0 }
         });
-        same(x.zero_below(y, 0.5), &|a, b| Real::zero_below(a, b, 0.5));
+        same(x.zero_below(y, 0.5), &|a, b| Kernels::zero_below(a, b, 0.5));
         // For a finite value: the value, or +-0 below the floor.
         for (a, b) in xs.iter().zip(ys).filter(|(a, _)| a.is_finite()) {
-            let z = Real::zero_below(*a, b, 0.5);
+            let z = Kernels::zero_below(*a, b, 0.5);
             assert!(if b < 0.5 {
                 z == 0.0
             } else {

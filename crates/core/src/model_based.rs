@@ -1,4 +1,5 @@
 use crate::error::{ConfigError, positive};
+use crate::switching::Robust;
 use crate::{
     Controller, Input, Lanes, NominalModel, Output, Real, Sample, SmcGains, StaGains, Step,
     Switching,
@@ -17,7 +18,7 @@ use crate::{
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelController<T = f64> {
     k: T,
-    switching: Switching<T>,
+    switching: Robust<T>,
     model: NominalModel<T>,
     compensate: bool,
     ts: T,
@@ -74,7 +75,7 @@ impl ModelController {
         switching.validate()?;
         Ok(ModelController {
             k: positive("k", k)?,
-            switching,
+            switching: switching.into(),
             model: match model {
                 NominalModel::FlexibleJoint {
                     motor_inertia,
@@ -105,7 +106,7 @@ impl ModelController {
 
     /// The switching law.
     pub fn switching(&self) -> Switching {
-        self.switching
+        self.switching.switching()
     }
 
     /// The nominal model.
@@ -122,7 +123,7 @@ impl ModelController {
         }
         Some(ModelController {
             k: Lanes::from_fn(|i| ctrls[i].k),
-            switching: Switching::gather(ctrls.map(|c| &c.switching))?,
+            switching: Robust::gather(ctrls.map(|c| &c.switching))?,
             model: NominalModel::gather(ctrls.map(|c| &c.model))?,
             compensate: first.compensate,
             ts: Lanes::from_fn(|i| ctrls[i].ts),

@@ -1,5 +1,6 @@
 use crate::error::{ConfigError, non_negative, positive};
 use crate::math::exp_neg_of;
+use crate::switching::Robust;
 use crate::{
     Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
     Sample, SmcGains, StaGains, Step, Switching,
@@ -90,7 +91,7 @@ pub struct RbfController<S> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RbfLaw<T = f64> {
     k: T,
-    switching: Switching<T>,
+    switching: Robust<T>,
     inertia: T,
     ts: T,
     /// `Ts / eta` of the weight, width and center laws (0 when off).
@@ -211,7 +212,7 @@ impl<S: Neurons> RbfController<S> {
         Ok(RbfController {
             law: RbfLaw {
                 k: positive("k", k)?,
-                switching,
+                switching: switching.into(),
                 inertia: positive("inertia", model.inertia())?,
                 ts,
                 gain_w: gain(laws.eta_w),
@@ -247,7 +248,7 @@ impl<S: Neurons> RbfController<S> {
 
     /// The switching law.
     pub fn switching(&self) -> Switching {
-        self.law.switching
+        self.law.switching.switching()
     }
 
     /// [`Controller::update`] compiled where it is called, for a loop that is itself compiled
@@ -281,7 +282,7 @@ impl RbfLaw {
         let lane = |f: fn(&Self) -> f64| Lanes::from_fn(|i| f(laws[i]));
         Some(RbfLaw {
             k: lane(|l| l.k),
-            switching: Switching::gather(laws.map(|l| &l.switching))?,
+            switching: Robust::gather(laws.map(|l| &l.switching))?,
             inertia: lane(|l| l.inertia),
             ts: lane(|l| l.ts),
             gain_w: lane(|l| l.gain_w),
@@ -387,6 +388,65 @@ impl<T: Real> RbfLaw<T> {
             f_hat,
             width_projections: T::sum_of(sums.projections) + sums.tail_projections,
             silent: T::product_of(sums.quiet) * sums.tail_quiet,
+        }
+    }
+}
+
+impl RbfLaw {
+    /// [`RbfLaw::step`] neuron by neuron, as the paper's laws read: the activation (4.4) and
+    /// `f_hat` (4.5), the control (4.1), then (4.13)–(4.15) by forward Euler with the leakage,
+    /// the width floor and the center clamp. This is the form to read; `step` computes the
+    /// same operations in vector chunks and is the one to run. A test holds the two equal
+    /// bit for bit for networks of 1 to 13 neurons, projections and clamps included.
+    pub fn step_by_neuron(
+        &self,
+        v: &mut f64,
+        [w, b, c0, c1]: [&mut [f64]; 4],
+        s: &Input<f64>,
+    ) -> Step<f64> {
+        let (e, e_dot) = s.errors();
+        let zeta = e_dot + self.k * e;
+        let (mut f_hat, mut projections, mut silent) = (0.0, 0.0, 1.0);
+        for j in 0..w.len() {
+            // phi_j = exp(-|x - c_j|² / (2 b_j²)), x = [e, e_dot].
+            let (d0, d1) = (e - c0[j], e_dot - c1[j]);
+            let d2 = d1.mul_add(d1, d0 * d0);
+            let inv_b = 1.0 / b[j];
+            let phi = exp_neg_of(d2 * (-0.5 * (inv_b * inv_b)));
+            f_hat += w[j] * phi;
+            // Silent while every activation is below the threshold (a NaN is not).
+            silent *= phi.lt_flag(SILENT_ACTIVATION);
+            // Each parameter moves against zeta times its gradient of f_hat, scaled by Ts/eta:
+            // d f_hat/d w_j = phi_j, d f_hat/d b_j = w_j phi_j |x - c_j|² / b_j³,
+            // d f_hat/d c_ij = w_j phi_j (x_i - c_ij) / b_j².
+            let w_b2 = w[j] * (inv_b * inv_b);
+            let b_new = (-(self.gain_b * zeta * w_b2 * d2 * inv_b)).mul_add(phi, b[j]);
+            if b_new < self.width_min {
+                projections += 1.0;
+            }
+            let mut c_new = [
+                (-(self.gain_c * zeta * w_b2 * d0)).mul_add(phi, c0[j]),
+                (-(self.gain_c * zeta * w_b2 * d1)).mul_add(phi, c1[j]),
+            ];
+            if let Some(bound) = self.center_bound {
+                c_new = c_new.map(|c| c.clamp(-bound, bound));
+            }
+            // The weight with leakage: w - Ts sigma w - (Ts/eta_w) zeta phi.
+            w[j] = (-(self.gain_w * zeta)).mul_add(phi, (-self.leak).mul_add(w[j], w[j]));
+            b[j] = b_new.max(self.width_min);
+            [c0[j], c1[j]] = c_new;
+        }
+        let u_swi = self.switching.term(zeta, *v);
+        let u = self.inertia * (-f_hat + s.r_ddot + self.k * e_dot + u_swi);
+        *v = self.switching.integrate(*v, zeta, self.ts);
+        Step {
+            u,
+            e,
+            e_dot,
+            zeta,
+            f_hat,
+            width_projections: projections,
+            silent,
         }
     }
 }

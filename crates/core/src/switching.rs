@@ -2,34 +2,21 @@ use crate::error::{ConfigError, non_negative};
 use crate::math::signed_sqrt;
 use crate::{Lanes, Real};
 
-/// The robust term `u_swi` of a sliding-mode law; the gains are `f64`, or [`Lanes`] of them
-/// for a batch of runs.
+/// The robust term `u_swi` of a sliding-mode law.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Switching<T = f64> {
+pub enum Switching {
     /// Super-twisting (paper 2.7): `u_swi = lambda1 sqrt|zeta| sign(zeta) + v`,
     /// `v_dot = lambda2 sign(zeta)`. `lambda1` in (rad/s)^½/s, `lambda2` in rad/s³.
     SuperTwisting {
         /// Gain of the continuous term.
-        lambda1: T,
+        lambda1: f64,
         /// Gain of the integrated discontinuous term.
-        lambda2: T,
+        lambda2: f64,
     },
     /// First-order sliding mode: `u_swi = K sign(zeta)`, `K` in rad/s².
     FirstOrder {
         /// The switching gain `K`.
-        gain: T,
-    },
-    /// Both families in one batch of lanes ([`Switching::gather`]): `u_swi = lambda1
-    /// sqrt|zeta| sign(zeta) + v + K sign(zeta)`, `v_dot = lambda2 sign(zeta)`, with `K = 0` in
-    /// the super-twisting lanes and `lambda1 = lambda2 = 0` in the first-order ones, which
-    /// gives each lane its own family's value (up to the sign of a zero).
-    Mixed {
-        /// `lambda1` of the super-twisting lanes, 0 in the others.
-        lambda1: T,
-        /// `lambda2` of the super-twisting lanes, 0 in the others.
-        lambda2: T,
-        /// `K` of the first-order lanes, 0 in the others.
-        gain: T,
+        gain: f64,
     },
 }
 
@@ -55,75 +42,121 @@ impl Switching {
                 Self::super_twisting(lambda1, lambda2).map(drop)
             }
             Switching::FirstOrder { gain } => Self::first_order(gain).map(drop),
-            Switching::Mixed {
-                lambda1,
-                lambda2,
-                gain,
-            } => Self::super_twisting(lambda1, lambda2).and(Self::first_order(gain).map(drop)),
         }
     }
 
-    /// The laws of `N` runs in lanes: of their family if they share one, else
-    /// [`Switching::Mixed`].
-    pub fn gather<const N: usize>(laws: [&Self; N]) -> Option<Switching<Lanes<N>>> {
-        let first = **laws.first()?;
-        let (mut l1, mut l2, mut k) = ([0.0; N], [0.0; N], [0.0; N]);
-        let mut families = [false; 2];
-        for (i, law) in laws.iter().enumerate() {
-            match **law {
-                Switching::SuperTwisting { lambda1, lambda2 } => {
-                    (l1[i], l2[i]) = (lambda1, lambda2);
-                    families[0] = true;
-                }
-                Switching::FirstOrder { gain } => {
-                    k[i] = gain;
-                    families[1] = true;
-                }
-                Switching::Mixed { .. } => return None,
-            }
-        }
-        Some(match (families, first) {
-            ([true, true], _) => Switching::Mixed {
-                lambda1: Lanes(l1),
-                lambda2: Lanes(l2),
-                gain: Lanes(k),
-            },
-            (_, Switching::SuperTwisting { .. }) => Switching::SuperTwisting {
-                lambda1: Lanes(l1),
-                lambda2: Lanes(l2),
-            },
-            _ => Switching::FirstOrder { gain: Lanes(k) },
-        })
-    }
-}
-
-impl<T: Real> Switching<T> {
     /// `u_swi` (rad/s²) from `zeta` and the integral state `v`.
-    #[inline(always)]
-    pub fn term(&self, zeta: T, v: T) -> T {
-        match *self {
-            Switching::SuperTwisting { lambda1, .. } => lambda1 * signed_sqrt(zeta) + v,
-            Switching::FirstOrder { gain } => gain * zeta.sign(),
-            Switching::Mixed { lambda1, gain, .. } => {
-                lambda1 * signed_sqrt(zeta) + v + gain * zeta.sign()
-            }
-        }
+    pub fn term(&self, zeta: f64, v: f64) -> f64 {
+        Robust::from(*self).term(zeta, v)
     }
 
-    /// `v_{k+1} = v_k + Ts lambda2 sign(zeta_k)` (forward Euler; 0 for first-order laws).
-    #[inline(always)]
-    pub fn integrate(&self, v: T, zeta: T, ts: T) -> T {
-        match *self {
-            Switching::SuperTwisting { lambda2, .. } | Switching::Mixed { lambda2, .. } => {
-                v + ts * lambda2 * zeta.sign()
-            }
-            Switching::FirstOrder { .. } => v,
-        }
+    /// `v_{k+1} = v_k + Ts lambda2 sign(zeta_k)` (forward Euler; `v` for first-order laws).
+    pub fn integrate(&self, v: f64, zeta: f64, ts: f64) -> f64 {
+        Robust::from(*self).integrate(v, zeta, ts)
     }
 
     /// Whether this is super-twisting rather than first-order switching.
     pub fn is_super_twisting(&self) -> bool {
         matches!(self, Switching::SuperTwisting { .. })
+    }
+}
+
+/// [`Switching`] as the controllers compute it, in number type `T`: one law, or the laws of
+/// `N` runs in [`Lanes`], where runs of both families can share a batch ([`Robust::Mixed`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Robust<T> {
+    /// See [`Switching::SuperTwisting`].
+    SuperTwisting { lambda1: T, lambda2: T },
+    /// See [`Switching::FirstOrder`].
+    FirstOrder { gain: T },
+    /// Both families in one batch of lanes ([`Robust::gather`]): `u_swi = lambda1
+    /// sqrt|zeta| sign(zeta) + v + K sign(zeta)`, `v_dot = lambda2 sign(zeta)`, with `K = 0` in
+    /// the super-twisting lanes and `lambda1 = lambda2 = 0` in the first-order ones, which
+    /// gives each lane its own family's value (up to the sign of a zero).
+    Mixed { lambda1: T, lambda2: T, gain: T },
+}
+
+impl From<Switching> for Robust<f64> {
+    fn from(s: Switching) -> Self {
+        match s {
+            Switching::SuperTwisting { lambda1, lambda2 } => {
+                Robust::SuperTwisting { lambda1, lambda2 }
+            }
+            Switching::FirstOrder { gain } => Robust::FirstOrder { gain },
+        }
+    }
+}
+
+impl Robust<f64> {
+    /// The law it computes. A single run's law is made from a [`Switching`] and is of one
+    /// family: only [`Robust::gather`] makes [`Robust::Mixed`], and only in lanes.
+    pub(crate) fn switching(self) -> Switching {
+        match self {
+            Robust::SuperTwisting { lambda1, lambda2 } => {
+                Switching::SuperTwisting { lambda1, lambda2 }
+            }
+            Robust::FirstOrder { gain } | Robust::Mixed { gain, .. } => {
+                Switching::FirstOrder { gain }
+            }
+        }
+    }
+
+    /// The laws of `N` runs in lanes: of their family if they share one, else
+    /// [`Robust::Mixed`].
+    pub(crate) fn gather<const N: usize>(laws: [&Self; N]) -> Option<Robust<Lanes<N>>> {
+        let first = **laws.first()?;
+        let (mut l1, mut l2, mut k) = ([0.0; N], [0.0; N], [0.0; N]);
+        let mut families = [false; 2];
+        for (i, law) in laws.iter().enumerate() {
+            match **law {
+                Robust::SuperTwisting { lambda1, lambda2 } => {
+                    (l1[i], l2[i]) = (lambda1, lambda2);
+                    families[0] = true;
+                }
+                Robust::FirstOrder { gain } => {
+                    k[i] = gain;
+                    families[1] = true;
+                }
+                Robust::Mixed { .. } => return None,
+            }
+        }
+        Some(match (families, first) {
+            ([true, true], _) => Robust::Mixed {
+                lambda1: Lanes(l1),
+                lambda2: Lanes(l2),
+                gain: Lanes(k),
+            },
+            (_, Robust::SuperTwisting { .. }) => Robust::SuperTwisting {
+                lambda1: Lanes(l1),
+                lambda2: Lanes(l2),
+            },
+            _ => Robust::FirstOrder { gain: Lanes(k) },
+        })
+    }
+}
+
+impl<T: Real> Robust<T> {
+    /// `u_swi` (rad/s²) from `zeta` and the integral state `v`.
+    #[inline(always)]
+    pub(crate) fn term(&self, zeta: T, v: T) -> T {
+        match *self {
+            Robust::SuperTwisting { lambda1, .. } => lambda1 * signed_sqrt(zeta) + v,
+            Robust::FirstOrder { gain } => gain * zeta.sign(),
+            Robust::Mixed { lambda1, gain, .. } => {
+                lambda1 * signed_sqrt(zeta) + v + gain * zeta.sign()
+            }
+        }
+    }
+
+    /// `v_{k+1} = v_k + Ts lambda2 sign(zeta_k)` (forward Euler; `v` for first-order laws).
+    #[inline(always)]
+    pub(crate) fn integrate(&self, v: T, zeta: T, ts: T) -> T {
+        match *self {
+            Robust::SuperTwisting { lambda2, .. } | Robust::Mixed { lambda2, .. } => {
+                v + ts * lambda2 * zeta.sign()
+            }
+            Robust::FirstOrder { .. } => v,
+        }
     }
 }
 

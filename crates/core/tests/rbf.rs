@@ -215,42 +215,10 @@ fn runtime_sized_network_matches_const_generic_one() {
     assert_eq!(sa.net.weights.to_vec(), sb.net.weights);
 }
 
-/// The update neuron by neuron, as the laws read (4.13-4.15 by forward Euler, then the width
-/// floor and the center clamp), in the operations `RbfLaw::step` documents: the reference
-/// for its chunked loop.
-fn update_by_neuron(
-    net: &mut Network<Vec<f64>>,
-    [k, gw, gb, gc, leak, width_min, bound]: [f64; 7],
-    x: [f64; 2],
-) -> (f64, u32, bool) {
-    let zeta = x[1] + k * x[0];
-    let (mut f_hat, mut projections, mut silent) = (0.0, 0, true);
-    for j in 0..net.len() {
-        let (w, b) = (net.weights[j], net.widths[j]);
-        let (d0, d1) = (x[0] - net.centers[0][j], x[1] - net.centers[1][j]);
-        let d2 = d1.mul_add(d1, d0 * d0);
-        let inv_b = 1.0 / b;
-        let phi = supertwist_core::exp_neg(d2 * (-0.5 * (inv_b * inv_b)));
-        f_hat += w * phi;
-        silent &= phi < supertwist_core::SILENT_ACTIVATION;
-        let w_b2 = w * (inv_b * inv_b);
-        let b_new = (-(gb * zeta * w_b2 * d2 * inv_b)).mul_add(phi, b);
-        projections += u32::from(b_new < width_min);
-        net.weights[j] = (-(gw * zeta)).mul_add(phi, (-leak).mul_add(w, w));
-        net.widths[j] = b_new.max(width_min);
-        for (i, d) in [d0, d1].into_iter().enumerate() {
-            let c = net.centers[i][j];
-            net.centers[i][j] = (-(gc * zeta * w_b2 * d))
-                .mul_add(phi, c)
-                .clamp(-bound, bound);
-        }
-    }
-    (f_hat, projections, silent)
-}
-
 /// The update goes through the neurons in vector-wide chunks and the one to three after them
-/// one by one; for every network size it gives bit for bit the numbers of the neuron-by-neuron
-/// update, projections, clamps and silent samples included.
+/// one by one; for every network size it gives bit for bit the numbers of the readable
+/// neuron-by-neuron form, `RbfLaw::step_by_neuron`, projections, clamps and silent samples
+/// included.
 #[test]
 fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
     let ts = 1e-3;
@@ -261,15 +229,6 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
         center_bound: Some(bound),
         ..AdaptiveLaws::paper(eta_w, eta_b, eta_c)
     };
-    let gains = [
-        10.0,
-        ts / eta_w,
-        ts / eta_b,
-        ts / eta_c,
-        ts * sigma,
-        width_min,
-        bound,
-    ];
     for n in 1..=13 {
         let weights: Vec<f64> = (0..n).map(|j| 0.1 * ((j as f64) * 1.7).sin()).collect();
         let mut net = Network::try_grid(weights, 0.4, 0.4).unwrap();
@@ -287,21 +246,36 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
         )
         .unwrap();
         let mut state = ctrl.initial_state();
+        let mut v = state.v;
         let (mut projections, mut silent_samples) = (0, 0);
         for step in 0..200 {
             let t = step as f64 * 0.01;
             let x = [0.5 * (3.0 * t).sin(), 4.0 * (2.0 * t).cos()];
-            let out = ctrl.update(&mut state, &sample_at(x));
-            let (f_hat, p, silent) = update_by_neuron(&mut net, gains, x);
+            let sample = sample_at(x);
+            let out = ctrl.update(&mut state, &sample);
+            let [c0, c1] = &mut net.centers;
+            let params = [
+                &mut net.weights[..],
+                &mut net.widths[..],
+                &mut c0[..],
+                &mut c1[..],
+            ];
+            let by_neuron = ctrl.law().step_by_neuron(&mut v, params, &sample.input());
             assert_eq!(
-                out.f_hat.to_bits(),
-                f_hat.to_bits(),
+                (out.u.to_bits(), out.f_hat.to_bits()),
+                (by_neuron.u.to_bits(), by_neuron.f_hat.to_bits()),
                 "{n} neurons, step {step}"
             );
+            let p = by_neuron.width_projections as u32;
+            let silent = by_neuron.silent == 1.0;
             assert_eq!(out.width_projections, p, "{n} neurons, step {step}");
             assert_eq!(out.silent, silent, "{n} neurons, step {step}");
+            assert_eq!(
+                (state.v.to_bits(), &state.net),
+                (v.to_bits(), &net),
+                "{n} neurons, step {step}"
+            );
             silent_samples += u32::from(silent);
-            assert_eq!(state.net, net, "{n} neurons, step {step}");
             projections += p;
         }
         assert!(projections > 0, "{n} neurons: the floor never acted");
