@@ -12,9 +12,9 @@ use std::path::Path;
 use supertwist_lab::LabError;
 use supertwist_lab::metrics::{Metric, Metrics, steady_state_windows};
 use supertwist_lab::results::run::csv_name;
-use supertwist_lab::results::run::{OutputData, RunData};
+use supertwist_lab::results::run::{Columns, OutputData, RunData};
 use supertwist_lab::scenario::*;
-use supertwist_lab::sensitivity::is_paper_shaped;
+use supertwist_lab::sensitivity::{Sensitivity, Sweep, is_paper_shaped};
 use supertwist_lab::text::format_value;
 
 /// The figures (SVG and PNG, rendered on up to `threads` threads), `report.md` and
@@ -204,77 +204,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
         .filter(|(_, r)| r.trajectory.as_ref().is_some_and(|t| !t.is_empty()))
         .collect();
     for &(i, r) in &with_traj {
-        let tr = r.trajectory.as_ref().expect("filtered");
-        let t = tr.get("t");
-        let c = color(r.controller, &r.label, i);
-        let fig_no = |kind| {
-            paper
-                .then(|| paper_figure(kind, r.controller, r.joint))
-                .flatten()
-                .map_or(String::new(), |n| {
-                    format!(" The counterpart of the paper's Figure {n}.")
-                })
-        };
-        let deg = 180.0 / std::f64::consts::PI;
-        let tracking = Panel {
-            title: format!(
-                "{}, {}: motor angle theta and link angle phi against r",
-                r.label, r.joint_name
-            ),
-            x_label: "time t (s)".into(),
-            y_label: "angle (deg)".into(),
-            series: vec![
-                Series {
-                    width: 1,
-                    ..Series::line("reference r", points(t, tr.get("reference"), deg), INK)
-                },
-                Series {
-                    width: 2,
-                    ..Series::line("motor angle theta", points(t, tr.get("theta"), deg), c)
-                },
-                Series {
-                    width: 1,
-                    ..Series::line("link angle phi", points(t, tr.get("phi"), deg), PALETTE[6])
-                },
-            ],
-            ..Panel::default()
-        };
-        figs.push(Figure::single(
-            format!("tracking_joint{}_{}", r.joint, slug(&r.label)),
-            format!(
-                "{} on {}: reference, motor angle and link angle.{}",
-                r.label,
-                r.joint_name,
-                fig_no("tracking")
-            ),
-            tracking,
-        ));
-        let windows = windows_of(tr.get("reference"));
-        let u = tr.get("u");
-        let full = Panel {
-            title: format!("{}, {}: control effort", r.label, r.joint_name),
-            x_label: "time t (s)".into(),
-            y_label: "torque u (N m)".into(),
-            series: vec![Series::line("u", points(t, u, 1.0), c)],
-            ..Panel::default()
-        };
-        let zoomed = Panel {
-            title: "the same, y zoomed to the steady-state windows".into(),
-            y_range: window_range(&[u], &windows, 1.0),
-            ..full.clone()
-        };
-        figs.push(Figure {
-            name: format!("effort_joint{}_{}", r.joint, slug(&r.label)),
-            caption: format!(
-                "{} on {}: applied torque, in full and zoomed to the steady state.{}",
-                r.label,
-                r.joint_name,
-                fig_no("effort")
-            ),
-            panels: vec![full, zoomed],
-            columns: 1,
-            panel_size: (1000, 400),
-        });
+        figs.extend(run_figures(paper, i, r));
     }
     let mut joints: Vec<usize> = with_traj.iter().map(|(_, r)| r.joint).collect();
     joints.dedup();
@@ -284,237 +214,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
             .copied()
             .filter(|(_, r)| r.joint == j)
             .collect();
-        let name = &runs[0].1.joint_name;
-        let deg = 180.0 / std::f64::consts::PI;
-        let overlay = |col: &str, scale: f64| -> Vec<Series> {
-            runs.iter()
-                .map(|&(i, r)| {
-                    let tr = r.trajectory.as_ref().expect("filtered");
-                    let y: Vec<f64> = column(tr, col);
-                    Series::line(
-                        r.label.clone(),
-                        points(tr.get("t"), &y, scale),
-                        color(r.controller, &r.label, i),
-                    )
-                })
-                .collect()
-        };
-        let first = runs[0].1.trajectory.as_ref().expect("filtered");
-        let windows = windows_of(first.get("reference"));
-        let columns_of = |col: &str| -> Vec<Vec<f64>> {
-            runs.iter()
-                .map(|(_, r)| {
-                    let tr = r.trajectory.as_ref().expect("filtered");
-                    column(tr, col)
-                })
-                .collect()
-        };
-        for (col, what, unit, scale, stem) in [
-            (
-                "e_true",
-                "tracking error e = r - theta",
-                "error (deg)",
-                deg,
-                "error",
-            ),
-            ("u", "applied torque u", "torque u (N m)", 1.0, "torque"),
-        ] {
-            let cols = columns_of(col);
-            let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
-            let full = Panel {
-                title: format!("{name}: {what}, every controller"),
-                x_label: "time t (s)".into(),
-                y_label: unit.into(),
-                series: overlay(col, scale),
-                ..Panel::default()
-            };
-            let zoom = Panel {
-                title: "the same, y zoomed to the steady-state windows (transients clipped)".into(),
-                y_range: window_range(&refs, &windows, scale),
-                ..full.clone()
-            };
-            figs.push(Figure {
-                name: format!("{stem}_joint{j}"),
-                caption: format!(
-                    "{name}: {what} of every controller, in full and zoomed to the steady state."
-                ),
-                panels: vec![full, zoom],
-                columns: 1,
-                panel_size: (1000, 400),
-            });
-        }
-        // A time zoom into one steady-state window, where chattering shows.
-        if let Some(w) = windows.get(1).or(windows.last()) {
-            let t = first.get("t");
-            let end = t[w.end - 1];
-            let start = (end - 0.25).max(t[w.start]);
-            let clip = |s: Vec<Series>| -> Vec<Series> {
-                s.into_iter()
-                    .map(|mut s| {
-                        s.points.retain(|p| p.0 >= start && p.0 <= end);
-                        s
-                    })
-                    .collect()
-            };
-            let zoom_series = |col: &str, scale: f64| -> Vec<Series> {
-                clip(
-                    runs.iter()
-                        .map(|&(i, r)| {
-                            let tr = r.trajectory.as_ref().expect("filtered");
-                            let y: Vec<f64> = column(tr, col);
-                            let pts = tr
-                                .get("t")
-                                .iter()
-                                .zip(&y)
-                                .map(|(&t, &y)| (t, y * scale))
-                                .collect();
-                            Series {
-                                width: 1,
-                                ..Series::line(
-                                    r.label.clone(),
-                                    pts,
-                                    color(r.controller, &r.label, i),
-                                )
-                            }
-                        })
-                        .collect(),
-                )
-            };
-            figs.push(Figure {
-                name: format!("zoom_joint{j}"),
-                caption: format!(
-                    "{name}: the last 0.25 s of a steady-state window (t = {start:.2} to {end:.2} s), every sample: \
-                     chattering of u and the error it leaves."
-                ),
-                panels: vec![
-                    Panel {
-                        title: format!("{name}: torque u, zoom into a steady-state window"),
-                        x_label: "time t (s)".into(),
-                        y_label: "torque u (N m)".into(),
-                        series: zoom_series("u", 1.0),
-                        x_range: Some((start, end)),
-                        ..Panel::default()
-                    },
-                    Panel {
-                        title: format!("{name}: tracking error e, same window"),
-                        x_label: "time t (s)".into(),
-                        y_label: "error (deg)".into(),
-                        series: zoom_series("e_true", deg),
-                        x_range: Some((start, end)),
-                        ..Panel::default()
-                    },
-                ],
-                columns: 1,
-                panel_size: (1000, 380),
-            });
-        }
-        // f_hat against the true f of the plant, per RBF controller.
-        let rbf: Vec<(usize, &RunData)> = runs
-            .iter()
-            .copied()
-            .filter(|(_, r)| {
-                matches!(
-                    r.controller,
-                    ControllerKind::RbfSta | ControllerKind::RbfSmc
-                )
-            })
-            .collect();
-        if !rbf.is_empty() {
-            let plant = true_plant(data, j);
-            let panels = rbf
-                .iter()
-                .map(|&(i, r)| {
-                    let tr = r.trajectory.as_ref().expect("filtered");
-                    let t = tr.get("t");
-                    let f_hat = tr.get("f_hat");
-                    let mut series = vec![];
-                    let mut cols: Vec<Vec<f64>> = vec![f_hat.to_vec()];
-                    if let Some(p) = &plant {
-                        let f: Vec<f64> = (0..t.len())
-                            .map(|k| {
-                                let x = [
-                                    tr.get("theta")[k],
-                                    tr.get("theta_dot")[k],
-                                    tr.get("phi")[k],
-                                    tr.get("phi_dot")[k],
-                                ];
-                                p.deriv(&x, 0.0)[1]
-                            })
-                            .collect();
-                        series.push(Series {
-                            width: 1,
-                            ..Series::line("f of the true plant", points(t, &f, 1.0), INK)
-                        });
-                        cols.push(f);
-                    }
-                    series.push(Series::line(
-                        format!("f_hat of {}", r.label),
-                        points(t, f_hat, 1.0),
-                        color(r.controller, &r.label, i),
-                    ));
-                    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
-                    Panel {
-                        title: format!("{}, {name}: RBF estimate f_hat against f", r.label),
-                        x_label: "time t (s)".into(),
-                        y_label: "acceleration (rad/s^2)".into(),
-                        series,
-                        y_range: robust_range(&refs, 0.005),
-                        ..Panel::default()
-                    }
-                })
-                .collect();
-            figs.push(Figure {
-                name: format!("fhat_joint{j}"),
-                caption: format!(
-                    "{name}: the network's estimate f_hat beside the drift f = (-Ks(theta-phi) - Bm theta_dot)/Jm of the true \
-                     plant along the same run (y range: the 0.5-99.5 % quantiles)."
-                ),
-                panels,
-                columns: 1,
-                panel_size: (1000, 400),
-            });
-        }
-        for &(_, r) in rbf.iter() {
-            let Some(net) = &r.network else { continue };
-            let n = (net.names().len() - 1) / 4;
-            let t = net.get("t");
-            let group = |prefix: &str| -> Vec<Series> {
-                (1..=n)
-                    .map(|k| Series {
-                        width: 1,
-                        ..Series::line(
-                            "",
-                            t.iter()
-                                .zip(net.get(&format!("{prefix}{k}")))
-                                .map(|(&a, &b)| (a, b))
-                                .collect(),
-                            PALETTE[(k - 1) % PALETTE.len()],
-                        )
-                    })
-                    .collect()
-            };
-            let widths_positive = net
-                .names()
-                .iter()
-                .filter(|c| c.starts_with('b'))
-                .all(|c| net.get(c).iter().all(|&v| v > 0.0));
-            figs.push(Figure {
-                name: format!("network_joint{j}_{}", slug(&r.label)),
-                caption: format!(
-                    "{}, {name}: the {n} neurons' weights, widths and centers as the laws (4.13)-(4.15) adapt them \
-                     (one colour per neuron).",
-                    r.label
-                ),
-                panels: vec![
-                    Panel { title: format!("weights W_j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "W_j (rad/s^2)".into(), series: group("w"), ..Panel::default() },
-                    Panel { title: format!("widths b_j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "b_j".into(), series: group("b"), log_y: widths_positive, ..Panel::default() },
-                    Panel { title: format!("centers on e, c_1j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "c_1j (rad)".into(), series: group("c1_"), ..Panel::default() },
-                    Panel { title: format!("centers on e_dot, c_2j, j = 1..{n}"), x_label: "time t (s)".into(), y_label: "c_2j (rad/s)".into(), series: group("c2_"), ..Panel::default() },
-                ],
-                columns: 2,
-                panel_size: (700, 400),
-            });
-        }
+        figs.extend(joint_figures(data, j, &runs));
     }
     if paper {
         figs.push(table2_figure(data));
@@ -523,6 +223,362 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
         figs.extend(sensitivity_figures(s));
     }
     figs
+}
+
+/// The tracking and the torque of run `r` (the `i`-th of the folder), as the paper draws
+/// them per controller and joint.
+fn run_figures(paper: bool, i: usize, r: &RunData) -> Vec<Figure> {
+    let mut figs = Vec::new();
+    let tr = r.trajectory.as_ref().expect("filtered");
+    let t = tr.get("t");
+    let c = color(r.controller, &r.label, i);
+    let fig_no = |kind| {
+        paper
+            .then(|| paper_figure(kind, r.controller, r.joint))
+            .flatten()
+            .map_or(String::new(), |n| {
+                format!(" The counterpart of the paper's Figure {n}.")
+            })
+    };
+    let deg = 180.0 / std::f64::consts::PI;
+    let tracking = Panel {
+        title: format!(
+            "{}, {}: motor angle theta and link angle phi against r",
+            r.label, r.joint_name
+        ),
+        x_label: "time t (s)".into(),
+        y_label: "angle (deg)".into(),
+        series: vec![
+            Series {
+                width: 1,
+                ..Series::line("reference r", points(t, tr.get("reference"), deg), INK)
+            },
+            Series {
+                width: 2,
+                ..Series::line("motor angle theta", points(t, tr.get("theta"), deg), c)
+            },
+            Series {
+                width: 1,
+                ..Series::line("link angle phi", points(t, tr.get("phi"), deg), PALETTE[6])
+            },
+        ],
+        ..Panel::default()
+    };
+    figs.push(Figure::single(
+        format!("tracking_joint{}_{}", r.joint, slug(&r.label)),
+        format!(
+            "{} on {}: reference, motor angle and link angle.{}",
+            r.label,
+            r.joint_name,
+            fig_no("tracking")
+        ),
+        tracking,
+    ));
+    let windows = windows_of(tr.get("reference"));
+    let u = tr.get("u");
+    let full = Panel {
+        title: format!("{}, {}: control effort", r.label, r.joint_name),
+        x_label: "time t (s)".into(),
+        y_label: "torque u (N m)".into(),
+        series: vec![Series::line("u", points(t, u, 1.0), c)],
+        ..Panel::default()
+    };
+    let zoomed = Panel {
+        title: "the same, y zoomed to the steady-state windows".into(),
+        y_range: window_range(&[u], &windows, 1.0),
+        ..full.clone()
+    };
+    figs.push(Figure {
+        name: format!("effort_joint{}_{}", r.joint, slug(&r.label)),
+        caption: format!(
+            "{} on {}: applied torque, in full and zoomed to the steady state.{}",
+            r.label,
+            r.joint_name,
+            fig_no("effort")
+        ),
+        panels: vec![full, zoomed],
+        columns: 1,
+        panel_size: (1000, 400),
+    });
+    figs
+}
+
+/// What joint `j`'s runs show together: error and torque of every controller overlaid, a
+/// zoom into a steady-state window, and for the RBF controllers `f_hat` and the network.
+fn joint_figures(data: &OutputData, j: usize, runs: &[(usize, &RunData)]) -> Vec<Figure> {
+    let mut figs = Vec::new();
+    let name = &runs[0].1.joint_name;
+    let deg = 180.0 / std::f64::consts::PI;
+    let overlay = |col: &str, scale: f64| -> Vec<Series> {
+        runs.iter()
+            .map(|&(i, r)| {
+                let tr = r.trajectory.as_ref().expect("filtered");
+                let y: Vec<f64> = column(tr, col);
+                Series::line(
+                    r.label.clone(),
+                    points(tr.get("t"), &y, scale),
+                    color(r.controller, &r.label, i),
+                )
+            })
+            .collect()
+    };
+    let first = runs[0].1.trajectory.as_ref().expect("filtered");
+    let windows = windows_of(first.get("reference"));
+    let columns_of = |col: &str| -> Vec<Vec<f64>> {
+        runs.iter()
+            .map(|(_, r)| {
+                let tr = r.trajectory.as_ref().expect("filtered");
+                column(tr, col)
+            })
+            .collect()
+    };
+    for (col, what, unit, scale, stem) in [
+        (
+            "e_true",
+            "tracking error e = r - theta",
+            "error (deg)",
+            deg,
+            "error",
+        ),
+        ("u", "applied torque u", "torque u (N m)", 1.0, "torque"),
+    ] {
+        let cols = columns_of(col);
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        let full = Panel {
+            title: format!("{name}: {what}, every controller"),
+            x_label: "time t (s)".into(),
+            y_label: unit.into(),
+            series: overlay(col, scale),
+            ..Panel::default()
+        };
+        let zoom = Panel {
+            title: "the same, y zoomed to the steady-state windows (transients clipped)".into(),
+            y_range: window_range(&refs, &windows, scale),
+            ..full.clone()
+        };
+        figs.push(Figure {
+            name: format!("{stem}_joint{j}"),
+            caption: format!(
+                "{name}: {what} of every controller, in full and zoomed to the steady state."
+            ),
+            panels: vec![full, zoom],
+            columns: 1,
+            panel_size: (1000, 400),
+        });
+    }
+    if let Some(w) = windows.get(1).or(windows.last()) {
+        figs.push(zoom_figure(j, name, runs, first, w));
+    }
+    let rbf: Vec<(usize, &RunData)> = runs
+        .iter()
+        .copied()
+        .filter(|(_, r)| {
+            matches!(
+                r.controller,
+                ControllerKind::RbfSta | ControllerKind::RbfSmc
+            )
+        })
+        .collect();
+    if !rbf.is_empty() {
+        figs.push(fhat_figure(data, j, name, &rbf));
+    }
+    figs.extend(rbf.iter().filter_map(|&(_, r)| network_figure(j, name, r)));
+    figs
+}
+
+/// The last 0.25 s of the steady-state window `w` of joint `j`, every sample: where
+/// chattering shows.
+fn zoom_figure(
+    j: usize,
+    name: &str,
+    runs: &[(usize, &RunData)],
+    first: &Columns,
+    w: &std::ops::Range<usize>,
+) -> Figure {
+    let deg = 180.0 / std::f64::consts::PI;
+    let t = first.get("t");
+    let end = t[w.end - 1];
+    let start = (end - 0.25).max(t[w.start]);
+    let clip = |s: Vec<Series>| -> Vec<Series> {
+        s.into_iter()
+            .map(|mut s| {
+                s.points.retain(|p| p.0 >= start && p.0 <= end);
+                s
+            })
+            .collect()
+    };
+    let zoom_series = |col: &str, scale: f64| -> Vec<Series> {
+        clip(
+            runs.iter()
+                .map(|&(i, r)| {
+                    let tr = r.trajectory.as_ref().expect("filtered");
+                    let y: Vec<f64> = column(tr, col);
+                    let pts = tr
+                        .get("t")
+                        .iter()
+                        .zip(&y)
+                        .map(|(&t, &y)| (t, y * scale))
+                        .collect();
+                    Series {
+                        width: 1,
+                        ..Series::line(r.label.clone(), pts, color(r.controller, &r.label, i))
+                    }
+                })
+                .collect(),
+        )
+    };
+    Figure {
+        name: format!("zoom_joint{j}"),
+        caption: format!(
+            "{name}: the last 0.25 s of a steady-state window (t = {start:.2} to {end:.2} s), every sample: \
+             chattering of u and the error it leaves."
+        ),
+        panels: vec![
+            Panel {
+                title: format!("{name}: torque u, zoom into a steady-state window"),
+                x_label: "time t (s)".into(),
+                y_label: "torque u (N m)".into(),
+                series: zoom_series("u", 1.0),
+                x_range: Some((start, end)),
+                ..Panel::default()
+            },
+            Panel {
+                title: format!("{name}: tracking error e, same window"),
+                x_label: "time t (s)".into(),
+                y_label: "error (deg)".into(),
+                series: zoom_series("e_true", deg),
+                x_range: Some((start, end)),
+                ..Panel::default()
+            },
+        ],
+        columns: 1,
+        panel_size: (1000, 380),
+    }
+}
+
+/// `f_hat` of each RBF controller on joint `j` beside the drift `f` of the true plant.
+fn fhat_figure(data: &OutputData, j: usize, name: &str, rbf: &[(usize, &RunData)]) -> Figure {
+    let plant = true_plant(data, j);
+    let panels = rbf
+        .iter()
+        .map(|&(i, r)| {
+            let tr = r.trajectory.as_ref().expect("filtered");
+            let t = tr.get("t");
+            let f_hat = tr.get("f_hat");
+            let mut series = vec![];
+            let mut cols: Vec<Vec<f64>> = vec![f_hat.to_vec()];
+            if let Some(p) = &plant {
+                let f: Vec<f64> = (0..t.len())
+                    .map(|k| {
+                        let x = [
+                            tr.get("theta")[k],
+                            tr.get("theta_dot")[k],
+                            tr.get("phi")[k],
+                            tr.get("phi_dot")[k],
+                        ];
+                        p.deriv(&x, 0.0)[1]
+                    })
+                    .collect();
+                series.push(Series {
+                    width: 1,
+                    ..Series::line("f of the true plant", points(t, &f, 1.0), INK)
+                });
+                cols.push(f);
+            }
+            series.push(Series::line(
+                format!("f_hat of {}", r.label),
+                points(t, f_hat, 1.0),
+                color(r.controller, &r.label, i),
+            ));
+            let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+            Panel {
+                title: format!("{}, {name}: RBF estimate f_hat against f", r.label),
+                x_label: "time t (s)".into(),
+                y_label: "acceleration (rad/s^2)".into(),
+                series,
+                y_range: robust_range(&refs, 0.005),
+                ..Panel::default()
+            }
+        })
+        .collect();
+    Figure {
+        name: format!("fhat_joint{j}"),
+        caption: format!(
+            "{name}: the network's estimate f_hat beside the drift f = (-Ks(theta-phi) - Bm theta_dot)/Jm of the true \
+             plant along the same run (y range: the 0.5-99.5 % quantiles)."
+        ),
+        panels,
+        columns: 1,
+        panel_size: (1000, 400),
+    }
+}
+
+/// The weights, widths and centers of run `r`'s network as they adapt, if it logged them.
+fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
+    let net = r.network.as_ref()?;
+    let n = (net.names().len() - 1) / 4;
+    let t = net.get("t");
+    let group = |prefix: &str| -> Vec<Series> {
+        (1..=n)
+            .map(|k| Series {
+                width: 1,
+                ..Series::line(
+                    "",
+                    t.iter()
+                        .zip(net.get(&format!("{prefix}{k}")))
+                        .map(|(&a, &b)| (a, b))
+                        .collect(),
+                    PALETTE[(k - 1) % PALETTE.len()],
+                )
+            })
+            .collect()
+    };
+    let widths_positive = net
+        .names()
+        .iter()
+        .filter(|c| c.starts_with('b'))
+        .all(|c| net.get(c).iter().all(|&v| v > 0.0));
+    Some(Figure {
+        name: format!("network_joint{j}_{}", slug(&r.label)),
+        caption: format!(
+            "{}, {name}: the {n} neurons' weights, widths and centers as the laws (4.13)-(4.15) adapt them \
+             (one colour per neuron).",
+            r.label
+        ),
+        panels: vec![
+            Panel {
+                title: format!("weights W_j, j = 1..{n}"),
+                x_label: "time t (s)".into(),
+                y_label: "W_j (rad/s^2)".into(),
+                series: group("w"),
+                ..Panel::default()
+            },
+            Panel {
+                title: format!("widths b_j, j = 1..{n}"),
+                x_label: "time t (s)".into(),
+                y_label: "b_j".into(),
+                series: group("b"),
+                log_y: widths_positive,
+                ..Panel::default()
+            },
+            Panel {
+                title: format!("centers on e, c_1j, j = 1..{n}"),
+                x_label: "time t (s)".into(),
+                y_label: "c_1j (rad)".into(),
+                series: group("c1_"),
+                ..Panel::default()
+            },
+            Panel {
+                title: format!("centers on e_dot, c_2j, j = 1..{n}"),
+                x_label: "time t (s)".into(),
+                y_label: "c_2j (rad/s)".into(),
+                series: group("c2_"),
+                ..Panel::default()
+            },
+        ],
+        columns: 2,
+        panel_size: (700, 400),
+    })
 }
 
 fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> {
@@ -854,9 +910,49 @@ fn reference_text(r: &ReferenceSpec) -> String {
 
 /// The report's content.
 pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
+    let paper = is_paper_shaped(&data.scenario);
+    let mut b = overview(data, paper);
+    if paper {
+        b.extend(paper_tables(data, figs));
+    }
+    b.extend(diagnostics(data));
+    if paper {
+        b.extend(reading(data));
+    }
+    if let Some(sens) = &data.sensitivity {
+        b.extend(sensitivity_blocks(sens, figs));
+    }
+    b.push(Block::Heading(2, "Figures".into()));
+    for f in figs
+        .iter()
+        .filter(|f| f.name != "table2" && !f.name.starts_with("sensitivity_"))
+    {
+        b.push(Block::Figure(f.name.clone(), f.caption.clone()));
+    }
+    b.push(Block::Heading(
+        2,
+        "The paper's misprints, and our choices".into(),
+    ));
+    b.push(Block::List(vec![
+        "Eq. (5.2) damps the link with the motor rate x11_dot; the corrected model uses the link rate x12_dot.".into(),
+        "Eq. (5.3) divides the spring term on x22 by J22; the corrected model divides by J21 (the motor inertia), so that the \
+         undamped joint conserves energy (a test checks both)."
+            .into(),
+        "Eq. (2.1)'s L is an acceleration; supertwist's disturbance is a torque on the motor, L/Jm the acceleration.".into(),
+        "The paper does not give the sliding slope k (10 /s assumed, swept above), the sample time (1 ms assumed), the random \
+         signal (a multisine instead), which parameters vary in which direction, or the encoder resolution: docs/spec.md fixes them."
+            .into(),
+        "Beyond the paper: widths are projected to b_j ≥ width_min, because one Euler step of the width law can cross zero at a \
+         square-wave jump. Every further choice is listed in docs/choices.md of the supertwist sources."
+            .into(),
+    ]));
+    b
+}
+
+/// The title, what to know first, the scenario and the metrics of every run.
+fn overview(data: &OutputData, paper: bool) -> Vec<Block> {
     let s = &data.scenario;
-    let paper = is_paper_shaped(s);
-    let mut b = vec![
+    vec![
         Block::Heading(1, format!("supertwist report: {}", s.name)),
         Block::Para(format!(
             "{} Produced by supertwist {} from `scenario.toml`, `metrics.json` and the trajectory CSVs in this directory; \
@@ -914,95 +1010,105 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
                 Metric::SwitchingRate,
             ],
         ),
-    ];
-    if paper {
-        b.push(Block::Heading(2, "Table 2, ours beside the paper's".into()));
-        b.push(Block::Para(
-            "The paper gives no formulas for its metrics. Its \"ISE\" values are close to our MSE (the mean of e²), so both our ISE \
-             and MSE are shown; its \"control effort (J)\" cannot be our Σu²Ts (a 40° move of joint 1 against Bm = 4.5 costs more than \
-             its whole-run figure); its chattering amplitude has no stated filter. Compare orderings and ratios (the figure below), \
-             not absolute values."
-                .into(),
-        ));
-        let mut rows = vec![];
-        for j in [1usize, 2] {
-            for (kind, label) in PAPER_KINDS {
-                let p = |i: usize| paper_printed(kind, j).map_or("—", |p| p[i]).to_string();
-                let o = ours(data, kind, j);
-                let g = |k: Metric| num(o.map(|m| m.value(k)));
-                rows.push(vec![
-                    label.to_string(),
-                    j.to_string(),
-                    p(0),
-                    g(Metric::ControlEffort),
-                    p(1),
-                    g(Metric::Ise),
-                    g(Metric::Mse),
-                    p(2),
-                    g(Metric::ChatteringAmplitude),
-                ]);
-            }
+    ]
+}
+
+/// Table 2 and the steady-state errors, ours beside the paper's.
+fn paper_tables(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
+    let mut b = vec![];
+    b.push(Block::Heading(2, "Table 2, ours beside the paper's".into()));
+    b.push(Block::Para(
+        "The paper gives no formulas for its metrics. Its \"ISE\" values are close to our MSE (the mean of e²), so both our ISE \
+         and MSE are shown; its \"control effort (J)\" cannot be our Σu²Ts (a 40° move of joint 1 against Bm = 4.5 costs more than \
+         its whole-run figure); its chattering amplitude has no stated filter. Compare orderings and ratios (the figure below), \
+         not absolute values."
+            .into(),
+    ));
+    let mut rows = vec![];
+    for j in [1usize, 2] {
+        for (kind, label) in PAPER_KINDS {
+            let p = |i: usize| paper_printed(kind, j).map_or("—", |p| p[i]).to_string();
+            let o = ours(data, kind, j);
+            let g = |k: Metric| num(o.map(|m| m.value(k)));
+            rows.push(vec![
+                label.to_string(),
+                j.to_string(),
+                p(0),
+                g(Metric::ControlEffort),
+                p(1),
+                g(Metric::Ise),
+                g(Metric::Mse),
+                p(2),
+                g(Metric::ChatteringAmplitude),
+            ]);
         }
-        b.push(Block::Table(
-            [
-                "controller",
-                "joint",
-                "paper effort",
-                "control_effort",
-                "paper ISE",
-                "ise",
-                "mse",
-                "paper chattering",
-                "chattering_amplitude",
-            ]
-            .map(String::from)
-            .to_vec(),
-            rows,
-        ));
-        b.push(Block::Figure(
-            "table2".into(),
-            figs.iter()
-                .find(|f| f.name == "table2")
-                .map(|f| f.caption.clone())
-                .unwrap_or_default(),
-        ));
-        b.push(Block::Heading(2, "Steady-state error".into()));
-        b.push(Block::Para(
-            "The paper reads 0.4/0.39° (RBF-SMC), 0.4/0.38° (RBF-STA) and 0.41/0.38° (STA) for joints 1/2 off its figures. \
-             A linear model without friction settles much closer, so errors of that size on the rig more likely come from \
-             Coulomb friction and backlash than from the control laws (try `motor_coulomb`)."
-                .into(),
-        ));
-        let rows = PAPER_STEADY_ERROR
-            .iter()
-            .map(|(kind, j, p)| {
-                let o = ours(data, *kind, *j);
-                vec![
-                    PAPER_KINDS
-                        .iter()
-                        .find(|k| k.0 == *kind)
-                        .map_or(kind.name(), |k| k.1)
-                        .to_string(),
-                    j.to_string(),
-                    p.to_string(),
-                    num(o.map(|m| m.steady_state_error_deg)),
-                    num(o.map(|m| m.max_steady_state_error_deg)),
-                ]
-            })
-            .collect();
-        b.push(Block::Table(
-            [
-                "controller",
-                "joint",
-                "paper (deg)",
-                "steady_state_error_deg",
-                "max_steady_state_error_deg",
-            ]
-            .map(String::from)
-            .to_vec(),
-            rows,
-        ));
     }
+    b.push(Block::Table(
+        [
+            "controller",
+            "joint",
+            "paper effort",
+            "control_effort",
+            "paper ISE",
+            "ise",
+            "mse",
+            "paper chattering",
+            "chattering_amplitude",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    ));
+    b.push(Block::Figure(
+        "table2".into(),
+        figs.iter()
+            .find(|f| f.name == "table2")
+            .map(|f| f.caption.clone())
+            .unwrap_or_default(),
+    ));
+    b.push(Block::Heading(2, "Steady-state error".into()));
+    b.push(Block::Para(
+        "The paper reads 0.4/0.39° (RBF-SMC), 0.4/0.38° (RBF-STA) and 0.41/0.38° (STA) for joints 1/2 off its figures. \
+         A linear model without friction settles much closer, so errors of that size on the rig more likely come from \
+         Coulomb friction and backlash than from the control laws (try `motor_coulomb`)."
+            .into(),
+    ));
+    let rows = PAPER_STEADY_ERROR
+        .iter()
+        .map(|(kind, j, p)| {
+            let o = ours(data, *kind, *j);
+            vec![
+                PAPER_KINDS
+                    .iter()
+                    .find(|k| k.0 == *kind)
+                    .map_or(kind.name(), |k| k.1)
+                    .to_string(),
+                j.to_string(),
+                p.to_string(),
+                num(o.map(|m| m.steady_state_error_deg)),
+                num(o.map(|m| m.max_steady_state_error_deg)),
+            ]
+        })
+        .collect();
+    b.push(Block::Table(
+        [
+            "controller",
+            "joint",
+            "paper (deg)",
+            "steady_state_error_deg",
+            "max_steady_state_error_deg",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    ));
+
+    b
+}
+
+/// What the adaptive laws did to the networks, if any run has a network.
+fn diagnostics(data: &OutputData) -> Vec<Block> {
+    let mut b = vec![];
     let diag: Vec<Vec<String>> = data
         .runs
         .iter()
@@ -1044,151 +1150,145 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             diag,
         ));
     }
-    if paper {
-        b.push(Block::Heading(2, "Reading".into()));
-        b.push(Block::Para(
-            "Each of the paper's conclusions, tested on these runs (generated from the numbers above; \"ISE\" is read as our MSE, \
-             which orders the same as our ISE):"
-                .into(),
-        ));
-        let cl = claims(&|j, kind| ours(data, kind, j).copied());
-        b.push(Block::List(
-            cl.iter()
-                .map(|c| {
-                    format!(
-                        "Joint {}: \"{}\": {}. {}.",
-                        c.joint,
-                        c.text,
-                        verdict(c.holds),
-                        c.detail
-                    )
-                })
-                .collect(),
-        ));
-        let holds = cl.iter().filter(|c| c.holds == Some(true)).count();
-        b.push(Block::Para(format!(
-            "{holds} of the paper's {} claims hold here. {}",
-            cl.len(),
-            diag_sentence(data)
-        )));
+    b
+}
+
+/// Each of the paper's conclusions, tested on these runs.
+fn reading(data: &OutputData) -> Vec<Block> {
+    let mut b = vec![];
+    b.push(Block::Heading(2, "Reading".into()));
+    b.push(Block::Para(
+        "Each of the paper's conclusions, tested on these runs (generated from the numbers above; \"ISE\" is read as our MSE, \
+         which orders the same as our ISE):"
+            .into(),
+    ));
+    let cl = claims(&|j, kind| ours(data, kind, j).copied());
+    b.push(Block::List(
+        cl.iter()
+            .map(|c| {
+                format!(
+                    "Joint {}: \"{}\": {}. {}.",
+                    c.joint,
+                    c.text,
+                    verdict(c.holds),
+                    c.detail
+                )
+            })
+            .collect(),
+    ));
+    let holds = cl.iter().filter(|c| c.holds == Some(true)).count();
+    b.push(Block::Para(format!(
+        "{holds} of the paper's {} claims hold here. {}",
+        cl.len(),
+        diag_sentence(data)
+    )));
+
+    b
+}
+
+/// The sensitivity sweeps: per sweep the main metrics of every setting and how many of the
+/// paper's claims survive in each.
+fn sensitivity_blocks(sens: &Sensitivity, figs: &[Figure]) -> Vec<Block> {
+    let mut b = vec![];
+    b.push(Block::Heading(2, "What moves the conclusions".into()));
+    b.push(Block::Para(
+        "The same scenario run again with one choice changed at a time. Each table gives the main metrics of every controller; \
+         the last column of the claim table says in how many settings each of the paper's conclusions survives."
+            .into(),
+    ));
+    for sweep in &sens.sweeps {
+        b.extend(sweep_blocks(sweep, figs));
     }
-    if let Some(sens) = &data.sensitivity {
-        b.push(Block::Heading(2, "What moves the conclusions".into()));
-        b.push(Block::Para(
-            "The same scenario run again with one choice changed at a time. Each table gives the main metrics of every controller; \
-             the last column of the claim table says in how many settings each of the paper's conclusions survives."
-                .into(),
-        ));
-        for sweep in &sens.sweeps {
-            b.push(Block::Heading(3, sweep.title.clone()));
-            b.push(Block::Para(sweep.why.clone()));
-            let mut rows = vec![];
-            for st in &sweep.settings {
-                for r in &st.runs {
-                    let m = r.metrics.as_ref();
-                    let g = |k: Metric| num(m.map(|m| m.value(k)));
-                    rows.push(vec![
-                        format!(
-                            "{}{}",
-                            st.label,
-                            if st.baseline { " (this run)" } else { "" }
-                        ),
-                        r.joint.to_string(),
-                        r.label.clone(),
-                        if r.diverged_time.is_some() {
-                            format!("diverged at {} s", num(r.diverged_time))
-                        } else {
-                            g(Metric::Mse)
-                        },
-                        g(Metric::ChatteringAmplitude),
-                        g(Metric::ControlEffort),
-                        g(Metric::SteadyStateErrorDeg),
-                    ]);
-                }
-            }
-            b.push(Block::Table(
-                [
-                    "setting",
-                    "joint",
-                    "controller",
-                    "mse",
-                    "chattering_amplitude",
-                    "control_effort",
-                    "steady_state_error_deg",
-                ]
-                .map(String::from)
-                .to_vec(),
-                rows,
-            ));
-            let per_setting: Vec<Vec<Claim>> = sweep
-                .settings
-                .iter()
-                .map(|st| {
-                    claims(&|j, kind| {
-                        st.runs
-                            .iter()
-                            .find(|r| r.joint == j && r.controller == kind)
-                            .and_then(|r| r.metrics)
-                    })
-                })
-                .collect();
-            let rows = (0..per_setting.first().map_or(0, Vec::len))
-                .map(|i| {
-                    let c = &per_setting[0][i];
-                    let held: Vec<&str> = sweep
-                        .settings
-                        .iter()
-                        .zip(&per_setting)
-                        .filter(|(_, cl)| cl[i].holds == Some(true))
-                        .map(|(st, _)| st.label.as_str())
-                        .collect();
-                    vec![
-                        format!("joint {}: {}", c.joint, c.text),
-                        format!("{} of {}", held.len(), sweep.settings.len()),
-                        if held.is_empty() {
-                            "none".into()
-                        } else {
-                            held.join(", ")
-                        },
-                    ]
-                })
-                .collect();
-            b.push(Block::Table(
-                ["claim", "holds in", "settings where it holds"]
-                    .map(String::from)
-                    .to_vec(),
-                rows,
-            ));
-            let name = format!("sensitivity_{}", sweep.key);
-            if let Some(f) = figs.iter().find(|f| f.name == name) {
-                b.push(Block::Figure(f.name.clone(), f.caption.clone()));
-            }
+    b
+}
+
+/// One sweep: its settings' metrics, the claims per setting, its figure.
+fn sweep_blocks(sweep: &Sweep, figs: &[Figure]) -> Vec<Block> {
+    let mut b = vec![];
+    b.push(Block::Heading(3, sweep.title.clone()));
+    b.push(Block::Para(sweep.why.clone()));
+    let mut rows = vec![];
+    for st in &sweep.settings {
+        for r in &st.runs {
+            let m = r.metrics.as_ref();
+            let g = |k: Metric| num(m.map(|m| m.value(k)));
+            rows.push(vec![
+                format!(
+                    "{}{}",
+                    st.label,
+                    if st.baseline { " (this run)" } else { "" }
+                ),
+                r.joint.to_string(),
+                r.label.clone(),
+                if r.diverged_time.is_some() {
+                    format!("diverged at {} s", num(r.diverged_time))
+                } else {
+                    g(Metric::Mse)
+                },
+                g(Metric::ChatteringAmplitude),
+                g(Metric::ControlEffort),
+                g(Metric::SteadyStateErrorDeg),
+            ]);
         }
     }
-    b.push(Block::Heading(2, "Figures".into()));
-    for f in figs
+    b.push(Block::Table(
+        [
+            "setting",
+            "joint",
+            "controller",
+            "mse",
+            "chattering_amplitude",
+            "control_effort",
+            "steady_state_error_deg",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    ));
+    let per_setting: Vec<Vec<Claim>> = sweep
+        .settings
         .iter()
-        .filter(|f| f.name != "table2" && !f.name.starts_with("sensitivity_"))
-    {
+        .map(|st| {
+            claims(&|j, kind| {
+                st.runs
+                    .iter()
+                    .find(|r| r.joint == j && r.controller == kind)
+                    .and_then(|r| r.metrics)
+            })
+        })
+        .collect();
+    let rows = (0..per_setting.first().map_or(0, Vec::len))
+        .map(|i| {
+            let c = &per_setting[0][i];
+            let held: Vec<&str> = sweep
+                .settings
+                .iter()
+                .zip(&per_setting)
+                .filter(|(_, cl)| cl[i].holds == Some(true))
+                .map(|(st, _)| st.label.as_str())
+                .collect();
+            vec![
+                format!("joint {}: {}", c.joint, c.text),
+                format!("{} of {}", held.len(), sweep.settings.len()),
+                if held.is_empty() {
+                    "none".into()
+                } else {
+                    held.join(", ")
+                },
+            ]
+        })
+        .collect();
+    b.push(Block::Table(
+        ["claim", "holds in", "settings where it holds"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    ));
+    let name = format!("sensitivity_{}", sweep.key);
+    if let Some(f) = figs.iter().find(|f| f.name == name) {
         b.push(Block::Figure(f.name.clone(), f.caption.clone()));
     }
-    b.push(Block::Heading(
-        2,
-        "The paper's misprints, and our choices".into(),
-    ));
-    b.push(Block::List(vec![
-        "Eq. (5.2) damps the link with the motor rate x11_dot; the corrected model uses the link rate x12_dot.".into(),
-        "Eq. (5.3) divides the spring term on x22 by J22; the corrected model divides by J21 (the motor inertia), so that the \
-         undamped joint conserves energy (a test checks both)."
-            .into(),
-        "Eq. (2.1)'s L is an acceleration; supertwist's disturbance is a torque on the motor, L/Jm the acceleration.".into(),
-        "The paper does not give the sliding slope k (10 /s assumed, swept above), the sample time (1 ms assumed), the random \
-         signal (a multisine instead), which parameters vary in which direction, or the encoder resolution: docs/spec.md fixes them."
-            .into(),
-        "Beyond the paper: widths are projected to b_j ≥ width_min, because one Euler step of the width law can cross zero at a \
-         square-wave jump. Every further choice is listed in docs/choices.md of the supertwist sources."
-            .into(),
-    ]));
+
     b
 }
 
