@@ -713,24 +713,34 @@ fn origin_of(key: &str) -> &'static str {
     }
 }
 
-fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
-    let mut rows = vec![];
-    let mut row = |scope: String, key: &str, value: String| {
-        rows.push(vec![
-            scope,
+/// The rows of the scenario table, and for a paper-shaped scenario where each value comes
+/// from.
+struct ScenarioRows {
+    rows: Vec<Vec<String>>,
+    paper: bool,
+}
+
+impl ScenarioRows {
+    fn push(&mut self, scope: &str, key: &str, value: String) {
+        let source = if self.paper { origin_of(key) } else { "" };
+        self.rows.push(vec![
+            scope.to_string(),
             key.to_string(),
             value,
-            if paper {
-                origin_of(key).to_string()
-            } else {
-                String::new()
-            },
+            source.to_string(),
         ]);
+    }
+}
+
+fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
+    let mut rows = ScenarioRows {
+        rows: vec![],
+        paper,
     };
-    row("all".into(), "duration", format!("{} s", s.duration));
-    row("all".into(), "ts", format!("{} s", s.ts));
-    row(
-        "all".into(),
+    rows.push("all", "duration", format!("{} s", s.duration));
+    rows.push("all", "ts", format!("{} s", s.ts));
+    rows.push(
+        "all",
         "integrator",
         format!(
             "{:?}, {} substeps",
@@ -738,158 +748,156 @@ fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
         )
         .to_lowercase(),
     );
-    row("all".into(), "reference", reference_text(&s.reference));
+    rows.push("all", "reference", reference_text(&s.reference));
     for (ji, j) in s.joints.iter().enumerate() {
         let scope = j
             .name
             .clone()
             .unwrap_or_else(|| format!("joint {}", ji + 1));
-        let p = &j.plant;
-        for (k, v) in [
-            ("motor_inertia", p.motor_inertia),
-            ("motor_damping", p.motor_damping),
-            ("link_inertia", p.link_inertia),
-            ("link_damping", p.link_damping),
-            ("stiffness", p.stiffness),
-            ("mass", p.mass),
-            ("damping", p.damping),
-            ("motor_coulomb", p.motor_coulomb),
-        ] {
-            if let Some(v) = v {
-                row(scope.clone(), k, v.to_string());
-            }
-        }
-        row(
-            scope.clone(),
-            "variant",
-            format!("{:?}", p.variant.unwrap_or_default()).to_lowercase(),
-        );
-        let v = &j.variation;
-        let var: Vec<String> = [
-            ("Jm", v.motor_inertia),
-            ("Bm", v.motor_damping),
-            ("Jl", v.link_inertia),
-            ("Bl", v.link_damping),
-            ("Ks", v.stiffness),
-            ("m", v.mass),
-            ("c", v.damping),
-        ]
-        .iter()
-        .filter_map(|(n, x)| x.map(|x| format!("{n} {:+}%", x * 100.0)))
-        .collect();
-        row(
-            scope.clone(),
-            "variation",
-            if var.is_empty() {
-                "none".into()
-            } else {
-                var.join(", ")
-            },
-        );
-        let d = &j.disturbance;
-        let dist = match d.kind {
-            DisturbanceKind::None => "none".to_string(),
-            DisturbanceKind::Multisine => {
-                let a = d.amplitudes.clone().unwrap_or_default();
-                let f = d.frequencies_hz.clone().unwrap_or_default();
-                a.iter()
-                    .zip(&f)
-                    .map(|(a, f)| format!("{a} sin(2π·{f} t)"))
-                    .collect::<Vec<_>>()
-                    .join(" + ")
-                    + " N m"
-            }
-            DisturbanceKind::Random => format!(
-                "random, std {} N m, corner {} Hz",
-                d.std.unwrap_or(0.0),
-                d.cutoff_hz.unwrap_or(0.0)
-            ),
-        };
-        row(scope.clone(), "disturbance", dist);
-        let sensor = match (j.sensor.kind, j.sensor.velocity) {
-            (SensorKind::Ideal, _) => "ideal".to_string(),
-            (SensorKind::Encoder, Some(v)) => format!(
-                "encoder {} counts/rev, velocity by {}",
-                j.sensor.counts_per_rev.unwrap_or(0),
-                match v.kind {
-                    VelocityKind::FilteredDifference =>
-                        format!("filtered difference at {} Hz", v.cutoff_hz.unwrap_or(0.0)),
-                    VelocityKind::Levant =>
-                        format!("Levant differentiator, L = {}", v.lipschitz.unwrap_or(0.0)),
-                }
-            ),
-            (SensorKind::Encoder, None) => "encoder".into(),
-        };
-        row(scope.clone(), "sensor", sensor);
-        if j.delay_samples > 0 {
-            row(
-                scope.clone(),
-                "delay",
-                format!("{} samples", j.delay_samples),
-            );
-        }
-        if let Some(l) = j.torque_limit {
-            row(scope.clone(), "torque_limit", format!("{l} N m"));
-        }
+        joint_rows(&mut rows, &scope, j);
         for c in &j.controllers {
-            let cs = format!("{scope}, {}", c.label());
-            row(cs.clone(), "k", format!("{} 1/s", c.slope()));
-            for (k, v) in [
-                ("lambda1", c.lambda1),
-                ("lambda2", c.lambda2),
-                ("K", c.gain),
-            ] {
-                if let Some(v) = v {
-                    row(cs.clone(), k, v.to_string());
-                }
-            }
-            if let Some(r) = &c.rbf {
-                row(cs.clone(), "neurons", r.neurons.to_string());
-                row(
-                    cs.clone(),
-                    "center_span",
-                    r.center_span.map_or("explicit".into(), |s| s.to_string()),
-                );
-                row(
-                    cs.clone(),
-                    "width",
-                    r.width.map_or("explicit".into(), |w| w.to_string()),
-                );
-                row(
-                    cs.clone(),
-                    "weights",
-                    match &r.weights {
-                        WeightsSpec::List(w) => format!("{w:?}"),
-                        WeightsSpec::Random(s) => format!("{s}·U(0,1), seeded"),
-                    },
-                );
-                let on = |b: bool| if b { "" } else { " (off)" };
-                row(
-                    cs.clone(),
-                    "eta_w",
-                    format!("{}{}", r.eta_w, on(r.adapt_weights)),
-                );
-                row(
-                    cs.clone(),
-                    "eta_b",
-                    format!("{}{}", r.eta_b, on(r.adapt_widths)),
-                );
-                row(
-                    cs.clone(),
-                    "eta_c",
-                    format!("{}{}", r.eta_c, on(r.adapt_centers)),
-                );
-                row(cs.clone(), "width_min", r.width_min.to_string());
-                if r.sigma > 0.0 {
-                    row(cs.clone(), "sigma", r.sigma.to_string());
-                }
-                if let Some(b) = r.center_bound {
-                    row(cs.clone(), "center_bound", b.to_string());
-                }
-            }
+            controller_rows(&mut rows, &format!("{scope}, {}", c.label()), c);
         }
     }
-    rows
+    rows.rows
+}
+
+/// A joint's plant, variation, disturbance, sensor, delay and torque limit.
+fn joint_rows(rows: &mut ScenarioRows, scope: &str, j: &JointSpec) {
+    let p = &j.plant;
+    for (k, v) in [
+        ("motor_inertia", p.motor_inertia),
+        ("motor_damping", p.motor_damping),
+        ("link_inertia", p.link_inertia),
+        ("link_damping", p.link_damping),
+        ("stiffness", p.stiffness),
+        ("mass", p.mass),
+        ("damping", p.damping),
+        ("motor_coulomb", p.motor_coulomb),
+    ] {
+        if let Some(v) = v {
+            rows.push(scope, k, v.to_string());
+        }
+    }
+    rows.push(
+        scope,
+        "variant",
+        format!("{:?}", p.variant.unwrap_or_default()).to_lowercase(),
+    );
+    rows.push(scope, "variation", variation_text(&j.variation));
+    rows.push(scope, "disturbance", disturbance_text(&j.disturbance));
+    rows.push(scope, "sensor", sensor_text(&j.sensor));
+    if j.delay_samples > 0 {
+        rows.push(scope, "delay", format!("{} samples", j.delay_samples));
+    }
+    if let Some(l) = j.torque_limit {
+        rows.push(scope, "torque_limit", format!("{l} N m"));
+    }
+}
+
+/// The relative variations of a joint's plant, `none` without.
+fn variation_text(v: &VariationSpec) -> String {
+    let var: Vec<String> = [
+        ("Jm", v.motor_inertia),
+        ("Bm", v.motor_damping),
+        ("Jl", v.link_inertia),
+        ("Bl", v.link_damping),
+        ("Ks", v.stiffness),
+        ("m", v.mass),
+        ("c", v.damping),
+    ]
+    .iter()
+    .filter_map(|(n, x)| x.map(|x| format!("{n} {:+}%", x * 100.0)))
+    .collect();
+    if var.is_empty() {
+        "none".into()
+    } else {
+        var.join(", ")
+    }
+}
+
+fn disturbance_text(d: &DisturbanceSpec) -> String {
+    match d.kind {
+        DisturbanceKind::None => "none".to_string(),
+        DisturbanceKind::Multisine => {
+            let a = d.amplitudes.clone().unwrap_or_default();
+            let f = d.frequencies_hz.clone().unwrap_or_default();
+            a.iter()
+                .zip(&f)
+                .map(|(a, f)| format!("{a} sin(2π·{f} t)"))
+                .collect::<Vec<_>>()
+                .join(" + ")
+                + " N m"
+        }
+        DisturbanceKind::Random => format!(
+            "random, std {} N m, corner {} Hz",
+            d.std.unwrap_or(0.0),
+            d.cutoff_hz.unwrap_or(0.0)
+        ),
+    }
+}
+
+fn sensor_text(sensor: &SensorSpec) -> String {
+    match (sensor.kind, sensor.velocity) {
+        (SensorKind::Ideal, _) => "ideal".to_string(),
+        (SensorKind::Encoder, Some(v)) => format!(
+            "encoder {} counts/rev, velocity by {}",
+            sensor.counts_per_rev.unwrap_or(0),
+            match v.kind {
+                VelocityKind::FilteredDifference =>
+                    format!("filtered difference at {} Hz", v.cutoff_hz.unwrap_or(0.0)),
+                VelocityKind::Levant =>
+                    format!("Levant differentiator, L = {}", v.lipschitz.unwrap_or(0.0)),
+            }
+        ),
+        (SensorKind::Encoder, None) => "encoder".into(),
+    }
+}
+
+/// A controller's gains and, for an RBF controller, its network and laws.
+fn controller_rows(rows: &mut ScenarioRows, cs: &str, c: &ControllerSpec) {
+    rows.push(cs, "k", format!("{} 1/s", c.slope()));
+    for (k, v) in [
+        ("lambda1", c.lambda1),
+        ("lambda2", c.lambda2),
+        ("K", c.gain),
+    ] {
+        if let Some(v) = v {
+            rows.push(cs, k, v.to_string());
+        }
+    }
+    if let Some(r) = &c.rbf {
+        rows.push(cs, "neurons", r.neurons.to_string());
+        rows.push(
+            cs,
+            "center_span",
+            r.center_span.map_or("explicit".into(), |s| s.to_string()),
+        );
+        rows.push(
+            cs,
+            "width",
+            r.width.map_or("explicit".into(), |w| w.to_string()),
+        );
+        rows.push(
+            cs,
+            "weights",
+            match &r.weights {
+                WeightsSpec::List(w) => format!("{w:?}"),
+                WeightsSpec::Random(s) => format!("{s}·U(0,1), seeded"),
+            },
+        );
+        let on = |b: bool| if b { "" } else { " (off)" };
+        rows.push(cs, "eta_w", format!("{}{}", r.eta_w, on(r.adapt_weights)));
+        rows.push(cs, "eta_b", format!("{}{}", r.eta_b, on(r.adapt_widths)));
+        rows.push(cs, "eta_c", format!("{}{}", r.eta_c, on(r.adapt_centers)));
+        rows.push(cs, "width_min", r.width_min.to_string());
+        if r.sigma > 0.0 {
+            rows.push(cs, "sigma", r.sigma.to_string());
+        }
+        if let Some(b) = r.center_bound {
+            rows.push(cs, "center_bound", b.to_string());
+        }
+    }
 }
 
 fn reference_text(r: &ReferenceSpec) -> String {
