@@ -6,7 +6,7 @@ use crate::document::Block;
 use crate::figure::Figure;
 use std::path::Path;
 use supertwist_lab::LabError;
-use supertwist_lab::compare::{Comparison, metric_names};
+use supertwist_lab::compare::{Comparison, Verdict, metric_names};
 use supertwist_lab::study::{Stats, StudyRow, Summary};
 use supertwist_lab::text::format_value;
 use supertwist_lab::tune::TuneResult;
@@ -43,68 +43,98 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
         )),
         Block::Heading(2, "Who wins".into()),
     ];
-    let mut findings = vec![];
-    for v in &c.verdicts {
-        let shown: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
-            v.against.iter().filter(|a| a.3).collect();
-        let not: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
-            v.against.iter().filter(|a| !a.3).collect();
-        let mut s = format!(
-            "joint {}, `{}`: tuned {} has the lowest mean",
-            v.joint, v.metric, v.lowest
-        );
-        if !shown.is_empty() {
-            s += &format!(
-                "; lower than {} (paired differences {})",
-                shown
-                    .iter()
-                    .map(|a| a.0.as_str())
-                    .collect::<Vec<_>>()
-                    .join(" and "),
-                shown
-                    .iter()
-                    .map(|a| match a.2 {
-                        Some([lo, hi]) => format!(
-                            "{} [{}, {}]",
-                            format_value(a.1),
-                            format_value(lo),
-                            format_value(hi)
-                        ),
-                        None => format_value(a.1),
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-        if !not.is_empty() {
-            s += &format!(
-                "; not told apart from {} (intervals {})",
-                not.iter()
-                    .map(|a| a.0.as_str())
-                    .collect::<Vec<_>>()
-                    .join(" and "),
-                not.iter()
-                    .map(|a| match a.2 {
-                        Some([lo, hi]) => {
-                            format!("[{}, {}] hold 0", format_value(lo), format_value(hi))
-                        }
-                        None => "none: one run".into(),
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-        findings.push(s + ".");
-    }
+    let mut findings: Vec<String> = c.verdicts.iter().map(verdict).collect();
     if findings.is_empty() {
         findings.push("Fewer than two tuned controllers share a joint: nothing to rank.".into());
     }
     b.push(Block::List(findings));
-
     b.push(Block::Heading(
         2,
         format!("Tuned against {} gains", c.baseline),
     ));
+    b.push(tuned_table(c, result));
+    b.push(Block::Heading(
+        2,
+        format!("Table 2, as distributions over {} runs", c.runs),
+    ));
+    b.push(distributions_table(c));
+    b.push(Block::Figure(
+        "tune_convergence".into(),
+        "The tunes: best cost so far against evaluations, on the tuning plants.".into(),
+    ));
+    for k in MAIN_METRICS {
+        b.push(Block::Figure(
+            format!("study_{k}"),
+            format!(
+                "{k} over the study's runs, every version (whiskers P5–P95, box P25–P75, median)."
+            ),
+        ));
+    }
+    b.push(Block::Para(
+        "The study itself (every metric, paired differences of every pair) is in `study/summary.md`; the tunes (history, best \
+         parameters, the tuned scenario) in `tune/`; the tuned scenario's own run, with the report's figures, in `tuned-run/report.html`."
+            .into(),
+    ));
+    b
+}
+
+/// One verdict as a sentence: who has the lowest mean, and whom it is told apart from.
+fn verdict(v: &Verdict) -> String {
+    let shown: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
+        v.against.iter().filter(|a| a.3).collect();
+    let not: Vec<&(String, f64, Option<[f64; 2]>, bool)> =
+        v.against.iter().filter(|a| !a.3).collect();
+    let mut s = format!(
+        "joint {}, `{}`: tuned {} has the lowest mean",
+        v.joint, v.metric, v.lowest
+    );
+    if !shown.is_empty() {
+        s += &format!(
+            "; lower than {} (paired differences {})",
+            shown
+                .iter()
+                .map(|a| a.0.as_str())
+                .collect::<Vec<_>>()
+                .join(" and "),
+            shown
+                .iter()
+                .map(|a| match a.2 {
+                    Some([lo, hi]) => format!(
+                        "{} [{}, {}]",
+                        format_value(a.1),
+                        format_value(lo),
+                        format_value(hi)
+                    ),
+                    None => format_value(a.1),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if !not.is_empty() {
+        s += &format!(
+            "; not told apart from {} (intervals {})",
+            not.iter()
+                .map(|a| a.0.as_str())
+                .collect::<Vec<_>>()
+                .join(" and "),
+            not.iter()
+                .map(|a| match a.2 {
+                    Some([lo, hi]) => {
+                        format!("[{}, {}] hold 0", format_value(lo), format_value(hi))
+                    }
+                    None => "none: one run".into(),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    s + "."
+}
+
+/// Each tuned controller: its parameters and cost before and after, and the study's paired
+/// difference of cost.
+fn tuned_table(c: &Comparison, result: &TuneResult) -> Block {
     let rows = result
         .targets
         .iter()
@@ -147,7 +177,7 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
             ]
         })
         .collect();
-    b.push(Block::Table(
+    Block::Table(
         [
             "joint".to_string(),
             "controller".to_string(),
@@ -157,12 +187,11 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
         ]
         .to_vec(),
         rows,
-    ));
+    )
+}
 
-    b.push(Block::Heading(
-        2,
-        format!("Table 2, as distributions over {} runs", c.runs),
-    ));
+/// Every version's metrics over the study's runs, with 95 % intervals.
+fn distributions_table(c: &Comparison) -> Block {
     let mut header: Vec<String> = ["joint", "controller", "diverged"]
         .map(String::from)
         .to_vec();
@@ -181,23 +210,5 @@ pub fn document(c: &Comparison, result: &TuneResult) -> Vec<Block> {
             r
         })
         .collect();
-    b.push(Block::Table(header, rows));
-    b.push(Block::Figure(
-        "tune_convergence".into(),
-        "The tunes: best cost so far against evaluations, on the tuning plants.".into(),
-    ));
-    for k in MAIN_METRICS {
-        b.push(Block::Figure(
-            format!("study_{k}"),
-            format!(
-                "{k} over the study's runs, every version (whiskers P5–P95, box P25–P75, median)."
-            ),
-        ));
-    }
-    b.push(Block::Para(
-        "The study itself (every metric, paired differences of every pair) is in `study/summary.md`; the tunes (history, best \
-         parameters, the tuned scenario) in `tune/`; the tuned scenario's own run, with the report's figures, in `tuned-run/report.html`."
-            .into(),
-    ));
-    b
+    Block::Table(header, rows)
 }
