@@ -65,98 +65,12 @@ pub fn document(summary: &Summary) -> Vec<Block> {
     ];
     for key in MAIN_METRICS {
         b.push(Block::Heading(2, key.to_string()));
-        let rows = summary
-            .groups
-            .iter()
-            .map(|g| {
-                let s = g
-                    .metrics
-                    .iter()
-                    .find(|(k, _)| k == key.name())
-                    .and_then(|(_, s)| s.clone());
-                let f = |v: Option<f64>| v.map_or("—".into(), format_value);
-                vec![
-                    g.joint.to_string(),
-                    g.label.clone(),
-                    s.as_ref().map_or("0".into(), |s| s.n.to_string()),
-                    g.diverged.len().to_string(),
-                    f(s.as_ref().map(|s| s.mean)),
-                    s.as_ref().map_or("—".into(), Stats::interval_text),
-                    f(s.as_ref().map(|s| s.std)),
-                    f(s.as_ref().map(|s| s.min)),
-                    f(s.as_ref().map(|s| s.p5)),
-                    f(s.as_ref().map(|s| s.median)),
-                    f(s.as_ref().map(|s| s.p95)),
-                    f(s.as_ref().map(|s| s.max)),
-                    g.worst_corner
-                        .iter()
-                        .find(|w| w.0 == key.name())
-                        .map_or(String::new(), |w| format!("corner {}", w.1)),
-                ]
-            })
-            .collect();
-        b.push(Block::Table(
-            [
-                "joint",
-                "controller",
-                "n",
-                "diverged",
-                "mean",
-                "95% CI",
-                "std",
-                "min",
-                "P5",
-                "median",
-                "P95",
-                "max",
-                "worst",
-            ]
-            .map(String::from)
-            .to_vec(),
-            rows,
+        b.push(stats_table(summary, key));
+        b.extend(paired_table(summary, key));
+        b.push(Block::Figure(
+            format!("study_{key}"),
+            format!("{key}: distribution per controller and joint (whiskers P5–P95, box P25–P75, median)."),
         ));
-        let pairs: Vec<Vec<String>> = summary
-            .paired
-            .iter()
-            .filter(|p| p.metric == key.name())
-            .map(|p| {
-                let d = p.difference.as_ref();
-                vec![
-                    p.joint.to_string(),
-                    format!("{} − {}", p.a, p.b),
-                    d.map_or("0".into(), |d| d.n.to_string()),
-                    d.map_or("—".into(), |d| format_value(d.mean)),
-                    d.map_or("—".into(), Stats::interval_text),
-                    d.map_or("—".into(), |d| {
-                        if d.below_zero() {
-                            format!("{} lower", p.a)
-                        } else if d.above_zero() {
-                            format!("{} lower", p.b)
-                        } else if d.ci95.is_none() {
-                            "no verdict without an interval".into()
-                        } else {
-                            "no difference shown".into()
-                        }
-                    }),
-                ]
-            })
-            .collect();
-        if !pairs.is_empty() {
-            b.push(Block::Table(
-                [
-                    "joint",
-                    "paired difference",
-                    "n",
-                    "mean",
-                    "95% CI",
-                    "reading",
-                ]
-                .map(String::from)
-                .to_vec(),
-                pairs,
-            ));
-        }
-        b.push(Block::Figure(format!("study_{key}"), format!("{key}: distribution per controller and joint (whiskers P5–P95, box P25–P75, median).")));
     }
     b.push(Block::Figure(
         "study_scatter".into(),
@@ -173,6 +87,105 @@ pub fn document(summary: &Summary) -> Vec<Block> {
         b.push(Block::List(diverged));
     }
     b
+}
+
+/// `key`'s statistics per controller and joint.
+fn stats_table(summary: &Summary, key: Metric) -> Block {
+    let rows = summary
+        .groups
+        .iter()
+        .map(|g| {
+            let s = g
+                .metrics
+                .iter()
+                .find(|(k, _)| k == key.name())
+                .and_then(|(_, s)| s.clone());
+            let f = |v: Option<f64>| v.map_or("—".into(), format_value);
+            vec![
+                g.joint.to_string(),
+                g.label.clone(),
+                s.as_ref().map_or("0".into(), |s| s.n.to_string()),
+                g.diverged.len().to_string(),
+                f(s.as_ref().map(|s| s.mean)),
+                s.as_ref().map_or("—".into(), Stats::interval_text),
+                f(s.as_ref().map(|s| s.std)),
+                f(s.as_ref().map(|s| s.min)),
+                f(s.as_ref().map(|s| s.p5)),
+                f(s.as_ref().map(|s| s.median)),
+                f(s.as_ref().map(|s| s.p95)),
+                f(s.as_ref().map(|s| s.max)),
+                g.worst_corner
+                    .iter()
+                    .find(|w| w.0 == key.name())
+                    .map_or(String::new(), |w| format!("corner {}", w.1)),
+            ]
+        })
+        .collect();
+    Block::Table(
+        [
+            "joint",
+            "controller",
+            "n",
+            "diverged",
+            "mean",
+            "95% CI",
+            "std",
+            "min",
+            "P5",
+            "median",
+            "P95",
+            "max",
+            "worst",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
+}
+
+/// `key`'s paired differences between controllers of a joint, if the study has pairs.
+fn paired_table(summary: &Summary, key: Metric) -> Option<Block> {
+    let pairs: Vec<Vec<String>> = summary
+        .paired
+        .iter()
+        .filter(|p| p.metric == key.name())
+        .map(|p| {
+            let d = p.difference.as_ref();
+            vec![
+                p.joint.to_string(),
+                format!("{} − {}", p.a, p.b),
+                d.map_or("0".into(), |d| d.n.to_string()),
+                d.map_or("—".into(), |d| format_value(d.mean)),
+                d.map_or("—".into(), Stats::interval_text),
+                d.map_or("—".into(), |d| {
+                    if d.below_zero() {
+                        format!("{} lower", p.a)
+                    } else if d.above_zero() {
+                        format!("{} lower", p.b)
+                    } else if d.ci95.is_none() {
+                        "no verdict without an interval".into()
+                    } else {
+                        "no difference shown".into()
+                    }
+                }),
+            ]
+        })
+        .collect();
+    (!pairs.is_empty()).then(|| {
+        Block::Table(
+            [
+                "joint",
+                "paired difference",
+                "n",
+                "mean",
+                "95% CI",
+                "reading",
+            ]
+            .map(String::from)
+            .to_vec(),
+            pairs,
+        )
+    })
 }
 
 /// The study's figures: per main metric a box plot per controller and joint, and a scatter.
