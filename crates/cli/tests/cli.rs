@@ -20,11 +20,36 @@ fn repo() -> PathBuf {
         .unwrap()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("supertwist-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A folder of its own for one test, removed when it goes out of scope, also when the test
+/// fails.
+struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.path().as_os_str()
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
+    Scratch(
+        tempfile::Builder::new()
+            .prefix(&format!("supertwist-cli-{name}-"))
+            .tempdir()
+            .unwrap(),
+    )
 }
 
 fn stderr(o: &Output) -> String {
@@ -75,7 +100,6 @@ fn every_shipped_scenario_checks_and_runs() {
             "{name} not listed:\n{listed}"
         );
     }
-    std::fs::remove_dir_all(out).unwrap();
 }
 
 #[test]
@@ -123,7 +147,6 @@ fn paper_is_run_on_the_shipped_paper_file() {
     let (ma, mc) = (metrics(&out.join("a")), metrics(&out.join("c")));
     assert_ne!(ma["runs"][0]["ise"], mc["runs"][0]["ise"]);
     assert_eq!(ma["runs"][3], mc["runs"][3]);
-    std::fs::remove_dir_all(out).unwrap();
 }
 
 #[test]
@@ -354,7 +377,6 @@ fn bad_input_is_one_line_exit_two_and_nothing_written() {
         .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
         .collect();
     assert!(hidden.is_empty(), "{hidden:?}");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 fn nominal_into(out: &Path, extra: &[&str], cwd: &Path) -> Output {
@@ -453,7 +475,6 @@ fn bad_sources_and_overrides_are_one_line_exit_two() {
         &dir,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -482,8 +503,6 @@ fn a_folder_supertwist_did_not_write_is_never_replaced() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("notes.txt"), "{}", stderr(&o));
     assert_eq!(std::fs::read(ours.join("notes.txt")).unwrap(), b"mine");
-    std::fs::remove_dir_all(dir).unwrap();
-    std::fs::remove_dir_all(old).unwrap();
 }
 
 #[test]
@@ -558,7 +577,6 @@ fn no_path_reaches_the_working_folder_its_parents_the_root_or_home() {
     std::fs::remove_dir_all(sub.join("out")).unwrap();
     std::fs::remove_file(sub.join("s.toml")).unwrap();
     assert_eq!(snapshot(&dir), before);
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -639,7 +657,6 @@ fn one_result_never_silently_replaces_another() {
         assert!(stderr(&o).contains("never replaces"), "{}", stderr(&o));
     }
     assert!(cwd.join("out/nominal-metrics/metrics.json").is_file());
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -684,7 +701,6 @@ fn concurrent_writers_of_one_folder_are_refused_not_mixed() {
         vec![std::ffi::OsString::from("o")],
         "leftovers: {left:?}"
     );
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -703,7 +719,6 @@ fn what_a_killed_run_left_is_cleared_and_only_that() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!partial.exists());
     assert_eq!(std::fs::read(lookalike.join("data")).unwrap(), b"user's");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[cfg(unix)]
@@ -743,7 +758,6 @@ fn sigterm_keeps_a_studys_finished_runs() {
         serde_json::from_str(&std::fs::read_to_string(out.join("study.json")).unwrap()).unwrap();
     let done = meta["completed"].as_array().unwrap().len();
     assert!(done > 0 && done < 4000, "{done} runs kept");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -819,7 +833,6 @@ fn report_remakes_or_refuses_by_what_made_the_folder() {
     let o = report(&v);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("supertwist verify"), "{}", stderr(&o));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -847,7 +860,6 @@ fn verify_writes_its_report_and_passes() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -922,7 +934,6 @@ fn study_shards_merge_and_bad_settings() {
     ] {
         assert!(Path::new(&m).join(f).is_file(), "{f}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -1007,5 +1018,4 @@ fn tune_and_compare_from_the_command_line() {
     }
     let report = std::fs::read_to_string(Path::new(&c).join("report.md")).unwrap();
     assert!(report.contains("## Who wins") && report.contains("STA (paper)"));
-    std::fs::remove_dir_all(dir).unwrap();
 }

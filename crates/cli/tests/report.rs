@@ -68,8 +68,9 @@ fn table_cells(md: &str) -> Vec<(Vec<String>, Vec<String>)> {
 #[test]
 fn paper_writes_a_complete_self_contained_report() {
     let repo = repo();
-    let out = std::env::temp_dir().join(format!("supertwist-report-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    // Removed when the test ends, also when it fails.
+    let scratch_out = tempfile::tempdir().unwrap();
+    let out = scratch_out.path().join("supertwist-report");
     let o = supertwist(
         &[
             "paper",
@@ -231,15 +232,15 @@ fn paper_writes_a_complete_self_contained_report() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), md);
     assert!(out.join("figures/table2.png").is_file());
-    std::fs::remove_dir_all(&out).unwrap();
 }
 
 #[test]
 fn report_refuses_a_directory_that_is_not_an_output() {
-    let dir = std::env::temp_dir().join(format!("supertwist-notout-{}", std::process::id()));
+    // Removed when the test ends, also when it fails.
+    let scratch_dir = tempfile::tempdir().unwrap();
+    let dir = scratch_dir.path().join("supertwist-notout");
     std::fs::create_dir_all(&dir).unwrap();
     let o = supertwist(&["report", dir.to_str().unwrap()], &repo());
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("supertwist.json"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

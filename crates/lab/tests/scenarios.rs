@@ -99,8 +99,9 @@ fn model_based_sta_tracks_the_nominal_plant_closely() {
 
 #[test]
 fn outputs_follow_the_interface() {
-    let dir = std::env::temp_dir().join(format!("supertwist-test-out-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    // Removed when the test ends, also when it fails.
+    let scratch_dir = tempfile::tempdir().unwrap();
+    let dir = scratch_dir.path().join("supertwist-test-out");
     let mut spec = builtin("nominal").unwrap();
     spec.duration = 0.5;
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
@@ -150,8 +151,6 @@ fn outputs_follow_the_interface() {
         std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
         "mine"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::remove_dir_all(&foreign).unwrap();
 }
 
 #[test]

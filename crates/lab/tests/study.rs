@@ -43,11 +43,12 @@ fn meta(st: &Study, rows: &[StudyRow], shard: Option<(u64, u64)>) -> StudyMeta {
     }
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("supertwist-study-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A folder of its own for one test, removed also when the test fails.
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("supertwist-study-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// Runs in SIMD lanes give bit for bit the numbers of the same runs one by one, whatever
@@ -146,7 +147,8 @@ fn results_do_not_depend_on_threads_or_shards() {
             "each joint draws its own plant"
         );
     }
-    let dirs: Vec<_> = (0..3).map(|i| tmp(&format!("shard{i}"))).collect();
+    let scratch: Vec<_> = (0..3).map(|i| tmp(&format!("shard{i}"))).collect();
+    let dirs: Vec<_> = scratch.iter().map(|d| d.path().to_path_buf()).collect();
     for (i, d) in dirs.iter().enumerate() {
         let runs = study::shard_runs(9, Some((i as u64, 3)));
         let rows = st.execute(&runs, 2, &|| {}, &|| false).unwrap();
@@ -177,6 +179,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     );
     // A shard of another study is refused.
     let other = tmp("other");
+    let other = other.path().to_path_buf();
     let st2 = Study::new(&st.scenario.clone(), "x", Some(9), Some(99), false);
     assert!(st2.is_err(), "the built scenario has no [study] left");
     let s3 = short_study(9, false);
@@ -190,9 +193,6 @@ fn results_do_not_depend_on_threads_or_shards() {
             .to_string()
             .contains("another study")
     );
-    for d in dirs.iter().chain([&other]) {
-        std::fs::remove_dir_all(d).unwrap();
-    }
 }
 
 #[test]
@@ -202,6 +202,7 @@ fn a_resumed_study_equals_an_uninterrupted_one() {
         .execute(&(0..8).collect::<Vec<_>>(), 2, &|| {}, &|| false)
         .unwrap();
     let dir = tmp("resume");
+    let dir = dir.path().to_path_buf();
     // Stop after a few runs, as Ctrl-C would.
     let count = std::sync::atomic::AtomicUsize::new(0);
     let partial = st
@@ -224,7 +225,6 @@ fn a_resumed_study_equals_an_uninterrupted_one() {
     for (a, b) in rows.iter().zip(&full) {
         assert_eq!((a.run, &a.label, a.metrics), (b.run, &b.label, b.metrics));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -353,6 +353,7 @@ fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     let m = rows[0].metrics.as_mut().unwrap();
     m.chattering_amplitude = f64::NAN;
     let dir = tmp("nan-metric");
+    let dir = dir.path().to_path_buf();
     results::study::write(&dir, meta(&st, &rows, None), &rows).unwrap();
     let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
@@ -378,5 +379,4 @@ fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     };
     assert_eq!(stat("ise").n, 2);
     assert_eq!(stat("chattering_amplitude").n, 1);
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -250,8 +250,9 @@ fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
     let part = t.run_with(2, &count, &stop, &[]).unwrap();
     assert!(!part.complete);
     assert!(part.evaluations() >= 30 && part.evaluations() < full.evaluations());
-    let dir = std::env::temp_dir().join(format!("supertwist-tune-resume-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    // Removed when the test ends, also when it fails.
+    let scratch_dir = tempfile::tempdir().unwrap();
+    let dir = scratch_dir.path().join("supertwist-tune-resume");
     let claim = || Destination::claim(&dir, Origin::new(Kind::Tune, "t", &[]), false).unwrap();
     claim()
         .write(|tmp| write(tmp, &s, &text, "t", &part))
@@ -282,5 +283,4 @@ fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
             .to_string()
             .contains("another tune")
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

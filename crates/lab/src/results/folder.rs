@@ -758,12 +758,12 @@ mod tests {
         );
     }
 
-    fn scratch(name: &str) -> PathBuf {
-        let d =
-            std::env::temp_dir().join(format!("supertwist-folder-{name}-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&d);
-        fs::create_dir_all(&d).unwrap();
-        d
+    /// A folder of its own for one test, removed also when the test fails.
+    fn scratch(name: &str) -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix(&format!("supertwist-folder-{name}-"))
+            .tempdir()
+            .unwrap()
     }
 
     fn origin() -> Origin {
@@ -780,6 +780,7 @@ mod tests {
     #[test]
     fn a_second_writer_is_refused_while_the_first_holds_the_lock() {
         let dir = scratch("lock");
+        let dir = dir.path().to_path_buf();
         let out = dir.join("o");
         let first = Destination::claim(&out, origin(), false).unwrap();
         let second = Destination::claim(&out, origin(), false).unwrap_err();
@@ -799,12 +800,12 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("o")]);
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_failed_fill_leaves_the_old_result_and_no_temporary() {
         let dir = scratch("fail");
+        let dir = dir.path().to_path_buf();
         let out = dir.join("o");
         Destination::claim(&out, origin(), false)
             .unwrap()
@@ -827,12 +828,12 @@ mod tests {
         );
         assert_eq!(fs::read_to_string(out.join("metrics.json")).unwrap(), "old");
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn an_old_result_moved_aside_by_a_killed_swap_is_put_back() {
         let dir = scratch("swap");
+        let dir = dir.path().to_path_buf();
         let out = dir.join("o");
         Destination::claim(&out, origin(), false)
             .unwrap()
@@ -850,22 +851,22 @@ mod tests {
         drop(Destination::claim(&out, origin(), false).unwrap());
         assert!(!dir.join(".o.old-4000004").exists());
         assert_eq!(fs::read_to_string(out.join("metrics.json")).unwrap(), "old");
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_lock_file_supertwist_did_not_write_is_left_alone() {
         let dir = scratch("foreign-lock");
+        let dir = dir.path().to_path_buf();
         fs::write(dir.join(".o.lock"), "my notes").unwrap();
         let err = Destination::claim(&dir.join("o"), origin(), false).unwrap_err();
         assert!(err.to_string().contains("did not write"), "{err}");
         assert_eq!(fs::read_to_string(dir.join(".o.lock")).unwrap(), "my notes");
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_path_ending_in_dotdot_is_claimed_by_what_it_resolves_to() {
         let dir = scratch("dotdot");
+        let dir = dir.path().to_path_buf();
         fs::create_dir_all(dir.join("o/a")).unwrap();
         fs::remove_dir(dir.join("o/a")).unwrap();
         Destination::claim(&dir.join("o/a/.."), origin(), false)
@@ -873,12 +874,12 @@ mod tests {
             .write(|t| fill(t, "x"))
             .unwrap();
         assert_eq!(fs::read_to_string(dir.join("o/metrics.json")).unwrap(), "x");
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_stamp_listing_a_path_outside_its_folder_is_refused() {
         let dir = scratch("forged");
+        let dir = dir.path().to_path_buf();
         for bad in ["../secret", "/etc/passwd", "a/../../b", ""] {
             let stamp = serde_json::json!({
                 "supertwist": "0.1.0", "kind": "run", "source": "builtin:nominal", "sets": [],
@@ -888,12 +889,12 @@ mod tests {
             let err = Stamp::read(&dir).unwrap_err().to_string();
             assert!(err.contains("not a file inside the folder"), "{bad}: {err}");
         }
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_stamp_sees_edits() {
         let dir = scratch("edits");
+        let dir = dir.path().to_path_buf();
         let out = dir.join("o");
         Destination::claim(&out, origin(), false)
             .unwrap()
@@ -903,7 +904,6 @@ mod tests {
         assert!(stamp.changed(&out).is_empty());
         fs::write(out.join("metrics.json"), "y").unwrap();
         assert_eq!(stamp.changed(&out), vec!["metrics.json".to_string()]);
-        fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

@@ -567,7 +567,9 @@ mod tests {
     /// loops forever on an infinite span or one floating point cannot step through.
     #[test]
     fn extreme_values_draw() {
-        let dir = std::env::temp_dir().join(format!("supertwist-extreme-{}", std::process::id()));
+        // Removed when the test ends, also when it fails.
+        let scratch_dir = tempfile::tempdir().unwrap();
+        let dir = scratch_dir.path().join("supertwist-extreme");
         std::fs::create_dir_all(&dir).unwrap();
         for pts in [
             vec![(0.0, -1e308), (1.0, 1e308)],
@@ -585,7 +587,6 @@ mod tests {
             );
             render(&fig, &dir).unwrap();
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -119,7 +119,9 @@ mod tests {
             diverged_time: diverged,
         };
         let rows = vec![row(0, None), row(1, Some(3.25)), row(2, None)];
-        let path = std::env::temp_dir().join(format!("runs-{}.parquet", std::process::id()));
+        // Removed when the test ends, also when it fails.
+        let scratch = tempfile::tempdir().unwrap();
+        let path = scratch.path().join("runs.parquet");
         write(&path, &rows).unwrap();
         let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
         assert_eq!(reader.metadata().file_metadata().num_rows(), 3);
@@ -142,6 +144,5 @@ mod tests {
         assert_eq!(get(1, "diverged"), Field::Bool(true));
         assert_eq!(get(1, "diverged_time"), Field::Double(3.25));
         assert_eq!(get(0, "diverged_time"), Field::Null);
-        std::fs::remove_file(&path).unwrap();
     }
 }
