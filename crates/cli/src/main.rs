@@ -216,7 +216,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let origin = &src.origin;
             let plan = workflow::plan_run(&src, workflow::RunOptions::default())?;
             let jobs = plan.jobs();
-            let samples = jobs.first().map_or(0, |j| j.setup.samples);
+            let samples = jobs.first().map_or(0, |j| j.setup().samples);
             let mut sections = String::new();
             if src.spec.study.is_some() {
                 let st = supertwist_lab::study::Study::new(&src.spec, origin, None, None, false)?;

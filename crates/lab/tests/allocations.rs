@@ -9,7 +9,6 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use supertwist_lab::run::Recorder;
 use supertwist_lab::{build, builtin};
-use supertwist_sim::simulate;
 
 struct Counting;
 
@@ -59,7 +58,7 @@ fn allocations(name: &str, duration: f64, keep_rows: bool) -> Vec<usize> {
             let mut rec = Recorder::new(keep_rows);
             let before = counted();
             WATCHED.with(|w| w.set(true));
-            simulate(&job.setup, &job.law, &mut rec).unwrap();
+            job.run().simulate(&mut rec);
             WATCHED.with(|w| w.set(false));
             counted() - before
         })

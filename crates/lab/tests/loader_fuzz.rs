@@ -143,7 +143,7 @@ proptest! {
         {
             // What builds must be runnable: every value has been checked.
             for j in &jobs {
-                j.setup.validate_with(&j.law).unwrap();
+                j.setup().validate_with(j.law()).unwrap();
             }
         }
     }

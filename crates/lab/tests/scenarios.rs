@@ -267,7 +267,7 @@ fn lanes_in_run_all_give_the_numbers_of_one_by_one() {
         s.duration = 2.0;
         let jobs = supertwist_lab::build(&s, name, 0, &[]).unwrap();
         if name == "nominal" {
-            let run = |i: usize| (&jobs[i].setup, &jobs[i].law);
+            let run = |i: usize| (jobs[i].setup(), jobs[i].law());
             assert!(
                 supertwist_sim::share_lanes(run(1), run(5)),
                 "RBF-SMC with RBF-STA"
@@ -295,16 +295,16 @@ fn memory_estimates_cover_what_a_run_keeps() {
     use supertwist_lab::run::{check_memory, memory_estimate, memory_limit};
     let spec = builtin("nominal").unwrap();
     let jobs = build(&spec, "nominal", 0, &[]).unwrap();
-    let samples: u64 = jobs.iter().map(|j| j.setup.samples as u64).sum();
+    let samples: u64 = jobs.iter().map(|j| j.setup().samples as u64).sum();
     let row = std::mem::size_of::<supertwist_lab::Row>() as u64;
     assert!(memory_estimate(&jobs, true) >= samples * (row + 32));
-    assert!(memory_estimate(&jobs, false) >= jobs[0].setup.samples as u64 * 32);
+    assert!(memory_estimate(&jobs, false) >= jobs[0].setup().samples as u64 * 32);
     assert!(memory_estimate(&jobs, false) < memory_estimate(&jobs, true));
     assert!(check_memory(&jobs, true, "nominal").is_ok());
     // Long enough to need more than the limit: refused, naming `duration` (on a machine with
     // so much memory that no run of at most MAX_SAMPLES samples exceeds it, nothing to refuse).
     let mut long = spec.clone();
-    let per_sample = memory_estimate(&jobs, true) / jobs[0].setup.samples as u64;
+    let per_sample = memory_estimate(&jobs, true) / jobs[0].setup().samples as u64;
     let samples = (memory_limit() / per_sample + 1) as f64 * 1.01;
     if samples > supertwist_lab::run::build::MAX_SAMPLES as f64 {
         return;

@@ -11,7 +11,7 @@ use crate::disturbance::{Disturbance, DisturbanceSignal};
 use crate::error::SimError;
 use crate::integrator::{Affine, IntegratorKind};
 use crate::law::{Law, LawState};
-use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
 use crate::sensor::{Sensor, SensorState, VelocityModel, quantize};
 use supertwist_core::{
     FilteredDifference, FilteredDifferenceState, Input, Lanes, Measured, ModelController, Output,
@@ -367,6 +367,21 @@ pub fn simulate_batch<O: Observer>(
         }
     }
     Ok(outcomes)
+}
+
+/// [`simulate_lanes`] of checked runs.
+pub fn simulate_checked_lanes<B: LaneObserver>(
+    runs: &[&Checked],
+    observer: &mut B,
+) -> Option<Vec<Outcome>> {
+    let pairs: Vec<(&Setup, &Law)> = runs.iter().map(|c| (c.setup(), c.law())).collect();
+    simulate_lanes(&pairs, observer).expect("checked runs pass the checks simulate_lanes makes")
+}
+
+/// [`simulate_batch`] of checked runs.
+pub fn simulate_checked_batch<O: Observer>(runs: &[&Checked], observers: &mut [O]) -> Vec<Outcome> {
+    let pairs: Vec<(&Setup, &Law)> = runs.iter().map(|c| (c.setup(), c.law())).collect();
+    simulate_batch(&pairs, observers).expect("checked runs pass the checks simulate_batch makes")
 }
 
 /// How a batch's disturbance is played out, sample by sample (the lanes share its kind).

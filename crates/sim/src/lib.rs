@@ -12,7 +12,8 @@ mod sensor;
 mod signal;
 
 pub use batch::{
-    LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch, simulate_lanes,
+    LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch,
+    simulate_checked_batch, simulate_checked_lanes, simulate_lanes,
 };
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use error::SimError;
@@ -20,7 +21,7 @@ pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};
 pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
 pub use reference::{Reference, ReferenceSample};
-pub use run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+pub use run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
 pub use sensor::{Sensor, SensorState, VelocityModel};
 pub use signal::Signal;
 pub use supertwist_core as core;

@@ -62,6 +62,52 @@ impl Setup {
     }
 }
 
+/// A setup and a law checked together ([`Setup::validate_with`]): a run that cannot fail to
+/// start. [`Checked::simulate`] and [`simulate_checked_batch`] run it without a `Result`;
+/// the only way to change one is [`Checked::replace_disturbance`], which checks again.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    setup: Setup,
+    law: Law,
+}
+
+impl Checked {
+    /// `setup` and `law`, if they pass every check [`simulate`] makes.
+    pub fn new(setup: Setup, law: Law) -> Result<Self, SimError> {
+        setup.validate_with(&law)?;
+        Ok(Checked { setup, law })
+    }
+
+    /// The setup.
+    pub fn setup(&self) -> &Setup {
+        &self.setup
+    }
+
+    /// The law.
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    /// The setup and the law.
+    pub fn into_parts(self) -> (Setup, Law) {
+        (self.setup, self.law)
+    }
+
+    /// Replaces the disturbance, if the new one is valid for this setup's sample time and
+    /// length (a recorded one must hold a value per sample).
+    pub fn replace_disturbance(&mut self, disturbance: Disturbance) -> Result<(), SimError> {
+        disturbance.validate(self.setup.ts, self.setup.samples)?;
+        self.setup.disturbance = disturbance;
+        Ok(())
+    }
+
+    /// [`simulate`] of the checked run.
+    pub fn simulate<O: Observer>(&self, observer: &mut O) -> Outcome {
+        simulate(&self.setup, &self.law, observer)
+            .expect("a checked run passes the checks simulate makes")
+    }
+}
+
 /// What the loop reports of one sample to an [`Observer`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Record {

@@ -233,3 +233,29 @@ fn sampled_super_twisting_slides_to_order_ts_squared_and_smc_to_order_ts() {
     assert!((1.7..=2.3).contains(&p_sta), "STA slope {p_sta}: {sta:?}");
     assert!((0.8..=1.2).contains(&p_smc), "SMC slope {p_smc}: {smc:?}");
 }
+
+/// A checked run is one `simulate` accepts: `Checked::new` refuses what `simulate` would, and
+/// a replaced disturbance is checked against the setup's length; the run it gives is
+/// `simulate`'s, sample for sample.
+#[test]
+fn a_checked_run_is_refused_where_simulate_would_be_and_runs_as_simulate_does() {
+    use supertwist_sim::{Checked, Disturbance};
+    let empty = Setup {
+        samples: 0,
+        ..joint1_setup(100)
+    };
+    assert!(Checked::new(empty, sta_joint1()).is_err());
+    let mut checked = Checked::new(joint1_setup(100), sta_joint1()).unwrap();
+    let short = Disturbance::Recorded(vec![0.0; 99].into());
+    assert!(checked.replace_disturbance(short).is_err());
+    checked
+        .replace_disturbance(Disturbance::Recorded(vec![0.01; 100].into()))
+        .unwrap();
+    let (setup, law) = checked.clone().into_parts();
+    let direct = run(&setup, &law);
+    let mut log = Log::default();
+    let outcome = checked.simulate(&mut log);
+    assert_eq!(outcome.samples, 100);
+    assert_eq!(log.records, direct.records);
+    assert!(log.records.iter().any(|r| r.u != 0.0));
+}

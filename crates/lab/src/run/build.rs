@@ -10,7 +10,7 @@ use supertwist_core::{
     AdaptiveLaws, ConfigError, ModelController, Network, NominalModel, RbfController, Switching,
 };
 use supertwist_sim::{
-    Disturbance, FlexibleJointParams, Integrator, Law, Plant, PlantVariant, Reference,
+    Checked, Disturbance, FlexibleJointParams, Integrator, Law, Plant, PlantVariant, Reference,
     SecondOrderParams, Sensor, Setup, Signal, SimError, Tone, Variation, VelocityModel,
 };
 
@@ -34,10 +34,34 @@ pub struct Job {
     pub controller: crate::scenario::ControllerKind,
     /// Display label.
     pub label: String,
+    /// Plant, sensor, reference, … and the controller, checked together: a job cannot fail
+    /// to run.
+    run: Checked,
+}
+
+impl Job {
     /// Plant, sensor, reference, …
-    pub setup: Setup,
+    pub fn setup(&self) -> &Setup {
+        self.run.setup()
+    }
+
     /// The controller.
-    pub law: Law,
+    pub fn law(&self) -> &Law {
+        self.run.law()
+    }
+
+    /// The checked run, for the simulator.
+    pub fn run(&self) -> &Checked {
+        &self.run
+    }
+
+    /// Gives the job the recorded values of its random disturbance (the same numbers it would
+    /// draw), so that it reads them instead of drawing them again.
+    pub(crate) fn record_disturbance(&mut self, recorded: Disturbance) {
+        self.run
+            .replace_disturbance(recorded)
+            .expect("a disturbance recorded for this setup's sample time and length is valid");
+    }
 }
 
 /// What a study draws per joint (docs/spec.md §6 Monte Carlo); `None` keeps the scenario's value.
@@ -886,7 +910,7 @@ fn law(
 pub fn share_disturbances(jobs: &mut [Job]) {
     let mut drawn: Vec<(Disturbance, f64, usize, Disturbance)> = Vec::new();
     for job in jobs {
-        let s = &mut job.setup;
+        let s = job.setup();
         if !matches!(s.disturbance, Disturbance::Random { .. }) {
             continue;
         }
@@ -901,7 +925,7 @@ pub fn share_disturbances(jobs: &mut [Job]) {
                 r
             }
         };
-        s.disturbance = recorded;
+        job.record_disturbance(recorded);
     }
 }
 
@@ -1095,8 +1119,7 @@ fn build_selected<'a>(
                     .unwrap_or_else(|| format!("joint {joint}")),
                 controller: c.kind,
                 label: c.label(),
-                setup: setup.clone(),
-                law,
+                run: Checked::new(setup.clone(), law).map_err(|e| ctx.sim(&cp, e))?,
             });
         }
     }

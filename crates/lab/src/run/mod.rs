@@ -9,7 +9,7 @@ use serde::Serialize;
 use supertwist_core::Real;
 use supertwist_sim::{
     LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record, Setup,
-    share_lanes, simulate, simulate_batch, simulate_lanes,
+    share_lanes, simulate_checked_batch, simulate_checked_lanes,
 };
 
 /// One trajectory sample, in the CSV's column order (docs/spec.md §7).
@@ -487,8 +487,7 @@ pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
 /// Runs one job with a recorder whose buffers are reused.
 pub fn run_job_with(job: &Job, keep_trajectory: bool, rec: &mut Recorder) -> RunResult {
     rec.reuse(keep_trajectory);
-    let outcome =
-        simulate(&job.setup, &job.law, rec).expect("jobs are validated when they are built");
+    let outcome = job.run().simulate(rec);
     result_of(job, outcome, rec)
 }
 
@@ -500,9 +499,8 @@ pub fn run_jobs_batched(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
     for chunk in jobs.chunks(LANES) {
         if chunk.len() > 1 {
             ws.lanes.reuse();
-            let runs: Vec<_> = chunk.iter().map(|j| (&j.setup, &j.law)).collect();
-            let done = simulate_lanes(&runs, &mut ws.lanes)
-                .expect("jobs are validated when they are built");
+            let runs: Vec<_> = chunk.iter().map(|j| j.run()).collect();
+            let done = simulate_checked_lanes(&runs, &mut ws.lanes);
             if let Some(outcomes) = done {
                 let finished = ws.lanes.finish(&outcomes);
                 for ((job, outcome), f) in chunk.iter().zip(outcomes).zip(finished) {
@@ -522,8 +520,8 @@ fn run_jobs_each(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
     for rec in recs.iter_mut() {
         rec.reuse(false);
     }
-    let runs: Vec<_> = jobs.iter().map(|j| (&j.setup, &j.law)).collect();
-    let outcomes = simulate_batch(&runs, recs).expect("jobs are validated when they are built");
+    let runs: Vec<_> = jobs.iter().map(|j| j.run()).collect();
+    let outcomes = simulate_checked_batch(&runs, recs);
     jobs.iter()
         .zip(outcomes)
         .zip(recs.iter_mut())
@@ -582,9 +580,9 @@ pub fn run_all_in(
     // Without trajectories, jobs of one shape share SIMD lanes, up to LANES a batch.
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, job) in jobs.iter().enumerate() {
-        let run = (&job.setup, &job.law);
+        let run = (job.setup(), job.law());
         let fits = |g: &&mut Vec<usize>| {
-            g.len() < LANES && share_lanes((&jobs[g[0]].setup, &jobs[g[0]].law), run)
+            g.len() < LANES && share_lanes((jobs[g[0]].setup(), jobs[g[0]].law()), run)
         };
         match groups.iter_mut().find(fits) {
             Some(g) => g.push(i),
@@ -642,7 +640,7 @@ fn bytes_per_sample(job: &Job, keep_trajectories: bool) -> u64 {
     if !keep_trajectories {
         return log;
     }
-    let network = match &job.law {
+    let network = match &job.law() {
         Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 8 / 10 + 1,
         _ => 0,
     };
@@ -652,7 +650,7 @@ fn bytes_per_sample(job: &Job, keep_trajectories: bool) -> u64 {
 /// About how many bytes running `jobs` holds at once: every run's trajectories when they are
 /// kept (they are written at the end), or the logs of the runs under way.
 pub fn memory_estimate(jobs: &[Job], keep_trajectories: bool) -> u64 {
-    let per_job = |j: &Job| j.setup.samples as u64 * bytes_per_sample(j, keep_trajectories);
+    let per_job = |j: &Job| j.setup().samples as u64 * bytes_per_sample(j, keep_trajectories);
     if keep_trajectories {
         jobs.iter().map(per_job).sum()
     } else {
@@ -696,7 +694,7 @@ pub fn check_memory(
     if need <= limit {
         return Ok(());
     }
-    let samples = jobs.iter().map(|j| j.setup.samples).max().unwrap_or(0);
+    let samples = jobs.iter().map(|j| j.setup().samples).max().unwrap_or(0);
     Err(crate::LabError::Invalid {
         origin: origin.to_string(),
         path: "duration".into(),
@@ -721,11 +719,11 @@ pub fn check_memory(
 pub fn output_estimate(jobs: &[Job]) -> u64 {
     jobs.iter()
         .map(|j| {
-            let network = match &j.law {
+            let network = match &j.law() {
                 Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 2,
                 _ => 0,
             };
-            j.setup.samples as u64 * (300 + network)
+            j.setup().samples as u64 * (300 + network)
         })
         .sum()
 }

@@ -776,20 +776,15 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         }
     }
     type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
-    let traces: Vec<Result<Trace, LabError>> = crate::parallel::map(jobs.len(), threads, &|i| {
+    let traces: Vec<Trace> = crate::parallel::map(jobs.len(), threads, &|i| {
         let mut d = Drift {
             every,
             rows: vec![],
             sup_zeta: 0.0,
             max_w: 0.0,
         };
-        let o =
-            simulate(&jobs[i].1.setup, &jobs[i].1.law, &mut d).map_err(|e| LabError::Invalid {
-                origin: "scenarios/paper.toml".into(),
-                path: "verify drift".into(),
-                message: e.to_string(),
-            })?;
-        Ok((d.rows, o.diverged, d.sup_zeta, d.max_w))
+        let o = jobs[i].1.run().simulate(&mut d);
+        (d.rows, o.diverged, d.sup_zeta, d.max_w)
     });
     let mut checks = vec![];
     let mut panels: Vec<PlotPanel> = [
@@ -806,13 +801,12 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         ..PlotPanel::default()
     })
     .collect();
-    let traces = traces.into_iter().collect::<Result<Vec<Trace>, _>>()?;
     for (i, ((sigma, job), tr)) in jobs.iter().zip(traces).enumerate() {
         let (rows, diverged, sup_zeta, max_w) = tr;
         // With leakage the Euler weight law is a contraction plus a bounded input:
         // |W_k+1| <= (1 - Ts sigma)|W_k| + (Ts/eta_w) |zeta| sqrt(J), so
         // |W| <= max(|W_0|, sqrt(J) sup|zeta| / (eta_w sigma)) for the whole run.
-        let (w0, eta_w, neurons) = match &job.law {
+        let (w0, eta_w, neurons) = match &job.law() {
             supertwist_sim::Law::Rbf(c) => (
                 c.initial_network().weight_norm(),
                 c.laws().eta_w.unwrap_or(f64::INFINITY),
@@ -922,10 +916,10 @@ pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
             .find(|c| c.kind == ControllerKind::RbfSta)
             .and_then(|c| c.lambda1)
             .unwrap_or(1.0);
-        let tr = trace(&job.setup, &job.law);
+        let tr = trace(job.setup(), job.law());
         let segs: Vec<u64> =
             tr.t.iter()
-                .map(|&t| job.setup.reference.segment(t))
+                .map(|&t| job.setup().reference.segment(t))
                 .collect();
         let starts: Vec<usize> = (0..segs.len())
             .filter(|&k| k == 0 || segs[k] != segs[k - 1])

@@ -591,7 +591,7 @@ fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> 
     let jobs = supertwist_lab::run::build::build(&s, &origin, 0, &[]).ok()?;
     jobs.into_iter()
         .find(|job| job.joint == joint)
-        .map(|job| job.setup.plant)
+        .map(|job| job.setup().plant)
 }
 
 fn ours(data: &OutputData, controller: ControllerKind, joint: usize) -> Option<&Metrics> {
