@@ -169,7 +169,32 @@ pub fn sliding_accuracy(_effort: Effort) -> Vec<Check> {
         .map(|&t| sup(Switching::first_order(2.0).expect("gain"), t))
         .collect();
     let (ps, pm) = (log_slope(&ts, &sta), log_slope(&ts, &smc));
-    let fig = Plot::single(
+    let sup_at = "sup |zeta| at Ts = 2, 1, 0.5, 0.25 ms:";
+    vec![
+        Check {
+            figure: Some(sliding_plot(&ts, &sta, &smc)),
+            ..slope_check(
+                1,
+                "STA sliding accuracy order",
+                ps,
+                ("2 (within 1.7-2.3)", 1.7, 2.3),
+                (sup_at, &sta),
+            )
+        },
+        slope_check(
+            1,
+            "SMC sliding accuracy order",
+            pm,
+            ("1 (within 0.8-1.2)", 0.8, 1.2),
+            (sup_at, &smc),
+        ),
+    ]
+}
+
+/// `sup |zeta|` against the sample time for STA and SMC, with the slopes 2 and 1.
+fn sliding_plot(ts: &[f64], sta: &[f64], smc: &[f64]) -> Plot {
+    let (ps, pm) = (log_slope(ts, sta), log_slope(ts, smc));
+    Plot::single(
         "verify_sliding_accuracy",
         "Steady-state sup |zeta| on a double integrator disturbed by sin t, against the sample time (log-log), with \
          reference slopes 2 and 1.",
@@ -207,39 +232,7 @@ pub fn sliding_accuracy(_effort: Effort) -> Vec<Check> {
             log_y: true,
             ..PlotPanel::default()
         },
-    );
-    vec![
-        Check {
-            group: 1,
-            name: "STA sliding accuracy order".into(),
-            measured: format!("slope {ps:.3}"),
-            expected: "2 (within 1.7-2.3)".into(),
-            status: within(ps, 1.7, 2.3),
-            detail: format!(
-                "sup |zeta| at Ts = 2, 1, 0.5, 0.25 ms: {}",
-                sta.iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: Some(fig),
-        },
-        Check {
-            group: 1,
-            name: "SMC sliding accuracy order".into(),
-            measured: format!("slope {pm:.3}"),
-            expected: "1 (within 0.8-1.2)".into(),
-            status: within(pm, 0.8, 1.2),
-            detail: format!(
-                "sup |zeta| at Ts = 2, 1, 0.5, 0.25 ms: {}",
-                smc.iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: None,
-        },
-    ]
+    )
 }
 
 /// Eigenvalues of a symmetric 2×2 matrix, ascending.
@@ -396,39 +389,118 @@ pub fn sta_convergence(effort: Effort) -> Vec<Check> {
 pub fn levant(effort: Effort) -> Vec<Check> {
     let lipschitz = 2.0;
     let horizon = if effort == Effort::Full { 10.0 } else { 6.0 };
-    let errors = |tau: f64, noise: f64, seed: u64| {
-        let d = Levant::try_new(lipschitz, tau).expect("valid");
-        let mut s = d.initial_state();
-        let mut rng = Pcg64::seed_from_u64(seed);
-        let (mut e0, mut e1) = (0.0f64, 0.0f64);
-        let steps = (horizon / tau).round() as usize;
-        for k in 0..steps {
-            let t = k as f64 * tau;
-            let y = t.sin()
-                + if noise > 0.0 {
-                    noise * (2.0 * rng.random::<f64>() - 1.0)
-                } else {
-                    0.0
-                };
-            let z0 = s.z0;
-            let z1 = d.update(&mut s, y);
-            if t >= horizon / 2.0 {
-                e0 = e0.max((z0 - t.sin()).abs());
-                e1 = e1.max((z1 - t.cos()).abs());
-            }
-        }
-        (e0, e1)
-    };
     let taus = [4e-3, 2e-3, 1e-3, 5e-4];
-    let clean: Vec<(f64, f64)> = taus.iter().map(|&t| errors(t, 0.0, 0)).collect();
+    let clean: Vec<(f64, f64)> = taus
+        .iter()
+        .map(|&t| levant_errors(lipschitz, horizon, t, 0.0, 0))
+        .collect();
     let e0: Vec<f64> = clean.iter().map(|e| e.0).collect();
     let e1: Vec<f64> = clean.iter().map(|e| e.1).collect();
     let (s0, s1) = (log_slope(&taus, &e0), log_slope(&taus, &e1));
     let eps = [1e-7, 1e-6, 1e-5, 1e-4];
     let tau_noise = if effort == Effort::Full { 1e-5 } else { 2e-5 };
-    let noisy: Vec<f64> = eps.iter().map(|&e| errors(tau_noise, e, 7).1).collect();
+    let noisy: Vec<f64> = eps
+        .iter()
+        .map(|&e| levant_errors(lipschitz, horizon, tau_noise, e, 7).1)
+        .collect();
     let sn = log_slope(&eps, &noisy);
-    let fig = Plot {
+    let fig = levant_plot(lipschitz, tau_noise, (&taus, &e0, &e1), (&eps, &noisy));
+    vec![
+        Check {
+            figure: Some(fig),
+            ..slope_check(
+                3,
+                "Levant z0 error order in tau",
+                s0,
+                ("2 (within 1.7-2.3)", 1.7, 2.3),
+                ("errors", &e0),
+            )
+        },
+        slope_check(
+            3,
+            "Levant z1 error order in tau",
+            s1,
+            ("1 (within 0.7-1.3)", 0.7, 1.3),
+            ("errors", &e1),
+        ),
+        slope_check(
+            3,
+            "Levant z1 error order in the noise bound",
+            sn,
+            ("1/2 (within 0.2-0.8)", 0.2, 0.8),
+            ("errors", &noisy),
+        ),
+    ]
+}
+
+/// A check of a measured log-log slope against the range `[lo, hi]` around theory's order,
+/// with the measured values behind it (`what` they are).
+fn slope_check(
+    group: u8,
+    name: &str,
+    slope: f64,
+    (expected, lo, hi): (&str, f64, f64),
+    (what, values): (&str, &[f64]),
+) -> Check {
+    Check {
+        group,
+        name: name.into(),
+        measured: format!("slope {slope:.3}"),
+        expected: expected.into(),
+        status: within(slope, lo, hi),
+        detail: format!(
+            "{what} {}",
+            values
+                .iter()
+                .map(|v| format_value(*v))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        figure: None,
+    }
+}
+
+/// The largest errors of the first-order Levant differentiator (Lipschitz constant
+/// `lipschitz`, step `tau`) on `sin t` over the second half of `horizon` seconds: of `z0`
+/// against `sin t` and of `z1` against `cos t`, the samples disturbed by uniform noise of
+/// bound `noise`.
+fn levant_errors(lipschitz: f64, horizon: f64, tau: f64, noise: f64, seed: u64) -> (f64, f64) {
+    let d = Levant::try_new(lipschitz, tau).expect("valid");
+    let mut s = d.initial_state();
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let (mut e0, mut e1) = (0.0f64, 0.0f64);
+    let steps = (horizon / tau).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * tau;
+        let y = t.sin()
+            + if noise > 0.0 {
+                noise * (2.0 * rng.random::<f64>() - 1.0)
+            } else {
+                0.0
+            };
+        let z0 = s.z0;
+        let z1 = d.update(&mut s, y);
+        if t >= horizon / 2.0 {
+            e0 = e0.max((z0 - t.sin()).abs());
+            e1 = e1.max((z1 - t.cos()).abs());
+        }
+    }
+    (e0, e1)
+}
+
+/// The errors against the step, and the derivative's error against the noise bound.
+fn levant_plot(
+    lipschitz: f64,
+    tau_noise: f64,
+    (taus, e0, e1): (&[f64], &[f64], &[f64]),
+    (eps, noisy): (&[f64], &[f64]),
+) -> Plot {
+    let (s0, s1, sn) = (
+        log_slope(taus, e0),
+        log_slope(taus, e1),
+        log_slope(eps, noisy),
+    );
+    Plot {
         name: "verify_levant".into(),
         caption: format!(
             "First-order Levant differentiator (L = {lipschitz}) on sin t: steady-state errors against the sample step, \
@@ -482,55 +554,7 @@ pub fn levant(effort: Effort) -> Vec<Check> {
             },
         ],
         columns: 2,
-    };
-    vec![
-        Check {
-            group: 3,
-            name: "Levant z0 error order in tau".into(),
-            measured: format!("slope {s0:.3}"),
-            expected: "2 (within 1.7-2.3)".into(),
-            status: within(s0, 1.7, 2.3),
-            detail: format!(
-                "errors {}",
-                e0.iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: Some(fig),
-        },
-        Check {
-            group: 3,
-            name: "Levant z1 error order in tau".into(),
-            measured: format!("slope {s1:.3}"),
-            expected: "1 (within 0.7-1.3)".into(),
-            status: within(s1, 0.7, 1.3),
-            detail: format!(
-                "errors {}",
-                e1.iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: None,
-        },
-        Check {
-            group: 3,
-            name: "Levant z1 error order in the noise bound".into(),
-            measured: format!("slope {sn:.3}"),
-            expected: "1/2 (within 0.2-0.8)".into(),
-            status: within(sn, 0.2, 0.8),
-            detail: format!(
-                "errors {}",
-                noisy
-                    .iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: None,
-        },
-    ]
+    }
 }
 
 /// Check 4, the plant: two-mass frequency, energy, and RK4's order against `exact`.
@@ -540,23 +564,82 @@ pub fn plant(effort: Effort) -> Vec<Check> {
         link_damping: 0.0,
         ..FlexibleJointParams::PAPER_JOINT1
     };
-    let plant = Plant::flexible_joint(p, PlantVariant::Corrected, 0.0).expect("valid");
-    let none = Disturbance::None;
-    let d = none.signal(1e-3);
-    let advance =
-        |integrator: Integrator, ts: f64, steps: usize, x0: [f64; 4], u: &dyn Fn(usize) -> f64| {
-            let mut st = integrator.start(&plant, ts).expect("valid");
-            let mut x = x0;
-            (0..steps)
-                .map(|k| {
-                    st.advance(&plant, &mut x, k as f64 * ts, u(k), &d);
-                    x
-                })
-                .collect::<Vec<_>>()
-        };
+    let undamped = Plant::flexible_joint(p, PlantVariant::Corrected, 0.0).expect("valid");
     let omega = (p.stiffness * (1.0 / p.motor_inertia + 1.0 / p.link_inertia)).sqrt();
+    let have = free_frequency(&undamped, p);
+    let rel_f = (have - omega).abs() / omega;
+    let seconds = if effort == Effort::Full { 20.0 } else { 5.0 };
+    let drift = energy_drift(&undamped, seconds);
+    let worst = drift.iter().fold(0.0f64, |m, &v| m.max(v));
+    let ns = [1u32, 2, 4, 8];
+    let hs: Vec<f64> = ns.iter().map(|&n| 4e-3 / n as f64).collect();
+    let errs: Vec<f64> = ns.iter().map(|&n| rk4_error(n)).collect();
+    let order = log_slope(&hs, &errs);
+    vec![
+        Check {
+            group: 4,
+            name: "free oscillation at omega² = Ks (1/Jm + 1/Jl)".into(),
+            measured: format!("{have:.6} rad/s"),
+            expected: format!("{omega:.6} rad/s (within 1e-6)"),
+            status: if rel_f < 1e-6 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("relative error {}", format_value(rel_f)),
+            figure: Some(plant_plot(&drift, &hs, &errs, order)),
+        },
+        Check {
+            group: 4,
+            name: "energy conserved without damping or input".into(),
+            measured: format!("relative drift {}", format_value(worst)),
+            expected: "< 1e-9".into(),
+            status: if worst < 1e-9 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("{seconds} s of RK4 with 10 substeps of 0.1 ms"),
+            figure: None,
+        },
+        slope_check(
+            4,
+            "RK4 converges with order 4 to exact",
+            order,
+            ("4 (within 3.7-4.3)", 3.7, 4.3),
+            ("errors", &errs),
+        ),
+    ]
+}
+
+/// `steps` states of `plant` from `x0` under `integrator` at sample time `ts`, the torque
+/// `u(k)` held over sample `k`, no disturbance.
+fn advance(
+    plant: &Plant,
+    integrator: Integrator,
+    ts: f64,
+    steps: usize,
+    x0: [f64; 4],
+    u: &dyn Fn(usize) -> f64,
+) -> Vec<[f64; 4]> {
+    let d = Disturbance::None.signal(ts);
+    let mut st = integrator.start(plant, ts).expect("valid");
+    let mut x = x0;
+    (0..steps)
+        .map(|k| {
+            st.advance(plant, &mut x, k as f64 * ts, u(k), &d);
+            x
+        })
+        .collect()
+}
+
+/// The angular frequency of the undamped joint's free deflection `theta - phi`, from its
+/// upward zero crossings over 4 s of the exact solution (the two angles started against each
+/// other, so the centre of mass stays at rest).
+fn free_frequency(plant: &Plant, p: FlexibleJointParams) -> f64 {
     let ts = 1e-4;
     let free = advance(
+        plant,
         Integrator::exact(1),
         ts,
         40_000,
@@ -568,47 +651,43 @@ pub fn plant(effort: Effort) -> Vec<Check> {
         .filter(|&k| defl[k - 1] < 0.0 && defl[k] >= 0.0)
         .map(|k| (k as f64 - defl[k] / (defl[k] - defl[k - 1])) * ts)
         .collect();
-    let have = 2.0 * std::f64::consts::PI * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]);
-    let rel_f = (have - omega).abs() / omega;
+    2.0 * std::f64::consts::PI * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0])
+}
+
+/// `|E - E0| / E0` at each 1 ms sample of `seconds` of the undamped, unforced joint under RK4
+/// with 10 substeps.
+fn energy_drift(plant: &Plant, seconds: f64) -> Vec<f64> {
     let x0 = [0.2, 0.0, -0.1, 0.3];
-    let seconds = if effort == Effort::Full { 20.0 } else { 5.0 };
     let steps = (seconds / 1e-3) as usize;
-    let traj = advance(Integrator::rk4(10), 1e-3, steps, x0, &|_| 0.0);
     let e0 = plant.energy(&x0);
-    let drift: Vec<f64> = traj
+    advance(plant, Integrator::rk4(10), 1e-3, steps, x0, &|_| 0.0)
         .iter()
         .map(|x| (plant.energy(x) - e0).abs() / e0)
-        .collect();
-    let worst = drift.iter().fold(0.0f64, |m, &v| m.max(v));
-    let torque = |k: usize| 0.8 * (0.37 * k as f64).sin();
+        .collect()
+}
+
+/// The largest state error of RK4 with `n` substeps against the matrix exponential, over
+/// 2 s of the damped joint 1 driven by a torque held per 4 ms sample.
+fn rk4_error(n: u32) -> f64 {
     let damped = Plant::flexible_joint(
         FlexibleJointParams::PAPER_JOINT1,
         PlantVariant::Corrected,
         0.0,
     )
     .expect("valid");
-    let rk_err = |n: u32| {
-        let run = |integrator: Integrator| {
-            let mut st = integrator.start(&damped, 4e-3).expect("valid");
-            let mut x = [0.1, 0.0, -0.05, 0.0];
-            (0..500)
-                .map(|k| {
-                    st.advance(&damped, &mut x, k as f64 * 4e-3, torque(k), &d);
-                    x
-                })
-                .collect::<Vec<_>>()
-        };
-        let (a, b) = (run(Integrator::rk4(n)), run(Integrator::exact(1)));
-        a.iter()
-            .zip(&b)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
-            .fold(0.0, f64::max)
-    };
-    let ns = [1u32, 2, 4, 8];
-    let hs: Vec<f64> = ns.iter().map(|&n| 4e-3 / n as f64).collect();
-    let errs: Vec<f64> = ns.iter().map(|&n| rk_err(n)).collect();
-    let order = log_slope(&hs, &errs);
-    let fig = Plot {
+    let torque = |k: usize| 0.8 * (0.37 * k as f64).sin();
+    let x0 = [0.1, 0.0, -0.05, 0.0];
+    let run = |integrator| advance(&damped, integrator, 4e-3, 500, x0, &torque);
+    let (a, b) = (run(Integrator::rk4(n)), run(Integrator::exact(1)));
+    a.iter()
+        .zip(&b)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// The energy drift against time, and RK4's error against its step with the slope 4.
+fn plant_plot(drift: &[f64], hs: &[f64], errs: &[f64], order: f64) -> Plot {
+    Plot {
         name: "verify_plant".into(),
         caption: format!(
             "The flexible joint (Table 1, joint 1): relative energy drift of the undamped, unforced joint under RK4 \
@@ -621,11 +700,11 @@ pub fn plant(effort: Effort) -> Vec<Check> {
                 y_label: "|E - E0| / E0".into(),
                 curves: vec![Curve::line(
                     "RK4, 10 substeps of 0.1 ms",
-                    traj.iter()
-                        .zip(&drift)
+                    drift
+                        .iter()
                         .enumerate()
                         .step_by(10)
-                        .map(|(k, (_, &e))| ((k + 1) as f64 * 1e-3, e.max(1e-17)))
+                        .map(|(k, &e)| ((k + 1) as f64 * 1e-3, e.max(1e-17)))
                         .collect(),
                     Role::Measured(0),
                 )],
@@ -657,50 +736,7 @@ pub fn plant(effort: Effort) -> Vec<Check> {
             },
         ],
         columns: 2,
-    };
-    vec![
-        Check {
-            group: 4,
-            name: "free oscillation at omega² = Ks (1/Jm + 1/Jl)".into(),
-            measured: format!("{have:.6} rad/s"),
-            expected: format!("{omega:.6} rad/s (within 1e-6)"),
-            status: if rel_f < 1e-6 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
-            detail: format!("relative error {}", format_value(rel_f)),
-            figure: Some(fig),
-        },
-        Check {
-            group: 4,
-            name: "energy conserved without damping or input".into(),
-            measured: format!("relative drift {}", format_value(worst)),
-            expected: "< 1e-9".into(),
-            status: if worst < 1e-9 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
-            detail: format!("{seconds} s of RK4 with 10 substeps of 0.1 ms"),
-            figure: None,
-        },
-        Check {
-            group: 4,
-            name: "RK4 converges with order 4 to exact".into(),
-            measured: format!("slope {order:.3}"),
-            expected: "4 (within 3.7-4.3)".into(),
-            status: within(order, 3.7, 4.3),
-            detail: format!(
-                "errors {}",
-                errs.iter()
-                    .map(|v| format_value(*v))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            figure: None,
-        },
-    ]
+    }
 }
 
 /// `(t, |W|, min b, max |c|)`.
