@@ -100,31 +100,7 @@ impl Study {
             .study
             .clone()
             .ok_or_else(|| invalid(origin, "study", "the scenario has no [study] section"))?;
-        let v = &spec.variation;
-        let ranges = [
-            v.motor_inertia,
-            v.motor_damping,
-            v.link_inertia,
-            v.link_damping,
-            v.stiffness,
-        ]
-        .map(|r| r.unwrap_or(0.0));
-        for (name, r) in PARAMETERS.iter().zip(ranges) {
-            if !(r.is_finite() && (0.0..1.0).contains(&r)) {
-                return Err(invalid(
-                    origin,
-                    &format!("study.variation.{name}"),
-                    format!("must be in [0, 1), got {r}"),
-                ));
-            }
-        }
-        if v.mass.is_some() || v.damping.is_some() {
-            return Err(invalid(
-                origin,
-                "study.variation",
-                "studies vary the five flexible-joint parameters only",
-            ));
-        }
+        let ranges = half_ranges(&spec, origin)?;
         // Errors name what the user wrote: the flag, or the file's key.
         let runs_key = if runs.is_some() {
             "--runs"
@@ -142,100 +118,13 @@ impl Study {
         let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
         let mut s = scenario.clone();
         s.seed = seed;
-        let wanted_joints = spec
-            .joints
-            .clone()
-            .unwrap_or_else(|| (1..=s.joints.len()).collect());
-        for &j in &wanted_joints {
-            if j == 0 || j > s.joints.len() {
-                return Err(invalid(
-                    origin,
-                    "study.joints",
-                    format!("joint {j} does not exist (1 to {})", s.joints.len()),
-                ));
-            }
-        }
-        let mut joint_numbers = vec![];
-        let mut joints = vec![];
-        for (i, mut j) in std::mem::take(&mut s.joints).into_iter().enumerate() {
-            if !wanted_joints.contains(&(i + 1)) {
-                continue;
-            }
-            if let Some(names) = &spec.controllers {
-                j.controllers
-                    .retain(|c| names.iter().any(|n| n == c.kind.name() || *n == c.label()));
-            }
-            if j.controllers.is_empty() {
-                continue;
-            }
-            if let Some(scale) = spec.random_weights {
-                for c in &mut j.controllers {
-                    if let Some(r) = &mut c.rbf {
-                        r.weights = WeightsSpec::Random(scale);
-                    }
-                }
-            }
-            if let Some(d) = &spec.disturbance {
-                let k = joints.len();
-                let std = match d.std.len() {
-                    1 => d.std[0],
-                    n if n == wanted_joints.len() => d.std[k],
-                    n => {
-                        return Err(invalid(
-                            origin,
-                            "study.disturbance.std",
-                            format!(
-                                "needs one value, or one per joint taking part ({}), got {n}",
-                                wanted_joints.len()
-                            ),
-                        ));
-                    }
-                };
-                j.disturbance = DisturbanceSpec {
-                    kind: DisturbanceKind::Random,
-                    std: Some(std),
-                    cutoff_hz: Some(d.cutoff_hz),
-                    ..DisturbanceSpec::default()
-                };
-            }
-            if !matches!(j.plant.kind, PlantKind::FlexibleJoint) {
-                return Err(invalid(
-                    origin,
-                    &format!("joints[{i}].plant.kind"),
-                    "studies vary flexible-joint plants only",
-                ));
-            }
-            joint_numbers.push(i + 1);
-            joints.push(j);
-        }
-        if joints.is_empty() {
-            return Err(invalid(
-                origin,
-                "study.controllers",
-                "no controller of the scenario takes part",
-            ));
-        }
+        let (joint_numbers, joints) =
+            participating_joints(std::mem::take(&mut s.joints), &spec, origin)?;
         s.joints = joints;
         s.study = None;
         // Validate once: a bad value is an error before any run.
         let jobs = build(&s, origin, 0, &[])?;
-        // Every row is kept until the study is written: refuse, before any run, more rows
-        // than half the machine's memory holds (some 240 bytes a row, 2 x 3 rows a run).
-        let per_run = jobs.len() as u64 * (std::mem::size_of::<StudyRow>() as u64 + 48);
-        let limit = crate::run::memory_limit();
-        if runs.saturating_mul(per_run) > limit {
-            return Err(invalid(
-                origin,
-                runs_key,
-                format!(
-                    "{runs} runs would hold about {} of results in memory, more than the {} \
-                     allowed (half of this machine's memory): at most {} runs here",
-                    crate::run::format_bytes(runs.saturating_mul(per_run)),
-                    crate::run::format_bytes(limit),
-                    limit / per_run
-                ),
-            ));
-        }
+        rows_fit_in_memory(jobs.len(), runs, origin, runs_key)?;
         let text = toml::to_string(&s).expect("a scenario serializes");
         let fingerprint = format!(
             "{:016x}",
@@ -359,6 +248,147 @@ impl Study {
         }
         Ok(rows)
     }
+}
+
+/// The half-ranges of the five varied parameters, each in `[0, 1)`.
+fn half_ranges(spec: &StudySpec, origin: &str) -> Result<[f64; 5], LabError> {
+    let v = &spec.variation;
+    let ranges = [
+        v.motor_inertia,
+        v.motor_damping,
+        v.link_inertia,
+        v.link_damping,
+        v.stiffness,
+    ]
+    .map(|r| r.unwrap_or(0.0));
+    for (name, r) in PARAMETERS.iter().zip(ranges) {
+        if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+            return Err(invalid(
+                origin,
+                &format!("study.variation.{name}"),
+                format!("must be in [0, 1), got {r}"),
+            ));
+        }
+    }
+    if v.mass.is_some() || v.damping.is_some() {
+        return Err(invalid(
+            origin,
+            "study.variation",
+            "studies vary the five flexible-joint parameters only",
+        ));
+    }
+    Ok(ranges)
+}
+
+/// The joints taking part (their numbers, and each with the study's controllers, random
+/// weights and disturbance put in).
+fn participating_joints(
+    all: Vec<JointSpec>,
+    spec: &StudySpec,
+    origin: &str,
+) -> Result<(Vec<usize>, Vec<JointSpec>), LabError> {
+    let wanted_joints = spec
+        .joints
+        .clone()
+        .unwrap_or_else(|| (1..=all.len()).collect());
+    for &j in &wanted_joints {
+        if j == 0 || j > all.len() {
+            return Err(invalid(
+                origin,
+                "study.joints",
+                format!("joint {j} does not exist (1 to {})", all.len()),
+            ));
+        }
+    }
+    let mut joint_numbers = vec![];
+    let mut joints = vec![];
+    for (i, mut j) in all.into_iter().enumerate() {
+        if !wanted_joints.contains(&(i + 1)) {
+            continue;
+        }
+        if let Some(names) = &spec.controllers {
+            j.controllers
+                .retain(|c| names.iter().any(|n| n == c.kind.name() || *n == c.label()));
+        }
+        if j.controllers.is_empty() {
+            continue;
+        }
+        if let Some(scale) = spec.random_weights {
+            for c in &mut j.controllers {
+                if let Some(r) = &mut c.rbf {
+                    r.weights = WeightsSpec::Random(scale);
+                }
+            }
+        }
+        if let Some(d) = &spec.disturbance {
+            let k = joints.len();
+            let std = match d.std.len() {
+                1 => d.std[0],
+                n if n == wanted_joints.len() => d.std[k],
+                n => {
+                    return Err(invalid(
+                        origin,
+                        "study.disturbance.std",
+                        format!(
+                            "needs one value, or one per joint taking part ({}), got {n}",
+                            wanted_joints.len()
+                        ),
+                    ));
+                }
+            };
+            j.disturbance = DisturbanceSpec {
+                kind: DisturbanceKind::Random,
+                std: Some(std),
+                cutoff_hz: Some(d.cutoff_hz),
+                ..DisturbanceSpec::default()
+            };
+        }
+        if !matches!(j.plant.kind, PlantKind::FlexibleJoint) {
+            return Err(invalid(
+                origin,
+                &format!("joints[{i}].plant.kind"),
+                "studies vary flexible-joint plants only",
+            ));
+        }
+        joint_numbers.push(i + 1);
+        joints.push(j);
+    }
+    if joints.is_empty() {
+        return Err(invalid(
+            origin,
+            "study.controllers",
+            "no controller of the scenario takes part",
+        ));
+    }
+    Ok((joint_numbers, joints))
+}
+
+/// Refuses, before any run, a study whose rows (kept until it is written) would not fit in
+/// half the machine's memory.
+fn rows_fit_in_memory(
+    jobs_per_run: usize,
+    runs: u64,
+    origin: &str,
+    runs_key: &str,
+) -> Result<(), LabError> {
+    // Every row is kept until the study is written: refuse, before any run, more rows
+    // than half the machine's memory holds (some 240 bytes a row, 2 x 3 rows a run).
+    let per_run = jobs_per_run as u64 * (std::mem::size_of::<StudyRow>() as u64 + 48);
+    let limit = crate::run::memory_limit();
+    if runs.saturating_mul(per_run) > limit {
+        return Err(invalid(
+            origin,
+            runs_key,
+            format!(
+                "{runs} runs would hold about {} of results in memory, more than the {} \
+                 allowed (half of this machine's memory): at most {} runs here",
+                crate::run::format_bytes(runs.saturating_mul(per_run)),
+                crate::run::format_bytes(limit),
+                limit / per_run
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Which runs shard `i` of `k` makes: every `k`-th run from `i`.
