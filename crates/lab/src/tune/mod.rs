@@ -802,77 +802,15 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
                 continue;
             };
             used.insert(name.clone());
-            let mut params = vec![];
-            for (key, path, kinds) in KEYS {
-                let Some(range) = keys.get(key) else { continue };
-                let at = format!("tune.params.{name}.{key}");
-                if !kinds.contains(&c.kind) {
-                    return Err(invalid(
-                        origin,
-                        &at,
-                        format!("a {} controller has no '{key}'", c.kind.name()),
-                    ));
-                }
-                let (lo, hi) = (range.min, range.max);
-                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(invalid(
-                        origin,
-                        &at,
-                        format!("needs finite bounds with min < max, got min {lo}, max {hi}"),
-                    ));
-                }
-                if range.scale == Scale::Log && lo <= 0.0 {
-                    return Err(invalid(
-                        origin,
-                        &format!("{at}.min"),
-                        format!("a log scale needs min > 0, got {lo}"),
-                    ));
-                }
-                let rbf = c.rbf.as_ref();
-                if key == "width" && rbf.is_some_and(|r| r.widths.is_some()) {
-                    return Err(invalid(
-                        origin,
-                        &at,
-                        format!(
-                            "joints[{ji}].controllers[{ci}].rbf gives a list of widths; tuning 'width' needs one width for all"
-                        ),
-                    ));
-                }
-                if key == "center_span" && rbf.is_some_and(|r| r.centers.is_some()) {
-                    return Err(invalid(
-                        origin,
-                        &at,
-                        format!(
-                            "joints[{ji}].controllers[{ci}].rbf gives explicit centers; tuning 'center_span' needs a grid"
-                        ),
-                    ));
-                }
-                let mid = match range.scale {
-                    Scale::Linear => 0.5 * (lo + hi),
-                    Scale::Log => (lo * hi).sqrt(),
-                };
-                let start = get(c, key).unwrap_or(mid).clamp(lo, hi);
-                params.push(Param {
-                    key: key.to_string(),
-                    path: path.to_string(),
-                    range: *range,
-                    start,
-                });
-            }
-            for key in keys.keys() {
-                if !KEYS.iter().any(|k| k.0 == key) {
-                    let hint = crate::scenario::load::nearest(key, &tunable_keys())
-                        .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
-                    return Err(invalid(
-                        origin,
-                        &format!("tune.params.{name}.{key}"),
-                        format!(
-                            "is not a tunable parameter{hint}; allowed: {}",
-                            tunable_keys().join(", ")
-                        ),
-                    ));
-                }
-            }
+            check_known(origin, name, keys)?;
+            let params = KEYS
+                .iter()
+                .filter_map(|&(key, path, kinds)| {
+                    let range = keys.get(key)?;
+                    let at = (origin, name.as_str(), ji, ci);
+                    Some(param(at, (key, path, kinds), range, c))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
             if params.is_empty() {
                 return Err(invalid(
                     origin,
@@ -890,28 +828,117 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
             });
         }
     }
-    for name in spec.params.keys() {
-        if !used.contains(name) {
-            let names: std::collections::BTreeSet<String> = scenario
-                .joints
-                .iter()
-                .flat_map(|j| j.controllers.iter())
-                .flat_map(|c| [c.label(), c.kind.name().to_string()])
-                .collect();
-            return Err(invalid(
-                origin,
-                &format!("tune.params.{name}"),
-                format!(
-                    "matches no controller of the tuned joints (labels and kinds: {})",
-                    names.into_iter().collect::<Vec<_>>().join(", ")
-                ),
-            ));
-        }
+    if let Some(name) = spec.params.keys().find(|n| !used.contains(*n)) {
+        return Err(unused_entry(scenario, origin, name));
     }
     if out.is_empty() {
         return Err(invalid(origin, "tune.params", "tunes no controller"));
     }
     Ok(out)
+}
+
+/// The tuned parameter `key` of controller `ci` on joint `ji` (`at`: the file, the
+/// `tune.params` entry and the indices, for errors), in `range` from the controller's value.
+fn param(
+    (origin, name, ji, ci): (&str, &str, usize, usize),
+    (key, path, kinds): (&str, &str, &[ControllerKind]),
+    range: &ParamRange,
+    c: &ControllerSpec,
+) -> Result<Param, LabError> {
+    let at = format!("tune.params.{name}.{key}");
+    if !kinds.contains(&c.kind) {
+        return Err(invalid(
+            origin,
+            &at,
+            format!("a {} controller has no '{key}'", c.kind.name()),
+        ));
+    }
+    let (lo, hi) = (range.min, range.max);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(invalid(
+            origin,
+            &at,
+            format!("needs finite bounds with min < max, got min {lo}, max {hi}"),
+        ));
+    }
+    if range.scale == Scale::Log && lo <= 0.0 {
+        return Err(invalid(
+            origin,
+            &format!("{at}.min"),
+            format!("a log scale needs min > 0, got {lo}"),
+        ));
+    }
+    let rbf = c.rbf.as_ref();
+    if key == "width" && rbf.is_some_and(|r| r.widths.is_some()) {
+        return Err(invalid(
+            origin,
+            &at,
+            format!(
+                "joints[{ji}].controllers[{ci}].rbf gives a list of widths; tuning 'width' needs one width for all"
+            ),
+        ));
+    }
+    if key == "center_span" && rbf.is_some_and(|r| r.centers.is_some()) {
+        return Err(invalid(
+            origin,
+            &at,
+            format!(
+                "joints[{ji}].controllers[{ci}].rbf gives explicit centers; tuning 'center_span' needs a grid"
+            ),
+        ));
+    }
+    let mid = match range.scale {
+        Scale::Linear => 0.5 * (lo + hi),
+        Scale::Log => (lo * hi).sqrt(),
+    };
+    let start = get(c, key).unwrap_or(mid).clamp(lo, hi);
+    Ok(Param {
+        key: key.to_string(),
+        path: path.to_string(),
+        range: *range,
+        start,
+    })
+}
+
+/// Refuses a key of `tune.params.NAME` that no controller can tune, with the nearest one.
+fn check_known(
+    origin: &str,
+    name: &str,
+    keys: &std::collections::BTreeMap<String, ParamRange>,
+) -> Result<(), LabError> {
+    for key in keys.keys() {
+        if !KEYS.iter().any(|k| k.0 == key) {
+            let hint = crate::scenario::load::nearest(key, &tunable_keys())
+                .map_or(String::new(), |n| format!(" (did you mean '{n}'?)"));
+            return Err(invalid(
+                origin,
+                &format!("tune.params.{name}.{key}"),
+                format!(
+                    "is not a tunable parameter{hint}; allowed: {}",
+                    tunable_keys().join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `tune.params.NAME` matches no controller of the tuned joints.
+fn unused_entry(scenario: &Scenario, origin: &str, name: &str) -> LabError {
+    let names: std::collections::BTreeSet<String> = scenario
+        .joints
+        .iter()
+        .flat_map(|j| j.controllers.iter())
+        .flat_map(|c| [c.label(), c.kind.name().to_string()])
+        .collect();
+    invalid(
+        origin,
+        &format!("tune.params.{name}"),
+        format!(
+            "matches no controller of the tuned joints (labels and kinds: {})",
+            names.into_iter().collect::<Vec<_>>().join(", ")
+        ),
+    )
 }
 
 /// A value as TOML writes it (shortest round trip).
