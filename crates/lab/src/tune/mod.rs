@@ -23,6 +23,9 @@ use std::sync::OnceLock;
 use supertwist_sim::Disturbance;
 use supertwist_sim::LANES;
 
+/// A tuning plant: its study run index and what that run draws per joint.
+type Plant = (u64, Vec<Draw>);
+
 /// The first study run index of a tune's plants.
 pub const TUNE_RUN_BASE: u64 = 1 << 62;
 
@@ -326,7 +329,7 @@ pub struct Tune {
     /// Where it came from.
     pub origin: String,
     /// What each plant draws: `(run, draws)`.
-    plants: Vec<(u64, Vec<Draw>)>,
+    plants: Vec<Plant>,
     /// The problems.
     pub targets: Vec<Target>,
     /// The cost.
@@ -428,29 +431,7 @@ impl Tune {
             ));
         }
         let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
-        if !(spec.diverged_penalty.is_finite() && spec.diverged_penalty > 0.0) {
-            return Err(invalid(
-                origin,
-                "tune.diverged_penalty",
-                format!("must be a finite number > 0, got {}", spec.diverged_penalty),
-            ));
-        }
-        if !(spec.initial_step.is_finite() && spec.initial_step > 0.0 && spec.initial_step <= 1.0) {
-            return Err(invalid(
-                origin,
-                "tune.initial_step",
-                format!("must be in (0, 1], got {}", spec.initial_step),
-            ));
-        }
-        if let Some(p) = spec.population
-            && !(2..=10_000).contains(&p)
-        {
-            return Err(invalid(
-                origin,
-                "tune.population",
-                format!("must be from 2 to 10000, got {p}"),
-            ));
-        }
+        check_settings(&spec, origin)?;
         let plants = spec
             .plants
             .unwrap_or(if scenario.study.is_some() { 4 } else { 1 });
@@ -462,36 +443,7 @@ impl Tune {
             ));
         }
         let targets = targets(scenario, origin, &spec)?;
-        let (base, plants) = match &scenario.study {
-            Some(study) => {
-                // Every joint and controller, so indices are the scenario's.
-                let mut s = scenario.clone();
-                s.study = Some(StudySpec {
-                    controllers: None,
-                    joints: None,
-                    ..study.clone()
-                });
-                let st = Study::new(&s, origin, Some(plants), Some(seed), false)?;
-                let plants = (0..plants)
-                    .map(|m| {
-                        let run = TUNE_RUN_BASE + m;
-                        (run, st.draws(run))
-                    })
-                    .collect();
-                (st.scenario, plants)
-            }
-            None if plants > 1 => {
-                return Err(invalid(
-                    origin,
-                    "tune.plants",
-                    format!("drawing {plants} plants needs a [study] section saying how they vary"),
-                ));
-            }
-            None => {
-                build(scenario, origin, 0, &[])?;
-                (scenario.clone(), vec![(0, vec![])])
-            }
-        };
+        let (base, plants) = tuning_plants(scenario, origin, plants, seed)?;
         let disturbances = (0..base.joints.len() * plants.len())
             .map(|_| OnceLock::new())
             .collect();
@@ -526,20 +478,26 @@ impl Tune {
             penalty: spec.diverged_penalty,
             settings,
         };
-        // Every bound must build: a bad range is an error before any run.
-        for t in &tune.targets {
+        tune.check_bounds()?;
+        Ok(tune)
+    }
+
+    /// Every bound of every tuned parameter makes a valid controller: a bad range is an
+    /// error before any run.
+    fn check_bounds(&self) -> Result<(), LabError> {
+        for t in &self.targets {
             for (i, p) in t.params.iter().enumerate() {
                 for v in [p.range.min, p.range.max] {
                     let mut values: Vec<f64> = t.params.iter().map(|p| p.start).collect();
                     values[i] = v;
-                    let (run, draws) = &tune.plants[0];
-                    tune.build_with(t, &values, *run, draws).map_err(|e| {
+                    let (run, draws) = &self.plants[0];
+                    self.build_with(t, &values, *run, draws).map_err(|e| {
                         let why = match e {
                             LabError::Invalid { path, message, .. } => format!("{path}: {message}"),
                             e => e.to_string(),
                         };
                         invalid(
-                            origin,
+                            &self.origin,
                             &format!("tune.params.{}.{}", t.entry, p.key),
                             format!("the bound {v} does not make a valid controller ({why})"),
                         )
@@ -547,7 +505,7 @@ impl Tune {
                 }
             }
         }
-        Ok(tune)
+        Ok(())
     }
 
     /// Plants per candidate.
@@ -835,6 +793,74 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
         return Err(invalid(origin, "tune.params", "tunes no controller"));
     }
     Ok(out)
+}
+
+/// Refuses settings of `[tune]` out of their ranges.
+fn check_settings(spec: &TuneSpec, origin: &str) -> Result<(), LabError> {
+    if !(spec.diverged_penalty.is_finite() && spec.diverged_penalty > 0.0) {
+        return Err(invalid(
+            origin,
+            "tune.diverged_penalty",
+            format!("must be a finite number > 0, got {}", spec.diverged_penalty),
+        ));
+    }
+    if !(spec.initial_step.is_finite() && spec.initial_step > 0.0 && spec.initial_step <= 1.0) {
+        return Err(invalid(
+            origin,
+            "tune.initial_step",
+            format!("must be in (0, 1], got {}", spec.initial_step),
+        ));
+    }
+    if let Some(p) = spec.population
+        && !(2..=10_000).contains(&p)
+    {
+        return Err(invalid(
+            origin,
+            "tune.population",
+            format!("must be from 2 to 10000, got {p}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The scenario the tune builds from and its plants: `plants` drawn as the `[study]` draws
+/// them (runs `2^62 + m` of `seed`), or the scenario's own plant.
+fn tuning_plants(
+    scenario: &Scenario,
+    origin: &str,
+    plants: u64,
+    seed: u64,
+) -> Result<(Scenario, Vec<Plant>), LabError> {
+    Ok(match &scenario.study {
+        Some(study) => {
+            // Every joint and controller, so indices are the scenario's.
+            let mut s = scenario.clone();
+            s.study = Some(StudySpec {
+                controllers: None,
+                joints: None,
+                ..study.clone()
+            });
+            let st = Study::new(&s, origin, Some(plants), Some(seed), false)?;
+            let plants = (0..plants)
+                .map(|m| {
+                    let run = TUNE_RUN_BASE + m;
+                    (run, st.draws(run))
+                })
+                .collect();
+            (st.scenario, plants)
+        }
+        None if plants > 1 => {
+            return Err(invalid(
+                origin,
+                "tune.plants",
+                format!("drawing {plants} plants needs a [study] section saying how they vary"),
+            ));
+        }
+        None => {
+            build(scenario, origin, 0, &[])?;
+            (scenario.clone(), vec![(0, vec![])])
+        }
+    })
 }
 
 /// The tuned parameter `key` of controller `ci` on joint `ji` (`at`: the file, the
