@@ -977,7 +977,51 @@ fn build_selected<'a>(
     only: Option<(usize, usize, &'a ControllerSpec)>,
 ) -> Result<Vec<Job>, LabError> {
     let ctx = Ctx { origin };
-    let base = Path::new(origin).parent();
+    let (ts, samples) = sampling(&ctx, scenario)?;
+    let integrator = integrator_of(&ctx, &scenario.integrator)?;
+    if scenario.joints.is_empty() {
+        return Err(ctx.invalid("joints", "needs at least one [[joints]] table"));
+    }
+    let default_reference = reference(&ctx, "reference", &scenario.reference)?;
+    let mut jobs = Vec::new();
+    for (ji, spec) in scenario.joints.iter().enumerate() {
+        if only.is_some_and(|(j, _, _)| j != ji) {
+            continue;
+        }
+        let p = format!("joints[{ji}]");
+        let draw = draws.get(ji).cloned().unwrap_or_default();
+        let (truth, model) = plant(&ctx, &p, ji + 1, spec, &draw)?;
+        let reference = match &spec.reference {
+            Some(r) => reference(&ctx, &format!("{p}.reference"), r)?,
+            None => default_reference,
+        };
+        let seed = stream(scenario.seed, run, ji, Purpose::Disturbance).random::<u64>();
+        let setup = Setup {
+            ts,
+            samples,
+            plant: truth,
+            integrator,
+            reference,
+            disturbance: disturbance(&ctx, &p, &spec.disturbance, ts, seed)?,
+            sensor: sensor(&ctx, &p, &spec.sensor, ts)?,
+            torque_limit: spec.torque_limit,
+            delay_samples: spec.delay_samples as usize,
+        };
+        check_joint_setup(&ctx, &p, spec, &setup)?;
+        let at = JointAt {
+            ctx: &ctx,
+            p: &p,
+            ji,
+            scenario,
+            run,
+        };
+        jobs.extend(joint_jobs(at, spec, setup, model, only)?);
+    }
+    Ok(jobs)
+}
+
+/// The sample time and the number of samples.
+fn sampling(ctx: &Ctx, scenario: &Scenario) -> Result<(f64, usize), LabError> {
     let ts = ctx.number(
         "ts",
         scenario.ts,
@@ -997,8 +1041,11 @@ fn build_selected<'a>(
             format!("duration / ts must round to 1 .. {MAX_SAMPLES} samples, got {samples:e} (duration {duration} s, ts {ts} s)"),
         ));
     }
-    let samples = samples as usize;
-    let integ = &scenario.integrator;
+    Ok((ts, samples as usize))
+}
+
+/// The integrator of `[integrator]`.
+fn integrator_of(ctx: &Ctx, integ: &IntegratorSpec) -> Result<Integrator, LabError> {
     if integ.substeps == 0 || integ.substeps > supertwist_sim::MAX_SUBSTEPS {
         return Err(ctx.invalid(
             "integrator.substeps",
@@ -1023,105 +1070,111 @@ fn build_selected<'a>(
         integ.atol > 0.0,
         "a finite number > 0",
     )?;
-    let integrator = match integ.kind {
+    Ok(match integ.kind {
         IntegratorKind::Rk4 => Integrator::rk4(integ.substeps),
         IntegratorKind::Exact => Integrator::exact(integ.substeps),
         IntegratorKind::Dopri5 => Integrator::dopri5(integ.rtol, integ.atol),
-    };
-    if scenario.joints.is_empty() {
-        return Err(ctx.invalid("joints", "needs at least one [[joints]] table"));
+    })
+}
+
+/// What a joint's setup must be beyond its parts: a delay shorter than the run, a positive
+/// torque limit, and what the simulator checks of the whole, each error at its key path.
+fn check_joint_setup(ctx: &Ctx, p: &str, spec: &JointSpec, setup: &Setup) -> Result<(), LabError> {
+    if spec.delay_samples as usize >= setup.samples {
+        return Err(ctx.invalid(
+            format!("{p}.delay_samples"),
+            format!(
+                "must be below the run's {} samples, got {}",
+                setup.samples, spec.delay_samples
+            ),
+        ));
     }
-    let default_reference = reference(&ctx, "reference", &scenario.reference)?;
-    let mut jobs = Vec::new();
-    for (ji, spec) in scenario.joints.iter().enumerate() {
-        if only.is_some_and(|(j, _, _)| j != ji) {
+    if let Some(limit) = spec.torque_limit {
+        ctx.number(
+            &format!("{p}.torque_limit"),
+            limit,
+            limit > 0.0,
+            "a finite number > 0 (N m)",
+        )?;
+    }
+    setup.validate().map_err(|e| match e.parameter() {
+        "integrator" => ctx.invalid("integrator.kind", e.to_string()),
+        _ => ctx.sim(&format!("{p}."), e),
+    })?;
+    if spec.controllers.is_empty() {
+        return Err(ctx.invalid(
+            format!("{p}.controllers"),
+            "needs at least one [[joints.controllers]] table",
+        ));
+    }
+    Ok(())
+}
+
+/// Where a joint's jobs are built: the errors' context and key-path prefix, the joint's
+/// index, the scenario and the study run.
+struct JointAt<'c, 's> {
+    ctx: &'c Ctx<'c>,
+    p: &'c str,
+    ji: usize,
+    scenario: &'s Scenario,
+    run: u64,
+}
+
+/// The jobs of one joint: a job per controller (or the one `only` names, replaced), each
+/// with the joint's `setup`.
+fn joint_jobs<'a>(
+    at: JointAt<'_, 'a>,
+    spec: &'a JointSpec,
+    setup: Setup,
+    model: NominalModel,
+    only: Option<(usize, usize, &'a ControllerSpec)>,
+) -> Result<Vec<Job>, LabError> {
+    let JointAt {
+        ctx,
+        p,
+        ji,
+        scenario,
+        run,
+    } = at;
+    let joint = ji + 1;
+    let base = Path::new(ctx.origin).parent();
+    // The controllers of this joint, one of them replaced when building one alone.
+    let controller = |ci: usize, c: &'a ControllerSpec| match only {
+        Some((_, k, replaced)) if k == ci => replaced,
+        _ => c,
+    };
+    let most = spec
+        .controllers
+        .iter()
+        .enumerate()
+        .filter_map(|(ci, c)| {
+            controller(ci, c)
+                .rbf
+                .as_ref()
+                .map(|r| r.neurons.min(MAX_NEURONS))
+        })
+        .max()
+        .unwrap_or(0);
+    let mut rng = stream(scenario.seed, run, ji, Purpose::Weights);
+    let random: Vec<f64> = (0..most).map(|_| rng.random::<f64>()).collect();
+    let mut jobs = vec![];
+    for (ci, c) in spec.controllers.iter().enumerate() {
+        if only.is_some_and(|(_, k, _)| k != ci) {
             continue;
         }
-        let p = format!("joints[{ji}]");
-        let joint = ji + 1;
-        let draw = draws.get(ji).cloned().unwrap_or_default();
-        let (truth, model) = plant(&ctx, &p, joint, spec, &draw)?;
-        let reference = match &spec.reference {
-            Some(r) => reference(&ctx, &format!("{p}.reference"), r)?,
-            None => default_reference,
-        };
-        let seed = stream(scenario.seed, run, ji, Purpose::Disturbance).random::<u64>();
-        let dist = disturbance(&ctx, &p, &spec.disturbance, ts, seed)?;
-        if spec.delay_samples as usize >= samples {
-            return Err(ctx.invalid(
-                format!("{p}.delay_samples"),
-                format!(
-                    "must be below the run's {samples} samples, got {}",
-                    spec.delay_samples
-                ),
-            ));
-        }
-        if let Some(limit) = spec.torque_limit {
-            ctx.number(
-                &format!("{p}.torque_limit"),
-                limit,
-                limit > 0.0,
-                "a finite number > 0 (N m)",
-            )?;
-        }
-        let setup = Setup {
-            ts,
-            samples,
-            plant: truth,
-            integrator,
-            reference,
-            disturbance: dist,
-            sensor: sensor(&ctx, &p, &spec.sensor, ts)?,
-            torque_limit: spec.torque_limit,
-            delay_samples: spec.delay_samples as usize,
-        };
-        setup.validate().map_err(|e| match e.parameter() {
-            "integrator" => ctx.invalid("integrator.kind", e.to_string()),
-            _ => ctx.sim(&format!("{p}."), e),
-        })?;
-        if spec.controllers.is_empty() {
-            return Err(ctx.invalid(
-                format!("{p}.controllers"),
-                "needs at least one [[joints.controllers]] table",
-            ));
-        }
-        // The controllers of this joint, one of them replaced when building one alone.
-        let controller = |ci: usize, c: &'a ControllerSpec| match only {
-            Some((_, k, replaced)) if k == ci => replaced,
-            _ => c,
-        };
-        let most = spec
-            .controllers
-            .iter()
-            .enumerate()
-            .filter_map(|(ci, c)| {
-                controller(ci, c)
-                    .rbf
-                    .as_ref()
-                    .map(|r| r.neurons.min(MAX_NEURONS))
-            })
-            .max()
-            .unwrap_or(0);
-        let mut rng = stream(scenario.seed, run, ji, Purpose::Weights);
-        let random: Vec<f64> = (0..most).map(|_| rng.random::<f64>()).collect();
-        for (ci, c) in spec.controllers.iter().enumerate() {
-            if only.is_some_and(|(_, k, _)| k != ci) {
-                continue;
-            }
-            let c = controller(ci, c);
-            let cp = format!("{p}.controllers[{ci}].");
-            let law = law(&ctx, &cp, c, model, scenario, &random, base)?;
-            jobs.push(Job {
-                joint,
-                joint_name: spec
-                    .name
-                    .clone()
-                    .unwrap_or_else(|| format!("joint {joint}")),
-                controller: c.kind,
-                label: c.label(),
-                run: Checked::new(setup.clone(), law).map_err(|e| ctx.sim(&cp, e))?,
-            });
-        }
+        let c = controller(ci, c);
+        let cp = format!("{p}.controllers[{ci}].");
+        let law = law(ctx, &cp, c, model, scenario, &random, base)?;
+        jobs.push(Job {
+            joint,
+            joint_name: spec
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("joint {joint}")),
+            controller: c.kind,
+            label: c.label(),
+            run: Checked::new(setup.clone(), law).map_err(|e| ctx.sim(&cp, e))?,
+        });
     }
     Ok(jobs)
 }
