@@ -190,155 +190,193 @@ fn plant(
     spec: &JointSpec,
     draw: &Draw,
 ) -> Result<(Plant, NominalModel), LabError> {
-    let v = &spec.variation;
-    let ps = &spec.plant;
-    let pp = format!("{p}.plant");
-    let vp = format!("{p}.variation");
-    let rel = |name: &str, x: Option<f64>| -> Result<f64, LabError> {
+    let keys = PlantKeys {
+        ctx,
+        pp: format!("{p}.plant"),
+        vp: format!("{p}.variation"),
+    };
+    match spec.plant.kind {
+        PlantKind::FlexibleJoint => flexible_joint(&keys, joint, spec, draw),
+        PlantKind::SecondOrder => second_order(&keys, spec),
+    }
+}
+
+/// The key paths of a joint's `plant` and `variation` tables, and their checks.
+struct PlantKeys<'c> {
+    ctx: &'c Ctx<'c>,
+    pp: String,
+    vp: String,
+}
+
+impl PlantKeys<'_> {
+    /// A relative variation `variation.NAME` (0 if absent).
+    fn rel(&self, name: &str, x: Option<f64>) -> Result<f64, LabError> {
         let x = x.unwrap_or(0.0);
-        ctx.number(
-            &format!("{vp}.{name}"),
+        self.ctx.number(
+            &format!("{}.{name}", self.vp),
             x,
             x > -1.0 && x <= MAX_VARIATION,
             "a finite number in (-1, 1000] (relative: the true value is p (1 + v))",
         )
-    };
-    let positive =
-        |name: &str, x: f64| ctx.number(&format!("{pp}.{name}"), x, x > 0.0, "a finite number > 0");
-    let non_negative = |name: &str, x: f64| {
-        ctx.number(&format!("{pp}.{name}"), x, x >= 0.0, "a finite number >= 0")
-    };
-    match ps.kind {
-        PlantKind::FlexibleJoint => {
-            const KEYS: &str = "kind, variant, motor_inertia, motor_damping, link_inertia, link_damping, stiffness, motor_coulomb";
-            ctx.unused(
-                &pp,
-                &[
-                    ("mass", ps.mass.is_some()),
-                    ("damping", ps.damping.is_some()),
-                ],
-                "flexible-joint",
-                KEYS,
-            )?;
-            ctx.unused(
-                &vp,
-                &[("mass", v.mass.is_some()), ("damping", v.damping.is_some())],
-                "flexible-joint",
-                "motor_inertia, motor_damping, link_inertia, link_damping, stiffness",
-            )?;
-            let k = "flexible-joint";
-            let nominal = FlexibleJointParams {
-                motor_inertia: positive(
-                    "motor_inertia",
-                    ctx.required(&pp, "motor_inertia", ps.motor_inertia, k)?,
-                )?,
-                motor_damping: non_negative(
-                    "motor_damping",
-                    ctx.required(&pp, "motor_damping", ps.motor_damping, k)?,
-                )?,
-                link_inertia: positive(
-                    "link_inertia",
-                    ctx.required(&pp, "link_inertia", ps.link_inertia, k)?,
-                )?,
-                link_damping: non_negative(
-                    "link_damping",
-                    ctx.required(&pp, "link_damping", ps.link_damping, k)?,
-                )?,
-                stiffness: positive(
-                    "stiffness",
-                    ctx.required(&pp, "stiffness", ps.stiffness, k)?,
-                )?,
-            };
-            let coulomb = non_negative("motor_coulomb", ps.motor_coulomb.unwrap_or(0.0))?;
-            let variation = match draw.variation {
-                Some(v) => v,
-                None => Variation {
-                    motor_inertia: rel("motor_inertia", v.motor_inertia)?,
-                    motor_damping: rel("motor_damping", v.motor_damping)?,
-                    link_inertia: rel("link_inertia", v.link_inertia)?,
-                    link_damping: rel("link_damping", v.link_damping)?,
-                    stiffness: rel("stiffness", v.stiffness)?,
-                },
-            };
-            let variant = match ps.variant.unwrap_or_default() {
-                VariantSpec::Corrected => PlantVariant::Corrected,
-                VariantSpec::PaperEq51 => PlantVariant::PaperEq51,
-                VariantSpec::PaperEq53 => PlantVariant::PaperEq53,
-                VariantSpec::Paper => match joint {
-                    1 => PlantVariant::PaperEq51,
-                    2 => PlantVariant::PaperEq53,
-                    _ => {
-                        return Err(ctx.invalid(
-                            format!("{pp}.variant"),
-                            "'paper' exists for joints 1 and 2 only (the paper prints one form \
-                             each); use 'paper-eq5.1' or 'paper-eq5.3' for other joints",
-                        ));
-                    }
-                },
-            };
-            let model = nominal
-                .nominal_model()
-                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
-            let truth = Plant::flexible_joint(nominal.varied(&variation), variant, coulomb)
-                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
-            Ok((truth, model))
-        }
-        PlantKind::SecondOrder => {
-            const KEYS: &str = "kind, mass, damping, stiffness";
-            ctx.unused(
-                &pp,
-                &[
-                    ("variant", ps.variant.is_some()),
-                    ("motor_inertia", ps.motor_inertia.is_some()),
-                    ("motor_damping", ps.motor_damping.is_some()),
-                    ("link_inertia", ps.link_inertia.is_some()),
-                    ("link_damping", ps.link_damping.is_some()),
-                    ("motor_coulomb", ps.motor_coulomb.is_some()),
-                ],
-                "second-order",
-                KEYS,
-            )?;
-            ctx.unused(
-                &vp,
-                &[
-                    ("motor_inertia", v.motor_inertia.is_some()),
-                    ("motor_damping", v.motor_damping.is_some()),
-                    ("link_inertia", v.link_inertia.is_some()),
-                    ("link_damping", v.link_damping.is_some()),
-                ],
-                "second-order",
-                "mass, damping, stiffness",
-            )?;
-            let mass = positive("mass", ctx.required(&pp, "mass", ps.mass, "second-order")?)?;
-            let damping = ctx.number(
-                &format!("{pp}.damping"),
-                ps.damping.unwrap_or(0.0),
-                true,
-                "a finite number",
-            )?;
-            let stiffness = ctx.number(
-                &format!("{pp}.stiffness"),
-                ps.stiffness.unwrap_or(0.0),
-                true,
-                "a finite number",
-            )?;
-            let nominal = SecondOrderParams {
-                mass,
-                damping,
-                stiffness,
-            };
-            let model = nominal
-                .nominal_model()
-                .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
-            let truth = SecondOrderParams {
-                mass: mass * (1.0 + rel("mass", v.mass)?),
-                damping: damping * (1.0 + rel("damping", v.damping)?),
-                stiffness: stiffness * (1.0 + rel("stiffness", v.stiffness)?),
-            };
-            let truth = Plant::second_order(truth).map_err(|e| ctx.sim(&format!("{pp}."), e))?;
-            Ok((truth, model))
-        }
     }
+
+    fn positive(&self, name: &str, x: f64) -> Result<f64, LabError> {
+        self.ctx.number(
+            &format!("{}.{name}", self.pp),
+            x,
+            x > 0.0,
+            "a finite number > 0",
+        )
+    }
+
+    fn non_negative(&self, name: &str, x: f64) -> Result<f64, LabError> {
+        self.ctx.number(
+            &format!("{}.{name}", self.pp),
+            x,
+            x >= 0.0,
+            "a finite number >= 0",
+        )
+    }
+}
+
+/// A flexible joint (Table 1's parameters), its variation drawn or given, and its nominal
+/// model.
+fn flexible_joint(
+    keys: &PlantKeys,
+    joint: usize,
+    spec: &JointSpec,
+    draw: &Draw,
+) -> Result<(Plant, NominalModel), LabError> {
+    let (ctx, pp, vp) = (keys.ctx, keys.pp.as_str(), keys.vp.as_str());
+    let (ps, v) = (&spec.plant, &spec.variation);
+    const KEYS: &str = "kind, variant, motor_inertia, motor_damping, link_inertia, link_damping, stiffness, motor_coulomb";
+    ctx.unused(
+        pp,
+        &[
+            ("mass", ps.mass.is_some()),
+            ("damping", ps.damping.is_some()),
+        ],
+        "flexible-joint",
+        KEYS,
+    )?;
+    ctx.unused(
+        vp,
+        &[("mass", v.mass.is_some()), ("damping", v.damping.is_some())],
+        "flexible-joint",
+        "motor_inertia, motor_damping, link_inertia, link_damping, stiffness",
+    )?;
+    let k = "flexible-joint";
+    let nominal = FlexibleJointParams {
+        motor_inertia: keys.positive(
+            "motor_inertia",
+            ctx.required(pp, "motor_inertia", ps.motor_inertia, k)?,
+        )?,
+        motor_damping: keys.non_negative(
+            "motor_damping",
+            ctx.required(pp, "motor_damping", ps.motor_damping, k)?,
+        )?,
+        link_inertia: keys.positive(
+            "link_inertia",
+            ctx.required(pp, "link_inertia", ps.link_inertia, k)?,
+        )?,
+        link_damping: keys.non_negative(
+            "link_damping",
+            ctx.required(pp, "link_damping", ps.link_damping, k)?,
+        )?,
+        stiffness: keys.positive("stiffness", ctx.required(pp, "stiffness", ps.stiffness, k)?)?,
+    };
+    let coulomb = keys.non_negative("motor_coulomb", ps.motor_coulomb.unwrap_or(0.0))?;
+    let variation = match draw.variation {
+        Some(v) => v,
+        None => Variation {
+            motor_inertia: keys.rel("motor_inertia", v.motor_inertia)?,
+            motor_damping: keys.rel("motor_damping", v.motor_damping)?,
+            link_inertia: keys.rel("link_inertia", v.link_inertia)?,
+            link_damping: keys.rel("link_damping", v.link_damping)?,
+            stiffness: keys.rel("stiffness", v.stiffness)?,
+        },
+    };
+    let variant = match ps.variant.unwrap_or_default() {
+        VariantSpec::Corrected => PlantVariant::Corrected,
+        VariantSpec::PaperEq51 => PlantVariant::PaperEq51,
+        VariantSpec::PaperEq53 => PlantVariant::PaperEq53,
+        VariantSpec::Paper => match joint {
+            1 => PlantVariant::PaperEq51,
+            2 => PlantVariant::PaperEq53,
+            _ => {
+                return Err(ctx.invalid(
+                    format!("{pp}.variant"),
+                    "'paper' exists for joints 1 and 2 only (the paper prints one form \
+                     each); use 'paper-eq5.1' or 'paper-eq5.3' for other joints",
+                ));
+            }
+        },
+    };
+    let model = nominal
+        .nominal_model()
+        .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
+    let truth = Plant::flexible_joint(nominal.varied(&variation), variant, coulomb)
+        .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
+    Ok((truth, model))
+}
+
+/// A second-order plant `m x'' + c x' + k x = u`, varied, and its nominal model.
+fn second_order(keys: &PlantKeys, spec: &JointSpec) -> Result<(Plant, NominalModel), LabError> {
+    let (ctx, pp, vp) = (keys.ctx, keys.pp.as_str(), keys.vp.as_str());
+    let (ps, v) = (&spec.plant, &spec.variation);
+    const KEYS: &str = "kind, mass, damping, stiffness";
+    ctx.unused(
+        pp,
+        &[
+            ("variant", ps.variant.is_some()),
+            ("motor_inertia", ps.motor_inertia.is_some()),
+            ("motor_damping", ps.motor_damping.is_some()),
+            ("link_inertia", ps.link_inertia.is_some()),
+            ("link_damping", ps.link_damping.is_some()),
+            ("motor_coulomb", ps.motor_coulomb.is_some()),
+        ],
+        "second-order",
+        KEYS,
+    )?;
+    ctx.unused(
+        vp,
+        &[
+            ("motor_inertia", v.motor_inertia.is_some()),
+            ("motor_damping", v.motor_damping.is_some()),
+            ("link_inertia", v.link_inertia.is_some()),
+            ("link_damping", v.link_damping.is_some()),
+        ],
+        "second-order",
+        "mass, damping, stiffness",
+    )?;
+    let mass = keys.positive("mass", ctx.required(pp, "mass", ps.mass, "second-order")?)?;
+    let damping = ctx.number(
+        &format!("{pp}.damping"),
+        ps.damping.unwrap_or(0.0),
+        true,
+        "a finite number",
+    )?;
+    let stiffness = ctx.number(
+        &format!("{pp}.stiffness"),
+        ps.stiffness.unwrap_or(0.0),
+        true,
+        "a finite number",
+    )?;
+    let nominal = SecondOrderParams {
+        mass,
+        damping,
+        stiffness,
+    };
+    let model = nominal
+        .nominal_model()
+        .map_err(|e| ctx.sim(&format!("{pp}."), e))?;
+    let truth = SecondOrderParams {
+        mass: mass * (1.0 + keys.rel("mass", v.mass)?),
+        damping: damping * (1.0 + keys.rel("damping", v.damping)?),
+        stiffness: stiffness * (1.0 + keys.rel("stiffness", v.stiffness)?),
+    };
+    let truth = Plant::second_order(truth).map_err(|e| ctx.sim(&format!("{pp}."), e))?;
+    Ok((truth, model))
 }
 
 fn disturbance(
