@@ -211,66 +211,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Paper { scenario, run } => execute(Source::builtin(&scenario, &run.sets)?, run),
         Command::Run { file, run } => execute(Source::open(&file, &run.sets)?, run),
-        Command::Check { file, sets } => {
-            let src = Source::open(&file, &sets)?;
-            let origin = &src.origin;
-            let plan = workflow::plan_run(&src, workflow::RunOptions::default())?;
-            let jobs = plan.jobs();
-            let samples = jobs.first().map_or(0, |j| j.setup().samples);
-            let mut sections = String::new();
-            if src.spec.study.is_some() {
-                let st = supertwist_lab::study::Study::new(&src.spec, origin, None, None, false)?;
-                sections += &format!("; [study] of {} runs", st.runs);
-            }
-            if src.spec.tune.is_some() {
-                let t = supertwist_lab::tune::Tune::new(&src.spec, origin, None, None)?;
-                sections += &format!(
-                    "; [tune] of {} controller(s), {} evaluations each",
-                    t.targets.len(),
-                    t.budget
-                );
-            }
-            println!(
-                "{}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples, about {} of memory with figures{sections}",
-                src.shown,
-                src.spec.name,
-                src.spec.joints.len(),
-                jobs.len(),
-                supertwist_lab::run::format_bytes(supertwist_lab::run::memory_estimate(jobs, true)),
-            );
-            Ok(())
-        }
-        Command::Verify { out, jobs, quick } => {
-            use supertwist_lab::verify;
-            let dest = Destination::claim(&out, Origin::new(Kind::Verify, "", &[]), false)?;
-            let effort = if quick {
-                verify::Effort::Quick
-            } else {
-                verify::Effort::Full
-            };
-            let checks = workflow::verify(effort, jobs)?;
-            folders::verify(dest, &checks)?;
-            print!("{}", terminal::verify_table(&checks));
-            println!("wrote {}", out.join("report.html").display());
-            let failed = checks
-                .iter()
-                .filter(|c| c.status == verify::Status::Fail)
-                .count();
-            if failed > 0 {
-                anyhow::bail!("{failed} check(s) failed");
-            }
-            Ok(())
-        }
-        Command::Report { dir } => {
-            folders::remake(&dir, 0)?;
-            let shown = ["report.html", "summary.md"]
-                .iter()
-                .map(|f| dir.join(f))
-                .find(|p| p.is_file())
-                .unwrap_or_else(|| dir.join("report.html"));
-            println!("wrote {}", shown.display());
-            Ok(())
-        }
+        Command::Check { file, sets } => check(&file, &sets),
+        Command::Verify { out, jobs, quick } => verify(&out, jobs, quick),
+        Command::Report { dir } => report(&dir),
         Command::Study {
             file,
             runs,
@@ -288,20 +231,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         ),
         Command::Tune { file, resume, args } => tune(file, resume, args),
         Command::Compare { file, runs, args } => compare(file, args, runs),
-        Command::Merge { dirs, out, force } => {
-            let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
-            let (meta, rows) = workflow::merge(&dirs)?;
-            let origin = Origin::new(Kind::Study, format!("merge:{}", meta.fingerprint), &[]);
-            let dest = Destination::claim(&out, origin, force)?;
-            let n = meta.completed.len();
-            folders::study(dest, meta, &rows)?;
-            println!(
-                "merged {} shard(s), {n} runs: wrote {}",
-                dirs.len(),
-                out.join("summary.md").display()
-            );
-            Ok(())
-        }
+        Command::Merge { dirs, out, force } => merge(&dirs, &out, force),
         Command::Scenarios => {
             for b in BUILTINS {
                 let spec = parse_scenario(b.toml, b.name)?;
@@ -310,6 +240,88 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `check`: validates a scenario and says what running it takes.
+fn check(file: &Path, sets: &[String]) -> anyhow::Result<()> {
+    let src = Source::open(file, sets)?;
+    let origin = &src.origin;
+    let plan = workflow::plan_run(&src, workflow::RunOptions::default())?;
+    let jobs = plan.jobs();
+    let samples = jobs.first().map_or(0, |j| j.setup().samples);
+    let mut sections = String::new();
+    if src.spec.study.is_some() {
+        let st = supertwist_lab::study::Study::new(&src.spec, origin, None, None, false)?;
+        sections += &format!("; [study] of {} runs", st.runs);
+    }
+    if src.spec.tune.is_some() {
+        let t = supertwist_lab::tune::Tune::new(&src.spec, origin, None, None)?;
+        sections += &format!(
+            "; [tune] of {} controller(s), {} evaluations each",
+            t.targets.len(),
+            t.budget
+        );
+    }
+    println!(
+        "{}: ok: scenario '{}', {} joint(s), {} run(s) of {samples} samples, about {} of memory with figures{sections}",
+        src.shown,
+        src.spec.name,
+        src.spec.joints.len(),
+        jobs.len(),
+        supertwist_lab::run::format_bytes(supertwist_lab::run::memory_estimate(jobs, true)),
+    );
+    Ok(())
+}
+
+/// `verify`: the checks against theory, their table and report.
+fn verify(out: &Path, jobs: usize, quick: bool) -> anyhow::Result<()> {
+    use supertwist_lab::verify;
+    let dest = Destination::claim(out, Origin::new(Kind::Verify, "", &[]), false)?;
+    let effort = if quick {
+        verify::Effort::Quick
+    } else {
+        verify::Effort::Full
+    };
+    let checks = workflow::verify(effort, jobs)?;
+    folders::verify(dest, &checks)?;
+    print!("{}", terminal::verify_table(&checks));
+    println!("wrote {}", out.join("report.html").display());
+    let failed = checks
+        .iter()
+        .filter(|c| c.status == verify::Status::Fail)
+        .count();
+    if failed > 0 {
+        anyhow::bail!("{failed} check(s) failed");
+    }
+    Ok(())
+}
+
+/// `report`: a folder's figures and report made again.
+fn report(dir: &Path) -> anyhow::Result<()> {
+    folders::remake(dir, 0)?;
+    let shown = ["report.html", "summary.md"]
+        .iter()
+        .map(|f| dir.join(f))
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| dir.join("report.html"));
+    println!("wrote {}", shown.display());
+    Ok(())
+}
+
+/// `merge`: the shards of one study joined.
+fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> anyhow::Result<()> {
+    let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+    let (meta, rows) = workflow::merge(&dirs)?;
+    let origin = Origin::new(Kind::Study, format!("merge:{}", meta.fingerprint), &[]);
+    let dest = Destination::claim(out, origin, force)?;
+    let n = meta.completed.len();
+    folders::study(dest, meta, &rows)?;
+    println!(
+        "merged {} shard(s), {n} runs: wrote {}",
+        dirs.len(),
+        out.join("summary.md").display()
+    );
+    Ok(())
 }
 
 /// The folder a command writes: `--out`, or the default folder of its kind of result.
