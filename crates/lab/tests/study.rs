@@ -114,6 +114,8 @@ fn a_diverging_lane_leaves_the_batch_alone() {
         .filter(|l| l.outcome.diverged.is_some())
         .count();
     assert_eq!(diverged, 1, "only eta_w = 4e-9 diverges");
+    // Where the run one by one stops (measured on this scenario, Ts = 1 ms): the divergence
+    // test catches the blow-up after the second sample; the lane must stop at the same time.
     assert_eq!(lanes[3].outcome.diverged, Some(0.002));
 }
 
@@ -278,7 +280,10 @@ fn bad_study_settings_are_refused_with_their_key() {
 fn statistics_of_a_known_sample() {
     let s = study::stats(&[1.0, 2.0, 3.0, 4.0, 5.0], true).unwrap();
     assert_eq!((s.mean, s.median, s.min, s.max), (3.0, 3.0, 1.0, 5.0));
+    // The sample variance with n - 1: (4 + 1 + 0 + 1 + 4) / 4 = 2.5.
     assert!((s.std - 2.5f64.sqrt()).abs() < 1e-15);
+    // Linear interpolation between order statistics (position p (n - 1)): P5 at 0.2, between
+    // 1 and 2, so 1.2; P95 at 3.8, so 4.8.
     assert!((s.p5 - 1.2).abs() < 1e-12 && (s.p95 - 4.8).abs() < 1e-12);
     // Student's t with 4 degrees of freedom, 2.776 (not the normal 1.96).
     let half = 2.776_445_105_197_79 * s.std / 5f64.sqrt();
