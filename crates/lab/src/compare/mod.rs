@@ -112,8 +112,11 @@ pub struct Comparison {
     pub verdicts: Vec<Verdict>,
     /// Tuned against the file's gains, per controller: `(joint, controller, metric, paired
     /// difference tuned − baseline)`.
-    pub improvements: Vec<(usize, String, String, Option<Stats>)>,
+    pub improvements: Vec<Improvement>,
 }
+
+/// `(joint, controller, metric, paired difference tuned − baseline)`.
+pub type Improvement = (usize, String, String, Option<Stats>);
 
 /// The value of `metric` (or `cost`) in a row; `None` if the run diverged.
 fn value(row: &StudyRow, metric: &str, cost: &Cost) -> Option<f64> {
@@ -151,7 +154,32 @@ pub fn compare(
     meta: &StudyMeta,
     rows: &[StudyRow],
 ) -> Comparison {
-    let cost = Cost::parse(&result.cost, "tune", "tune.cost").expect("parsed when the tune began");
+    let entries = entries(result, original, baseline, rows);
+    let verdicts = verdicts(&entries, baseline, rows, &result.cost);
+    let improvements = improvements(result, baseline, rows);
+    Comparison {
+        scenario: original.name.clone(),
+        cost: result.cost.text.clone(),
+        budget: result.budget,
+        tune_seed: result.seed,
+        tune_plants: result.plants,
+        runs: meta.completed.len() as u64,
+        study_seed: meta.seed,
+        baseline: baseline.to_string(),
+        entries,
+        verdicts,
+        improvements,
+    }
+}
+
+/// Every version of every controller of `original`, with its statistics over `rows`.
+fn entries(
+    result: &TuneResult,
+    original: &Scenario,
+    baseline: &str,
+    rows: &[StudyRow],
+) -> Vec<Entry> {
+    let cost = &result.cost;
     let mut entries = vec![];
     for (ji, joint) in original.joints.iter().enumerate() {
         for (ci, c) in joint.controllers.iter().enumerate() {
@@ -175,7 +203,7 @@ pub fn compare(
                 let metrics = metric_names()
                     .into_iter()
                     .map(|k| {
-                        let v: Vec<f64> = mine.iter().filter_map(|r| value(r, k, &cost)).collect();
+                        let v: Vec<f64> = mine.iter().filter_map(|r| value(r, k, cost)).collect();
                         (k.to_string(), stats(&v, true))
                     })
                     .collect();
@@ -190,6 +218,12 @@ pub fn compare(
             }
         }
     }
+    entries
+}
+
+/// Per joint and metric, the tuned version with the lowest mean, and the paired differences
+/// to the others.
+fn verdicts(entries: &[Entry], baseline: &str, rows: &[StudyRow], cost: &Cost) -> Vec<Verdict> {
     let mut verdicts = vec![];
     let mut joints: Vec<usize> = entries.iter().map(|e| e.joint).collect();
     joints.dedup();
@@ -214,7 +248,7 @@ pub fn compare(
                 .iter()
                 .filter(|e| e.label != best.label)
                 .filter_map(|e| {
-                    let d = paired(rows, j, &best.label, &e.label, k, &cost)?;
+                    let d = paired(rows, j, &best.label, &e.label, k, cost)?;
                     Some((e.controller.clone(), d.mean, d.ci95, d.below_zero()))
                 })
                 .collect();
@@ -226,6 +260,11 @@ pub fn compare(
             });
         }
     }
+    verdicts
+}
+
+/// Per tuned controller and metric, the paired difference tuned − baseline.
+fn improvements(result: &TuneResult, baseline: &str, rows: &[StudyRow]) -> Vec<Improvement> {
     let mut improvements = vec![];
     for t in &result.targets {
         let label = &t.target.label;
@@ -240,24 +279,12 @@ pub fn compare(
                     &version_label(label, "tuned"),
                     &version_label(label, baseline),
                     k,
-                    &cost,
+                    &result.cost,
                 ),
             ));
         }
     }
-    Comparison {
-        scenario: original.name.clone(),
-        cost: result.cost.clone(),
-        budget: result.budget,
-        tune_seed: result.seed,
-        tune_plants: result.plants,
-        runs: meta.completed.len() as u64,
-        study_seed: meta.seed,
-        baseline: baseline.to_string(),
-        entries,
-        verdicts,
-        improvements,
-    }
+    improvements
 }
 
 /// Prepares the study of [`combined`] for `runs` runs (default the `[study]` section's).

@@ -182,7 +182,7 @@ fn write_finished(
         .collect();
     let brief = Brief {
         scenario: &result.scenario,
-        cost: &result.cost,
+        cost: &result.cost.text,
         budget: result.budget,
         seed: result.seed,
         plants: result.plants,

@@ -52,6 +52,25 @@ pub struct Cost {
     pub terms: Vec<(f64, Metric)>,
 }
 
+impl Serialize for Cost {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.text)
+    }
+}
+
+impl<'de> Deserialize<'de> for Cost {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Cost, D::Error> {
+        let text = String::deserialize(d)?;
+        Cost::parse(&text, "tune result", "cost").map_err(serde::de::Error::custom)
+    }
+}
+
+impl std::fmt::Display for Cost {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
 impl Cost {
     /// Parses `text`: terms joined by `+` or `-`, each a metric name times any numbers
     /// (`2*ise`, `ise*2`, `1e-3 * control_effort`). Errors name `path` in `origin`.
@@ -377,8 +396,8 @@ impl TargetResult {
 pub struct TuneResult {
     /// Scenario name.
     pub scenario: String,
-    /// The cost as written.
-    pub cost: String,
+    /// The cost (written as its text).
+    pub cost: Cost,
     /// Evaluations per target.
     pub budget: u64,
     /// Seed.
@@ -715,7 +734,7 @@ impl Tune {
         let complete = !stopped && targets.len() == self.targets.len();
         Ok(TuneResult {
             scenario: self.base.name.clone(),
-            cost: self.cost.text.clone(),
+            cost: self.cost.clone(),
             budget: self.budget,
             seed: self.seed,
             plants: self.plants.len() as u64,
