@@ -811,8 +811,7 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             jobs.push((sigma, job));
         }
     }
-    type Trace = (Vec<DriftRow>, Option<f64>, f64, f64);
-    let traces: Vec<Trace> = crate::parallel::map(jobs.len(), threads, &|i| {
+    let traces: Vec<DriftTrace> = crate::parallel::map(jobs.len(), threads, &|i| {
         let mut d = Drift {
             every,
             rows: vec![],
@@ -820,7 +819,12 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
             max_w: 0.0,
         };
         let o = jobs[i].1.run().simulate(&mut d);
-        (d.rows, o.diverged, d.sup_zeta, d.max_w)
+        DriftTrace {
+            rows: d.rows,
+            diverged: o.diverged,
+            sup_zeta: d.sup_zeta,
+            max_w: d.max_w,
+        }
     });
     let mut checks = vec![];
     let mut panels: Vec<PlotPanel> = [
@@ -838,87 +842,21 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
     })
     .collect();
     for (i, ((sigma, job), tr)) in jobs.iter().zip(traces).enumerate() {
-        let (rows, diverged, sup_zeta, max_w) = tr;
-        // With leakage the Euler weight law is a contraction plus a bounded input:
-        // |W_k+1| <= (1 - Ts sigma)|W_k| + (Ts/eta_w) |zeta| sqrt(J), so
-        // |W| <= max(|W_0|, sqrt(J) sup|zeta| / (eta_w sigma)) for the whole run.
-        let (w0, eta_w, neurons) = match &job.law() {
-            supertwist_sim::Law::Rbf(c) => (
-                c.initial_network().weight_norm(),
-                c.laws().eta_w.unwrap_or(f64::INFINITY),
-                c.initial_network().len() as f64,
-            ),
-            _ => (0.0, f64::INFINITY, 1.0),
-        };
-        let w_bound = if *sigma > 0.0 {
-            w0.max(neurons.sqrt() * sup_zeta / (eta_w * sigma))
-        } else {
-            f64::INFINITY
-        };
         let name = format!("{} joint {}, sigma {sigma}", job.label, job.joint);
-        let c = Role::Measured(i);
         for (q, panel) in panels.iter_mut().enumerate() {
-            let pts: Vec<(f64, f64)> = rows
+            let pts: Vec<(f64, f64)> = tr
+                .rows
                 .iter()
                 .map(|r| (r.0, [r.1, r.2, r.3][q].max(1e-12)))
                 .collect();
-            let curve = Curve::line(name.clone(), pts, c);
+            let curve = Curve::line(name.clone(), pts, Role::Measured(i));
             panel.curves.push(if *sigma > 0.0 {
                 curve.emphasized()
             } else {
                 curve
             });
         }
-        let half = rows.len() / 2;
-        let peak = |range: &[DriftRow], f: fn(&DriftRow) -> f64| {
-            range.iter().map(f).fold(0.0f64, f64::max)
-        };
-        let (w1, w2) = (peak(&rows[..half], |r| r.1), peak(&rows[half..], |r| r.1));
-        let (c1, c2) = (peak(&rows[..half], |r| r.3), peak(&rows[half..], |r| r.3));
-        let no_growth = w2 <= 1.25 * w1.max(1e-12) && c2 <= 1.25 * c1.max(1e-12);
-        let bounded = diverged.is_none() && max_w <= w_bound;
-        let end = rows
-            .last()
-            .copied()
-            .unwrap_or((0.0, f64::NAN, f64::NAN, f64::NAN));
-        checks.push(Check {
-            group: 5,
-            name: format!("drift of {name}"),
-            measured: match diverged {
-                Some(t) => format!("diverged at {t} s"),
-                None => format!(
-                    "max |W| {}; halves: |W| {} then {}, |c| {} then {}, min b {} at the end",
-                    format_value(max_w),
-                    format_value(w1),
-                    format_value(w2),
-                    format_value(c1),
-                    format_value(c2),
-                    format_value(end.2)
-                ),
-            },
-            expected: if *sigma > 0.0 {
-                format!(
-                    "|W| <= sqrt(J) sup|zeta|/(eta_w sigma) = {}",
-                    format_value(w_bound)
-                )
-            } else {
-                "reported (the paper's laws)".into()
-            },
-            status: match (*sigma > 0.0, bounded) {
-                (true, true) => Status::Pass,
-                (true, false) => Status::Fail,
-                (false, _) => Status::Info,
-            },
-            detail: format!(
-                "{}; widths and centers have no leakage",
-                if no_growth {
-                    "no growth from the first half to the second"
-                } else {
-                    "still growing in the second half"
-                }
-            ),
-            figure: None,
-        });
+        checks.push(drift_check(&name, *sigma, job, &tr));
     }
     if let Some(first) = checks.first_mut() {
         first.figure = Some(Plot {
@@ -933,6 +871,86 @@ pub fn drift(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
         });
     }
     Ok(checks)
+}
+
+/// What one drift run left: the sampled sizes, when it diverged, `sup |zeta|` and the
+/// largest weight norm.
+struct DriftTrace {
+    rows: Vec<DriftRow>,
+    diverged: Option<f64>,
+    sup_zeta: f64,
+    max_w: f64,
+}
+
+/// The bound leakage `sigma` guarantees on the weights of `job`'s network, and the check of
+/// its run against it (reported only, without leakage: theory bounds nothing there).
+fn drift_check(name: &str, sigma: f64, job: &crate::Job, tr: &DriftTrace) -> Check {
+    let (rows, diverged, sup_zeta, max_w) = (&tr.rows, tr.diverged, tr.sup_zeta, tr.max_w);
+    // With leakage the Euler weight law is a contraction plus a bounded input:
+    // |W_k+1| <= (1 - Ts sigma)|W_k| + (Ts/eta_w) |zeta| sqrt(J), so
+    // |W| <= max(|W_0|, sqrt(J) sup|zeta| / (eta_w sigma)) for the whole run.
+    let (w0, eta_w, neurons) = match &job.law() {
+        supertwist_sim::Law::Rbf(c) => (
+            c.initial_network().weight_norm(),
+            c.laws().eta_w.unwrap_or(f64::INFINITY),
+            c.initial_network().len() as f64,
+        ),
+        _ => (0.0, f64::INFINITY, 1.0),
+    };
+    let w_bound = if sigma > 0.0 {
+        w0.max(neurons.sqrt() * sup_zeta / (eta_w * sigma))
+    } else {
+        f64::INFINITY
+    };
+    let half = rows.len() / 2;
+    let peak =
+        |range: &[DriftRow], f: fn(&DriftRow) -> f64| range.iter().map(f).fold(0.0f64, f64::max);
+    let (w1, w2) = (peak(&rows[..half], |r| r.1), peak(&rows[half..], |r| r.1));
+    let (c1, c2) = (peak(&rows[..half], |r| r.3), peak(&rows[half..], |r| r.3));
+    let no_growth = w2 <= 1.25 * w1.max(1e-12) && c2 <= 1.25 * c1.max(1e-12);
+    let bounded = diverged.is_none() && max_w <= w_bound;
+    let end = rows
+        .last()
+        .copied()
+        .unwrap_or((0.0, f64::NAN, f64::NAN, f64::NAN));
+    Check {
+        group: 5,
+        name: format!("drift of {name}"),
+        measured: match diverged {
+            Some(t) => format!("diverged at {t} s"),
+            None => format!(
+                "max |W| {}; halves: |W| {} then {}, |c| {} then {}, min b {} at the end",
+                format_value(max_w),
+                format_value(w1),
+                format_value(w2),
+                format_value(c1),
+                format_value(c2),
+                format_value(end.2)
+            ),
+        },
+        expected: if sigma > 0.0 {
+            format!(
+                "|W| <= sqrt(J) sup|zeta|/(eta_w sigma) = {}",
+                format_value(w_bound)
+            )
+        } else {
+            "reported (the paper's laws)".into()
+        },
+        status: match (sigma > 0.0, bounded) {
+            (true, true) => Status::Pass,
+            (true, false) => Status::Fail,
+            (false, _) => Status::Info,
+        },
+        detail: format!(
+            "{}; widths and centers have no leakage",
+            if no_growth {
+                "no growth from the first half to the second"
+            } else {
+                "still growing in the second half"
+            }
+        ),
+        figure: None,
+    }
 }
 
 /// Check 6, the paper's convergence-time bound (4.23) after each square-wave jump, for rbf-sta.
