@@ -89,28 +89,7 @@ fn same_runs(a: &Scenario, b: &Scenario) -> bool {
 
 /// The variants of `base` that each sweep runs, with their labels.
 pub fn variants(base: &Scenario) -> Vec<(Sweep, Vec<Scenario>)> {
-    let mut out = Vec::new();
-    let mut sweep = |key: &str, title: &str, why: &str, settings: Vec<(String, Scenario)>| {
-        let runs: Vec<Scenario> = settings.iter().map(|(_, s)| s.clone()).collect();
-        let settings = settings
-            .into_iter()
-            .map(|(label, s)| Setting {
-                baseline: same_runs(&s, base),
-                label,
-                runs: vec![],
-            })
-            .collect();
-        out.push((
-            Sweep {
-                key: key.into(),
-                title: title.into(),
-                why: why.into(),
-                settings,
-            },
-            runs,
-        ));
-    };
-    let k_settings = [5.0, 10.0, 20.0]
+    let k = [5.0, 10.0, 20.0]
         .iter()
         .map(|&k| {
             let mut s = base.clone();
@@ -118,81 +97,123 @@ pub fn variants(base: &Scenario) -> Vec<(Sweep, Vec<Scenario>)> {
             (format!("k = {k}"), s)
         })
         .collect();
-    sweep(
-        "k",
-        "Sliding slope k",
-        "The paper does not give k in zeta = e_dot + k e; 10 /s is our assumption.",
-        k_settings,
-    );
-    let laws = |w: bool, b: bool, c: bool| {
-        let mut s = base.clone();
-        each_controller(&mut s, |ctrl| {
-            if let Some(r) = &mut ctrl.rbf {
-                r.adapt_weights = w;
-                r.adapt_widths = b;
-                r.adapt_centers = c;
+    vec![
+        sweep(
+            base,
+            ("k", "Sliding slope k"),
+            "The paper does not give k in zeta = e_dot + k e; 10 /s is our assumption.",
+            k,
+        ),
+        sweep(
+            base,
+            ("laws", "Adaptive laws switched on one by one"),
+            "The paper's contribution is adapting widths and centers as well as weights.",
+            vec![
+                ("weights only".into(), with_laws(base, true, false, false)),
+                (
+                    "weights + widths".into(),
+                    with_laws(base, true, true, false),
+                ),
+                (
+                    "all three (paper)".into(),
+                    with_laws(base, true, true, true),
+                ),
+            ],
+        ),
+        sweep(
+            base,
+            ("sensor", "Ideal sensor against the 4096-count encoder"),
+            "The paper's rig measures angles with encoders and derives the rates from them.",
+            vec![
+                ("ideal".into(), with_sensor(base, false)),
+                ("encoder 4096".into(), with_sensor(base, true)),
+            ],
+        ),
+        sweep(
+            base,
+            ("delay", "Computation delay"),
+            "A real-time loop often applies u one sample late; the paper does not say.",
+            vec![
+                ("no delay".into(), with_delay(base, 0)),
+                ("one sample".into(), with_delay(base, 1)),
+            ],
+        ),
+    ]
+}
+
+/// A sweep of labelled settings, each the scenario to run; the one that runs as `base` does
+/// is marked as this run.
+fn sweep(
+    base: &Scenario,
+    (key, title): (&str, &str),
+    why: &str,
+    settings: Vec<(String, Scenario)>,
+) -> (Sweep, Vec<Scenario>) {
+    let runs: Vec<Scenario> = settings.iter().map(|(_, s)| s.clone()).collect();
+    let settings = settings
+        .into_iter()
+        .map(|(label, s)| Setting {
+            baseline: same_runs(&s, base),
+            label,
+            runs: vec![],
+        })
+        .collect();
+    (
+        Sweep {
+            key: key.into(),
+            title: title.into(),
+            why: why.into(),
+            settings,
+        },
+        runs,
+    )
+}
+
+/// `base` with the RBF controllers' weight, width and center laws on or off.
+fn with_laws(base: &Scenario, w: bool, b: bool, c: bool) -> Scenario {
+    let mut s = base.clone();
+    each_controller(&mut s, |ctrl| {
+        if let Some(r) = &mut ctrl.rbf {
+            r.adapt_weights = w;
+            r.adapt_widths = b;
+            r.adapt_centers = c;
+        }
+    });
+    s
+}
+
+/// `base` with ideal sensors, or with an encoder of 4096 counts and a 50 Hz filtered
+/// difference where a joint has no encoder.
+fn with_sensor(base: &Scenario, encoder: bool) -> Scenario {
+    let mut s = base.clone();
+    for j in &mut s.joints {
+        j.sensor = if encoder {
+            match j.sensor.kind {
+                SensorKind::Encoder => j.sensor,
+                SensorKind::Ideal => SensorSpec {
+                    kind: SensorKind::Encoder,
+                    counts_per_rev: Some(4096),
+                    velocity: Some(VelocitySpec {
+                        kind: VelocityKind::FilteredDifference,
+                        cutoff_hz: Some(50.0),
+                        lipschitz: None,
+                    }),
+                },
             }
-        });
-        s
-    };
-    sweep(
-        "laws",
-        "Adaptive laws switched on one by one",
-        "The paper's contribution is adapting widths and centers as well as weights.",
-        vec![
-            ("weights only".into(), laws(true, false, false)),
-            ("weights + widths".into(), laws(true, true, false)),
-            ("all three (paper)".into(), laws(true, true, true)),
-        ],
-    );
-    let sensor = |encoder: bool| {
-        let mut s = base.clone();
-        for j in &mut s.joints {
-            j.sensor = if encoder {
-                match j.sensor.kind {
-                    SensorKind::Encoder => j.sensor,
-                    SensorKind::Ideal => SensorSpec {
-                        kind: SensorKind::Encoder,
-                        counts_per_rev: Some(4096),
-                        velocity: Some(VelocitySpec {
-                            kind: VelocityKind::FilteredDifference,
-                            cutoff_hz: Some(50.0),
-                            lipschitz: None,
-                        }),
-                    },
-                }
-            } else {
-                SensorSpec::default()
-            };
-        }
-        s
-    };
-    sweep(
-        "sensor",
-        "Ideal sensor against the 4096-count encoder",
-        "The paper's rig measures angles with encoders and derives the rates from them.",
-        vec![
-            ("ideal".into(), sensor(false)),
-            ("encoder 4096".into(), sensor(true)),
-        ],
-    );
-    let delay = |d: u32| {
-        let mut s = base.clone();
-        for j in &mut s.joints {
-            j.delay_samples = d;
-        }
-        s
-    };
-    sweep(
-        "delay",
-        "Computation delay",
-        "A real-time loop often applies u one sample late; the paper does not say.",
-        vec![
-            ("no delay".into(), delay(0)),
-            ("one sample".into(), delay(1)),
-        ],
-    );
-    out
+        } else {
+            SensorSpec::default()
+        };
+    }
+    s
+}
+
+/// `base` with every joint's torque applied `d` samples late.
+fn with_delay(base: &Scenario, d: u32) -> Scenario {
+    let mut s = base.clone();
+    for j in &mut s.joints {
+        j.delay_samples = d;
+    }
+    s
 }
 
 /// Every sweep with the jobs of each of its settings.
