@@ -311,23 +311,7 @@ pub fn sta_convergence(effort: Effort) -> Vec<Check> {
         vec![(0.0, band), (20.0, band)],
         Role::Band,
     ));
-    let fig = Plot::single(
-        "verify_sta_convergence",
-        format!(
-            "V = xi^T P xi along the sampled STA (k1 = {k1}, k2 = {k2}, Ts = {ts} s) from x1 = kappa², x2 = 0: it falls to \
-             the sampling band and never rises above it; the Moreno-Osorio bound 2 sqrt(V0)/gamma = {} s is conservative.",
-            format_value(bound)
-        ),
-        PlotPanel {
-            title: "Moreno-Osorio Lyapunov function of the unperturbed STA".into(),
-            x_label: "time t (s)".into(),
-            y_label: "V".into(),
-            curves: series,
-            log_y: true,
-            x_range: Some((0.0, 20.0)),
-            ..PlotPanel::default()
-        },
-    );
+    let fig = sta_convergence_plot((k1, k2, ts), bound, series);
     let homog_err = ratios
         .iter()
         .map(|(k, r)| (r / k - 1.0).abs())
@@ -383,6 +367,27 @@ pub fn sta_convergence(effort: Effort) -> Vec<Check> {
             figure: None,
         },
     ]
+}
+
+/// The Lyapunov function along the runs from each initial condition, with the sampling band.
+fn sta_convergence_plot((k1, k2, ts): (f64, f64, f64), bound: f64, series: Vec<Curve>) -> Plot {
+    Plot::single(
+        "verify_sta_convergence",
+        format!(
+            "V = xi^T P xi along the sampled STA (k1 = {k1}, k2 = {k2}, Ts = {ts} s) from x1 = kappa², x2 = 0: it falls to \
+             the sampling band and never rises above it; the Moreno-Osorio bound 2 sqrt(V0)/gamma = {} s is conservative.",
+            format_value(bound)
+        ),
+        PlotPanel {
+            title: "Moreno-Osorio Lyapunov function of the unperturbed STA".into(),
+            x_label: "time t (s)".into(),
+            y_label: "V".into(),
+            curves: series,
+            log_y: true,
+            x_range: Some((0.0, 20.0)),
+            ..PlotPanel::default()
+        },
+    )
 }
 
 /// Check 3, the Levant differentiator on a smooth signal, and with bounded noise.
