@@ -886,48 +886,7 @@ fn law(
                 first_order()?
             };
             let rbf = ctx.required(table, "rbf", c.rbf.as_ref(), kind)?;
-            let net = network(ctx, cp, rbf, random)?;
-            for (name, eta) in [
-                ("eta_w", rbf.eta_w),
-                ("eta_b", rbf.eta_b),
-                ("eta_c", rbf.eta_c),
-            ] {
-                // Checked even when the law is off: a typo should not hide behind a switch.
-                ctx.number(
-                    &format!("{cp}rbf.{name}"),
-                    eta,
-                    eta > 0.0,
-                    "a finite number > 0",
-                )?;
-            }
-            let laws = AdaptiveLaws {
-                eta_w: rbf.adapt_weights.then_some(rbf.eta_w),
-                eta_b: rbf.adapt_widths.then_some(rbf.eta_b),
-                eta_c: rbf.adapt_centers.then_some(rbf.eta_c),
-                width_min: rbf.width_min,
-                sigma: rbf.sigma,
-                center_bound: rbf.center_bound,
-            };
-            let ctrl =
-                RbfController::try_new(k, sw, model, laws, net, ts).map_err(|e| match e {
-                    // Name the key the file gave the widths by (or say they are the default).
-                    ConfigError::WidthBelowFloor => {
-                        let (key, given) = match (&rbf.widths, rbf.width) {
-                            (Some(_), _) => ("widths", "".to_string()),
-                            (None, Some(w)) => ("width", format!(" (width {w})")),
-                            (None, None) => ("width", " (the default width)".to_string()),
-                        };
-                        ctx.invalid(
-                            format!("{cp}rbf.{key}"),
-                            format!(
-                                "every initial width must be at least width_min = {}{given}",
-                                rbf.width_min
-                            ),
-                        )
-                    }
-                    e => core(e),
-                })?;
-            Ok(Law::Rbf(ctrl))
+            rbf_law(ctx, cp, rbf, (k, sw, model, ts), random)
         }
         ControllerKind::OpenLoop => {
             let mut extra = gains(false, false);
@@ -940,6 +899,59 @@ fn law(
             })
         }
     }
+}
+
+/// An RBF controller from its `[rbf]` table, with the gains, switching law, nominal model and
+/// sample time of its controller table (`random`: the joint's draws for random weights).
+fn rbf_law(
+    ctx: &Ctx,
+    cp: &str,
+    rbf: &RbfSpec,
+    (k, sw, model, ts): (f64, Switching, NominalModel, f64),
+    random: &[f64],
+) -> Result<Law, LabError> {
+    let core = |e: ConfigError| ctx.core(cp, e);
+    let net = network(ctx, cp, rbf, random)?;
+    for (name, eta) in [
+        ("eta_w", rbf.eta_w),
+        ("eta_b", rbf.eta_b),
+        ("eta_c", rbf.eta_c),
+    ] {
+        // Checked even when the law is off: a typo should not hide behind a switch.
+        ctx.number(
+            &format!("{cp}rbf.{name}"),
+            eta,
+            eta > 0.0,
+            "a finite number > 0",
+        )?;
+    }
+    let laws = AdaptiveLaws {
+        eta_w: rbf.adapt_weights.then_some(rbf.eta_w),
+        eta_b: rbf.adapt_widths.then_some(rbf.eta_b),
+        eta_c: rbf.adapt_centers.then_some(rbf.eta_c),
+        width_min: rbf.width_min,
+        sigma: rbf.sigma,
+        center_bound: rbf.center_bound,
+    };
+    let ctrl = RbfController::try_new(k, sw, model, laws, net, ts).map_err(|e| match e {
+        // Name the key the file gave the widths by (or say they are the default).
+        ConfigError::WidthBelowFloor => {
+            let (key, given) = match (&rbf.widths, rbf.width) {
+                (Some(_), _) => ("widths", "".to_string()),
+                (None, Some(w)) => ("width", format!(" (width {w})")),
+                (None, None) => ("width", " (the default width)".to_string()),
+            };
+            ctx.invalid(
+                format!("{cp}rbf.{key}"),
+                format!(
+                    "every initial width must be at least width_min = {}{given}",
+                    rbf.width_min
+                ),
+            )
+        }
+        e => core(e),
+    })?;
+    Ok(Law::Rbf(ctrl))
 }
 
 /// Draws each random disturbance of `jobs` once and gives its values to every job that meets
