@@ -413,51 +413,7 @@ fn disturbance(
                 "multisine",
                 "kind, amplitudes, frequencies_hz, phases",
             )?;
-            let a = ctx.required(&dp, "amplitudes", d.amplitudes.as_ref(), "multisine")?;
-            let f = ctx.required(
-                &dp,
-                "frequencies_hz",
-                d.frequencies_hz.as_ref(),
-                "multisine",
-            )?;
-            let n = a.len();
-            if f.len() != n {
-                return Err(ctx.invalid(
-                    format!("{dp}.frequencies_hz"),
-                    format!("needs one entry per amplitude ({n}), got {}", f.len()),
-                ));
-            }
-            let phases = d.phases.clone().unwrap_or_else(|| vec![0.0; n]);
-            if phases.len() != n {
-                return Err(ctx.invalid(
-                    format!("{dp}.phases"),
-                    format!("needs one entry per amplitude ({n}), got {}", phases.len()),
-                ));
-            }
-            let mut tones = Vec::with_capacity(n);
-            for i in 0..n {
-                tones.push(Tone {
-                    amplitude: ctx.number(
-                        &format!("{dp}.amplitudes[{i}]"),
-                        a[i],
-                        true,
-                        "a finite number (N m)",
-                    )?,
-                    frequency: ctx.number(
-                        &format!("{dp}.frequencies_hz[{i}]"),
-                        f[i],
-                        f[i] >= 0.0,
-                        "a finite number >= 0 (Hz)",
-                    )?,
-                    phase: ctx.number(
-                        &format!("{dp}.phases[{i}]"),
-                        phases[i],
-                        true,
-                        "a finite number (rad)",
-                    )?,
-                });
-            }
-            Disturbance::Multisine(tones)
+            Disturbance::Multisine(tones(ctx, &dp, d)?)
         }
         DisturbanceKind::Random => {
             ctx.unused(&dp, &multi, "random", "kind, std, cutoff_hz")?;
@@ -481,6 +437,56 @@ fn disturbance(
             }
         }
     })
+}
+
+/// The tones of a multisine disturbance: amplitudes, frequencies and phases (0 if absent),
+/// one entry each per tone.
+fn tones(ctx: &Ctx, dp: &str, d: &DisturbanceSpec) -> Result<Vec<Tone>, LabError> {
+    let a = ctx.required(dp, "amplitudes", d.amplitudes.as_ref(), "multisine")?;
+    let f = ctx.required(
+        dp,
+        "frequencies_hz",
+        d.frequencies_hz.as_ref(),
+        "multisine",
+    )?;
+    let n = a.len();
+    if f.len() != n {
+        return Err(ctx.invalid(
+            format!("{dp}.frequencies_hz"),
+            format!("needs one entry per amplitude ({n}), got {}", f.len()),
+        ));
+    }
+    let phases = d.phases.clone().unwrap_or_else(|| vec![0.0; n]);
+    if phases.len() != n {
+        return Err(ctx.invalid(
+            format!("{dp}.phases"),
+            format!("needs one entry per amplitude ({n}), got {}", phases.len()),
+        ));
+    }
+    let mut tones = Vec::with_capacity(n);
+    for i in 0..n {
+        tones.push(Tone {
+            amplitude: ctx.number(
+                &format!("{dp}.amplitudes[{i}]"),
+                a[i],
+                true,
+                "a finite number (N m)",
+            )?,
+            frequency: ctx.number(
+                &format!("{dp}.frequencies_hz[{i}]"),
+                f[i],
+                f[i] >= 0.0,
+                "a finite number >= 0 (Hz)",
+            )?,
+            phase: ctx.number(
+                &format!("{dp}.phases[{i}]"),
+                phases[i],
+                true,
+                "a finite number (rad)",
+            )?,
+        });
+    }
+    Ok(tones)
 }
 
 fn sensor(ctx: &Ctx, p: &str, s: &SensorSpec, ts: f64) -> Result<Sensor, LabError> {
@@ -566,7 +572,21 @@ fn network(
             format!("must be 1 to {MAX_NEURONS}, got {n}"),
         ));
     }
-    let weights = match &rbf.weights {
+    let weights = initial_weights(ctx, p, rbf, random)?;
+    let widths = initial_widths(ctx, p, rbf)?;
+    let centers = initial_centers(ctx, p, rbf, &weights)?;
+    Network::try_new(weights, widths, centers).map_err(|e| ctx.core(p, e))
+}
+
+/// The initial weights: as listed, or `scale` times the joint's uniform draws.
+fn initial_weights(
+    ctx: &Ctx,
+    p: &str,
+    rbf: &RbfSpec,
+    random: &[f64],
+) -> Result<Vec<f64>, LabError> {
+    let n = rbf.neurons;
+    Ok(match &rbf.weights {
         WeightsSpec::List(w) => {
             if w.len() != n {
                 return Err(ctx.invalid(
@@ -588,8 +608,13 @@ fn network(
             )?;
             random[..n].iter().map(|u| scale * u).collect()
         }
-    };
-    let widths = match (&rbf.widths, rbf.width) {
+    })
+}
+
+/// The initial widths: as listed, or one width for every neuron.
+fn initial_widths(ctx: &Ctx, p: &str, rbf: &RbfSpec) -> Result<Vec<f64>, LabError> {
+    let n = rbf.neurons;
+    Ok(match (&rbf.widths, rbf.width) {
         (Some(_), Some(_)) => {
             return Err(ctx.invalid(
                 format!("{p}rbf.width"),
@@ -618,8 +643,19 @@ fn network(
             ctx.number(&format!("{p}rbf.width"), w, w > 0.0, "a finite number > 0")?;
             vec![w; n]
         }
-    };
-    let centers = match (&rbf.centers, rbf.center_span) {
+    })
+}
+
+/// The initial centers: as listed (a row for `e`, one for `e_dot`), or the paper's grid of
+/// `center_span`.
+fn initial_centers(
+    ctx: &Ctx,
+    p: &str,
+    rbf: &RbfSpec,
+    weights: &[f64],
+) -> Result<[Vec<f64>; 2], LabError> {
+    let n = rbf.neurons;
+    Ok(match (&rbf.centers, rbf.center_span) {
         (Some(_), Some(_)) => {
             return Err(ctx.invalid(
                 format!("{p}rbf.center_span"),
@@ -659,12 +695,11 @@ fn network(
                 span >= 0.0,
                 "a finite number >= 0",
             )?;
-            Network::try_grid(weights.clone(), 1.0, span)
+            Network::try_grid(weights.to_vec(), 1.0, span)
                 .map_err(|e| ctx.core(p, e))?
                 .centers
         }
-    };
-    Network::try_new(weights, widths, centers).map_err(|e| ctx.core(p, e))
+    })
 }
 
 fn signal(
