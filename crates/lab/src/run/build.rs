@@ -443,12 +443,7 @@ fn disturbance(
 /// one entry each per tone.
 fn tones(ctx: &Ctx, dp: &str, d: &DisturbanceSpec) -> Result<Vec<Tone>, LabError> {
     let a = ctx.required(dp, "amplitudes", d.amplitudes.as_ref(), "multisine")?;
-    let f = ctx.required(
-        dp,
-        "frequencies_hz",
-        d.frequencies_hz.as_ref(),
-        "multisine",
-    )?;
+    let f = ctx.required(dp, "frequencies_hz", d.frequencies_hz.as_ref(), "multisine")?;
     let n = a.len();
     if f.len() != n {
         return Err(ctx.invalid(

@@ -643,6 +643,11 @@ impl Tune {
         recorded: &[Vec<Evaluation>],
     ) -> Result<TuneResult, LabError> {
         let pool = Workers::new(threads);
+        let run = Running {
+            pool: &pool,
+            done,
+            stop,
+        };
         let mut stopped = false;
         let mut mismatch = None;
         let mut targets = vec![];
@@ -651,74 +656,8 @@ impl Tune {
                 break;
             }
             let replay = recorded.get(ti).map_or(&[][..], Vec::as_slice);
-            {
-                let mut rng = stream(self.seed, ti as u64, 0, Purpose::Tune);
-                let start: Vec<f64> = t.params.iter().map(|p| p.to_unit(p.start)).collect();
-                let mut history: Vec<Evaluation> = vec![];
-                let trials = cmaes::minimize(&start, &self.settings, &mut rng, &mut |xs| {
-                    let values: Vec<Vec<f64>> = if history.is_empty() {
-                        // The scenario's own values exactly, not through the unit cube.
-                        vec![t.params.iter().map(|p| p.start).collect()]
-                    } else {
-                        xs.iter()
-                            .map(|x| {
-                                t.params
-                                    .iter()
-                                    .zip(x)
-                                    .map(|(p, u)| p.from_unit(*u))
-                                    .collect()
-                            })
-                            .collect()
-                    };
-                    let at = history.len();
-                    if at + values.len() <= replay.len() {
-                        let old = &replay[at..at + values.len()];
-                        if old.iter().zip(&values).any(|(e, v)| e.values != *v) {
-                            mismatch.get_or_insert(at);
-                        }
-                        history.extend_from_slice(old);
-                        old.iter().for_each(|_| done());
-                        return old.iter().map(|e| e.cost).collect();
-                    }
-                    if stopped || mismatch.is_some() || stop() {
-                        // Nothing more is kept: the optimizer runs out its budget on
-                        // penalties it never records.
-                        stopped = true;
-                        return vec![self.penalty; values.len()];
-                    }
-                    let results = self.evaluate(t, &values, &pool);
-                    let mut costs = vec![];
-                    for (v, (cost, diverged, metrics)) in values.into_iter().zip(results) {
-                        history.push(Evaluation {
-                            index: history.len(),
-                            generation: 0,
-                            restart: 0,
-                            values: v,
-                            cost,
-                            diverged,
-                            metrics,
-                        });
-                        costs.push(cost);
-                        done();
-                    }
-                    costs
-                });
-                for (e, trial) in history.iter_mut().zip(&trials) {
-                    e.generation = trial.generation;
-                    e.restart = trial.restart;
-                }
-                let best = history
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
-                    .map_or(0, |(i, _)| i);
-                if !history.is_empty() {
-                    targets.push(TargetResult {
-                        target: t.clone(),
-                        history,
-                        best,
-                    });
-                }
+            if let Some(r) = self.tune_target(ti, t, replay, &run, &mut stopped, &mut mismatch) {
+                targets.push(r);
             }
         }
         if let Some(at) = mismatch {
@@ -742,6 +681,72 @@ impl Tune {
             targets,
             complete,
             fingerprint: self.fingerprint.clone(),
+        })
+    }
+
+    /// Tunes target `t` (the `ti`-th), replaying `replay` first. Sets `stopped` when `stop`
+    /// says so and `mismatch` at the first recorded evaluation the replay does not propose;
+    /// `None` if it made no evaluation.
+    fn tune_target(
+        &self,
+        ti: usize,
+        t: &Target,
+        replay: &[Evaluation],
+        run: &Running,
+        stopped: &mut bool,
+        mismatch: &mut Option<usize>,
+    ) -> Option<TargetResult> {
+        let mut rng = stream(self.seed, ti as u64, 0, Purpose::Tune);
+        let start: Vec<f64> = t.params.iter().map(|p| p.to_unit(p.start)).collect();
+        let mut history: Vec<Evaluation> = vec![];
+        let trials = cmaes::minimize(&start, &self.settings, &mut rng, &mut |xs| {
+            let values = candidates(t, xs, history.is_empty());
+            let at = history.len();
+            if at + values.len() <= replay.len() {
+                let old = &replay[at..at + values.len()];
+                if old.iter().zip(&values).any(|(e, v)| e.values != *v) {
+                    mismatch.get_or_insert(at);
+                }
+                history.extend_from_slice(old);
+                old.iter().for_each(|_| (run.done)());
+                return old.iter().map(|e| e.cost).collect();
+            }
+            if *stopped || mismatch.is_some() || (run.stop)() {
+                // Nothing more is kept: the optimizer runs out its budget on
+                // penalties it never records.
+                *stopped = true;
+                return vec![self.penalty; values.len()];
+            }
+            let results = self.evaluate(t, &values, run.pool);
+            let mut costs = vec![];
+            for (v, (cost, diverged, metrics)) in values.into_iter().zip(results) {
+                history.push(Evaluation {
+                    index: history.len(),
+                    generation: 0,
+                    restart: 0,
+                    values: v,
+                    cost,
+                    diverged,
+                    metrics,
+                });
+                costs.push(cost);
+                (run.done)();
+            }
+            costs
+        });
+        for (e, trial) in history.iter_mut().zip(&trials) {
+            e.generation = trial.generation;
+            e.restart = trial.restart;
+        }
+        let best = history
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
+            .map_or(0, |(i, _)| i);
+        (!history.is_empty()).then(|| TargetResult {
+            target: t.clone(),
+            history,
+            best,
         })
     }
 }
@@ -812,6 +817,30 @@ fn targets(scenario: &Scenario, origin: &str, spec: &TuneSpec) -> Result<Vec<Tar
         return Err(invalid(origin, "tune.params", "tunes no controller"));
     }
     Ok(out)
+}
+
+/// What a tune's evaluations run on and report to.
+struct Running<'a> {
+    pool: &'a Workers,
+    done: &'a (dyn Fn() + Sync),
+    stop: &'a (dyn Fn() -> bool + Sync),
+}
+
+/// The candidates of one generation in the parameters' own units: the scenario's values
+/// exactly for the first (not through the unit cube), else `xs` from the unit cube.
+fn candidates(t: &Target, xs: &[Vec<f64>], first: bool) -> Vec<Vec<f64>> {
+    if first {
+        return vec![t.params.iter().map(|p| p.start).collect()];
+    }
+    xs.iter()
+        .map(|x| {
+            t.params
+                .iter()
+                .zip(x)
+                .map(|(p, u)| p.from_unit(*u))
+                .collect()
+        })
+        .collect()
 }
 
 /// Refuses settings of `[tune]` out of their ranges.
