@@ -1074,6 +1074,13 @@ fn paper_tables(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             .map(|f| f.caption.clone())
             .unwrap_or_default(),
     ));
+    b.extend(steady_error_blocks(data));
+    b
+}
+
+/// The steady-state errors, ours beside those the paper reads off its figures.
+fn steady_error_blocks(data: &OutputData) -> Vec<Block> {
+    let mut b = vec![];
     b.push(Block::Heading(2, "Steady-state error".into()));
     b.push(Block::Para(
         "The paper reads 0.4/0.39° (RBF-SMC), 0.4/0.38° (RBF-STA) and 0.41/0.38° (STA) for joints 1/2 off its figures. \
