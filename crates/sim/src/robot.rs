@@ -1,0 +1,225 @@
+//! The paper's robot as it is: a serial two-link arm in the horizontal plane whose joints
+//! couple through the link inertia matrix and the Coriolis and centrifugal terms (Spong's
+//! reduced flexible-joint model in relative joint coordinates, no gravity).
+//!
+//! Motors, `i = 1, 2`:
+//!
+//! ```text
+//! Jm_i θ̈_i + Bm_i θ̇_i + Ks_i (θ_i − q_i) = τ_i          (τ_i = u_i + L_i)
+//! ```
+//!
+//! Links:
+//!
+//! ```text
+//! M(q) q̈ + C(q, q̇) q̇ + Bl q̇ + Ks (q − θ) = 0
+//! M(q) = [[a1 + 2 a3 cos q2, a2 + a3 cos q2], [a2 + a3 cos q2, a2]]
+//! C(q, q̇) = a3 sin q2 · [[−q̇2, −(q̇1 + q̇2)], [q̇1, 0]]
+//! ```
+//!
+//! `a2` is link 2's inertia about its joint: Table 1's `Jl` of joint 2. `a1 + 2 a3 cos q2` is
+//! the inertia about joint 1 of everything beyond it. Table 1's `Jl` of joint 1 is taken as
+//! its value at a stated configuration `q2_ref` (by default π/2, where it is the mean over a
+//! turn of `q2`), so `a1 = Jl1 − 2 a3 cos q2_ref`. `a3 = m2 l1 d2` is not public: a parameter.
+//!
+//! The paper's decoupled model keeps `M = diag(Jl1, Jl2)` and no `C`. The `coupling` scale `s`
+//! goes from it (`s = 0`, the two flexible joints of [`crate::Plant::flexible_joint`]) to the
+//! physical robot (`s = 1`):
+//!
+//! ```text
+//! M_s(q) = diag(Jl1, Jl2) + s (M(q) − diag(Jl1, Jl2)),    C_s = s C
+//! ```
+//!
+//! `M_s` depends on `q2` as `s` times `M` does, so `C_s` is its Coriolis matrix: the
+//! undamped, unforced robot conserves its energy for every `s` (a test).
+
+use crate::error::{SimError, non_negative, positive};
+
+/// The parameters of the coupled robot, joint 1 first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoLinkParams {
+    /// `Jm_i` (kg·m²).
+    pub motor_inertia: [f64; 2],
+    /// `Bm_i` (N·m·s/rad).
+    pub motor_damping: [f64; 2],
+    /// Table 1's `Jl_i` (kg·m²): joint 1's about joint 1 at `q2 = q2_ref`, joint 2's `a2`.
+    pub link_inertia: [f64; 2],
+    /// `Bl_i` (N·m·s/rad).
+    pub link_damping: [f64; 2],
+    /// `Ks_i` (N·m/rad).
+    pub stiffness: [f64; 2],
+    /// `a3 = m2 l1 d2` (kg·m²), at least 0.
+    pub a3: f64,
+    /// The configuration at which `Jl_1` is the inertia about joint 1 (rad).
+    pub q2_ref: f64,
+    /// The scale `s` of the coupling terms: 0 is the paper's decoupled model, 1 the robot.
+    pub coupling: f64,
+}
+
+impl TwoLinkParams {
+    /// Table 1's joints, with `a3` and the coupling scale given.
+    pub fn paper(a3: f64, coupling: f64) -> Self {
+        use crate::FlexibleJointParams as F;
+        let [j1, j2] = [F::PAPER_JOINT1, F::PAPER_JOINT2];
+        TwoLinkParams {
+            motor_inertia: [j1.motor_inertia, j2.motor_inertia],
+            motor_damping: [j1.motor_damping, j2.motor_damping],
+            link_inertia: [j1.link_inertia, j2.link_inertia],
+            link_damping: [j1.link_damping, j2.link_damping],
+            stiffness: [j1.stiffness, j2.stiffness],
+            a3,
+            q2_ref: std::f64::consts::FRAC_PI_2,
+            coupling,
+        }
+    }
+
+    /// Whether `M_s(q)` is positive definite for every `q2`. `M_s,11` is linear and `det M_s`
+    /// concave in `cos q2`, so both are smallest at `cos q2 = ±1`.
+    fn definite(&self) -> bool {
+        [-1.0, 1.0].iter().all(|&c| {
+            let m = mass_matrix(self, c);
+            m[0][0] > 0.0 && m[0][0] * m[1][1] - m[0][1] * m[1][0] > 0.0
+        })
+    }
+
+    /// The largest `a3` for which `M_s(q)` stays positive definite for every `q2` (the others
+    /// as given), to 1e-12 relative.
+    pub fn max_a3(&self) -> f64 {
+        let with = |a3: f64| TwoLinkParams { a3, ..*self };
+        let (mut lo, mut hi) = (0.0, self.link_inertia[0].max(self.link_inertia[1]));
+        if with(hi).definite() {
+            // Without coupling (or in the limit) no a3 breaks it: every value is admissible.
+            return f64::INFINITY;
+        }
+        while hi - lo > 1e-12 * hi {
+            let mid = 0.5 * (lo + hi);
+            if with(mid).definite() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+}
+
+/// `M_s` at `cos q2 = c`.
+fn mass_matrix(p: &TwoLinkParams, c: f64) -> [[f64; 2]; 2] {
+    let s = p.coupling;
+    let [j1, a2] = p.link_inertia;
+    // M11 = Jl1 + s (a1 + 2 a3 c − Jl1) with a1 = Jl1 − 2 a3 cos q2_ref.
+    let m11 = j1 + s * 2.0 * p.a3 * (c - p.q2_ref.cos());
+    let m12 = s * (a2 + p.a3 * c);
+    [[m11, m12], [m12, a2]]
+}
+
+/// The coupled two-link robot, its parameters checked: see the [module](self).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoLink {
+    p: TwoLinkParams,
+}
+
+impl TwoLink {
+    /// The robot of `p`: inertias and stiffnesses finite and `> 0`, dampings and `a3` finite
+    /// and `>= 0`, `coupling` in `[0, 1]`, and `M_s(q)` positive definite for every `q2`.
+    pub fn new(p: TwoLinkParams) -> Result<Self, SimError> {
+        for i in 0..2 {
+            positive("motor_inertia", p.motor_inertia[i])?;
+            positive("link_inertia", p.link_inertia[i])?;
+            positive("stiffness", p.stiffness[i])?;
+            non_negative("motor_damping", p.motor_damping[i])?;
+            non_negative("link_damping", p.link_damping[i])?;
+        }
+        non_negative("a3", p.a3)?;
+        if !p.q2_ref.is_finite() {
+            return Err(SimError::invalid("q2_ref", "a finite angle (rad)"));
+        }
+        if !(0.0..=1.0).contains(&p.coupling) {
+            return Err(SimError::invalid(
+                "coupling",
+                format!(
+                    "a number from 0 (decoupled) to 1 (the robot), got {}",
+                    p.coupling
+                ),
+            ));
+        }
+        if !p.definite() {
+            return Err(SimError::invalid(
+                "a3",
+                format!(
+                    "at most {:.6} kg m² with these link inertias and coupling {}: beyond, the \
+                     inertia matrix M(q) is not positive definite for every q2 (got {})",
+                    p.max_a3(),
+                    p.coupling,
+                    p.a3
+                ),
+            ));
+        }
+        Ok(TwoLink { p })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &TwoLinkParams {
+        &self.p
+    }
+
+    /// `M_s(q)` at link 2's angle `q2`.
+    pub fn mass_matrix(&self, q2: f64) -> [[f64; 2]; 2] {
+        mass_matrix(&self.p, q2.cos())
+    }
+
+    /// `x' = f(x, τ)` with `x = [θ1, θ̇1, q1, q̇1, θ2, θ̇2, q2, q̇2]` (each joint as
+    /// [`crate::Plant::flexible_joint`] orders it) and `τ` the motor torques (N·m).
+    pub fn deriv(&self, x: &[f64; 8], tau: [f64; 2]) -> [f64; 8] {
+        let p = &self.p;
+        let (theta, theta_dot) = ([x[0], x[4]], [x[1], x[5]]);
+        let (q, q_dot) = ([x[2], x[6]], [x[3], x[7]]);
+        let motor = |i: usize| {
+            (tau[i] - p.motor_damping[i] * theta_dot[i] - p.stiffness[i] * (theta[i] - q[i]))
+                / p.motor_inertia[i]
+        };
+        // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
+        let h = p.coupling * p.a3 * q[1].sin();
+        let c_qdot = [
+            h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
+            h * q_dot[0] * q_dot[0],
+        ];
+        let rhs = |i: usize| {
+            -c_qdot[i] - p.link_damping[i] * q_dot[i] - p.stiffness[i] * (q[i] - theta[i])
+        };
+        let [[m11, m12], [m21, m22]] = self.mass_matrix(q[1]);
+        let (r1, r2) = (rhs(0), rhs(1));
+        let det = m11 * m22 - m12 * m21;
+        let q_ddot = [(m22 * r1 - m12 * r2) / det, (m11 * r2 - m21 * r1) / det];
+        [
+            theta_dot[0],
+            motor(0),
+            q_dot[0],
+            q_ddot[0],
+            theta_dot[1],
+            motor(1),
+            q_dot[1],
+            q_ddot[1],
+        ]
+    }
+
+    /// Stored energy (J): `Σ ½ Jm_i θ̇_i² + ½ q̇ᵀ M_s(q) q̇ + Σ ½ Ks_i (θ_i − q_i)²`.
+    pub fn energy(&self, x: &[f64; 8]) -> f64 {
+        let p = &self.p;
+        let m = self.mass_matrix(x[6]);
+        let (q1d, q2d) = (x[3], x[7]);
+        let links = 0.5 * (m[0][0] * q1d * q1d + 2.0 * m[0][1] * q1d * q2d + m[1][1] * q2d * q2d);
+        let motors = 0.5 * (p.motor_inertia[0] * x[1] * x[1] + p.motor_inertia[1] * x[5] * x[5]);
+        let springs =
+            0.5 * (p.stiffness[0] * (x[0] - x[2]).powi(2) + p.stiffness[1] * (x[4] - x[6]).powi(2));
+        links + motors + springs
+    }
+
+    /// The power the dampers take out (W): `Σ Bm_i θ̇_i² + Σ Bl_i q̇_i²`.
+    pub fn dissipation(&self, x: &[f64; 8]) -> f64 {
+        let p = &self.p;
+        p.motor_damping[0] * x[1] * x[1]
+            + p.motor_damping[1] * x[5] * x[5]
+            + p.link_damping[0] * x[3] * x[3]
+            + p.link_damping[1] * x[7] * x[7]
+    }
+}
