@@ -5,9 +5,13 @@
 
 use supertwist_sim::{FlexibleJointParams, Plant, PlantVariant, TwoLink, TwoLinkParams};
 
-/// One classical Runge–Kutta step of `h` with the torques held.
+/// One classical Runge–Kutta step of `h` of the robot, the torques held.
 fn rk4(robot: &TwoLink, x: &[f64; 8], tau: [f64; 2], h: f64) -> [f64; 8] {
-    let f = |x: &[f64; 8]| robot.deriv(x, tau);
+    rk4_of(&|x| robot.deriv(x, tau), x, h)
+}
+
+/// One classical Runge–Kutta step of `h` of `x' = f(x)`.
+fn rk4_of(f: &dyn Fn(&[f64; 8]) -> [f64; 8], x: &[f64; 8], h: f64) -> [f64; 8] {
     let add = |x: &[f64; 8], k: &[f64; 8], a: f64| std::array::from_fn(|i| x[i] + a * k[i]);
     let k1 = f(x);
     let k2 = f(&add(x, &k1, h / 2.0));
@@ -153,17 +157,7 @@ fn small_motions_follow_the_model_linearized_by_hand() {
         let mut worst = 0.0f64;
         for _ in 0..5_000 {
             a = rk4(&r, &a, [0.0; 2], h);
-            let f = |x: &[f64; 8]| linear(x);
-            let add = |x: &[f64; 8], k: &[f64; 8], c: f64| -> [f64; 8] {
-                std::array::from_fn(|i| x[i] + c * k[i])
-            };
-            let k1 = f(&b);
-            let k2 = f(&add(&b, &k1, h / 2.0));
-            let k3 = f(&add(&b, &k2, h / 2.0));
-            let k4 = f(&add(&b, &k3, h));
-            b = std::array::from_fn(|i| {
-                b[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
+            b = rk4_of(&linear, &b, h);
             let size = b.iter().fold(0.0f64, |s, v| s.max(v.abs()));
             let diff = a
                 .iter()
