@@ -478,8 +478,10 @@ impl TuneArgs {
 fn tune(file: PathBuf, resume: bool, args: TuneArgs) -> anyhow::Result<()> {
     let src = Source::open(&file, &args.sets)?;
     let out = out_of(args.out.clone(), Kind::Tune, &src);
+    // Checked before the folder is claimed, so that a bad scenario leaves nothing behind.
+    let plan = workflow::plan_tune(&src, args.options(), None)?;
     let dest = Destination::claim(&out, Origin::of(Kind::Tune, &src), args.force)?;
-    let plan = workflow::plan_tune(&src, args.options(), resume.then_some(out.as_path()))?;
+    let plan = if resume { plan.resume(&out)? } else { plan };
     let total = plan.evaluations();
     let stop = stop_on_signals();
     let bar = rate_bar(total, "evaluations");
@@ -607,9 +609,9 @@ fn study(
     };
     let out = out_of(out, Kind::Study, &src);
     // Checked before the folder is claimed, so that a bad scenario leaves nothing behind.
-    workflow::plan_study(&src, options, None)?;
+    let plan = workflow::plan_study(&src, options, None)?;
     let dest = Destination::claim(&out, Origin::of(Kind::Study, &src), force)?;
-    let plan = workflow::plan_study(&src, options, resume.then_some(out.as_path()))?;
+    let plan = if resume { plan.resume(&out)? } else { plan };
     let stop = stop_on_signals();
     let bar = progress(plan.todo());
     bar.set_style(

@@ -213,6 +213,13 @@ pub fn plan_study(
 }
 
 impl StudyPlan {
+    /// The same plan resuming from `dir`, a folder holding part of this study: its finished
+    /// runs are kept and only the others made (refused if it holds another study).
+    pub fn resume(mut self, dir: &Path) -> Result<StudyPlan, LabError> {
+        (self.done, self.todo) = results::study::pending(dir, &self.study, self.options.shard)?;
+        Ok(self)
+    }
+
     /// Runs still to do.
     pub fn todo(&self) -> usize {
         self.todo.len()
@@ -270,21 +277,28 @@ pub fn plan_tune(
     options: TuneOptions,
     resume: Option<&Path>,
 ) -> Result<TunePlan, LabError> {
-    let tune = Tune::new(&src.spec, &src.origin, options.budget, options.seed)?;
-    let recorded = match resume {
-        Some(dir) if dir.join(results::tune::TUNE_MARKER).is_file() => {
-            results::tune::read_history(dir, &tune)?
-        }
-        _ => vec![],
-    };
-    Ok(TunePlan {
-        tune,
-        recorded,
+    let plan = TunePlan {
+        tune: Tune::new(&src.spec, &src.origin, options.budget, options.seed)?,
+        recorded: vec![],
         options,
-    })
+    };
+    match resume {
+        Some(dir) => plan.resume(dir),
+        None => Ok(plan),
+    }
 }
 
 impl TunePlan {
+    /// The same plan resuming from `dir`: the evaluations a stopped run of this tune recorded
+    /// there are replayed instead of simulated (refused if it holds another tune; a folder
+    /// without a tune in it resumes nothing).
+    pub fn resume(mut self, dir: &Path) -> Result<TunePlan, LabError> {
+        if dir.join(results::tune::TUNE_MARKER).is_file() {
+            self.recorded = results::tune::read_history(dir, &self.tune)?;
+        }
+        Ok(self)
+    }
+
     /// Evaluations of the whole tune.
     pub fn evaluations(&self) -> usize {
         self.tune.targets.len() * self.tune.budget as usize
