@@ -85,10 +85,15 @@ impl TwoLinkParams {
     /// as given), to 1e-12 relative.
     pub fn max_a3(&self) -> f64 {
         let with = |a3: f64| TwoLinkParams { a3, ..*self };
-        let (mut lo, mut hi) = (0.0, self.link_inertia[0].max(self.link_inertia[1]));
-        if with(hi).definite() {
-            // Without coupling (or in the limit) no a3 breaks it: every value is admissible.
+        if self.coupling == 0.0 {
+            // Without coupling no a3 enters M: every value is admissible.
             return f64::INFINITY;
+        }
+        // With any coupling s > 0 the entry M_11 at cos q2 = −1 or 1 falls by 2 s a3 per unit
+        // of a3, so some a3 breaks definiteness: double until one does.
+        let (mut lo, mut hi) = (0.0, self.link_inertia[0].max(self.link_inertia[1]));
+        while with(hi).definite() {
+            (lo, hi) = (hi, 2.0 * hi);
         }
         while hi - lo > 1e-12 * hi {
             let mid = 0.5 * (lo + hi);

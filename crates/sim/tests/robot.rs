@@ -200,8 +200,32 @@ fn an_a3_that_makes_the_inertia_matrix_indefinite_is_refused() {
     })
     .unwrap_err();
     assert!(e.to_string().starts_with("a3:"), "{e}");
-    // Half the coupling admits more; none admits any.
+    // Less coupling admits more, and the bound is still where definiteness ends, also far
+    // beyond the link inertias; none admits any.
     assert!(TwoLinkParams { coupling: 0.5, ..p }.max_a3() > max);
+    let weak = TwoLinkParams {
+        coupling: 0.01,
+        ..p
+    };
+    let weak_max = weak.max_a3();
+    assert!(
+        weak_max.is_finite() && weak_max > j1,
+        "max a3 {weak_max} at coupling 0.01"
+    );
+    assert!(
+        TwoLink::new(TwoLinkParams {
+            a3: 0.999 * weak_max,
+            ..weak
+        })
+        .is_ok()
+    );
+    assert!(
+        TwoLink::new(TwoLinkParams {
+            a3: 1.001 * weak_max,
+            ..weak
+        })
+        .is_err()
+    );
     assert_eq!(TwoLinkParams { coupling: 0.0, ..p }.max_a3(), f64::INFINITY);
     let e = TwoLink::new(TwoLinkParams { coupling: 1.5, ..p }).unwrap_err();
     assert!(e.to_string().starts_with("coupling:"), "{e}");
