@@ -178,11 +178,6 @@ impl StudyOutcome {
     pub fn complete(&self) -> bool {
         self.meta.completed.len() == self.expected
     }
-
-    /// The statistics (`summary.json`).
-    pub fn summary(&self) -> Summary {
-        summarize(self.meta.clone(), &self.rows)
-    }
 }
 
 /// Checks the study of `src`'s `[study]` section; with `resume`, a folder holding part of

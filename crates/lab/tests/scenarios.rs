@@ -340,3 +340,30 @@ fn a_controller_built_alone_is_the_scenarios_job() {
         }
     }
 }
+
+/// The library's one-call run gives the metrics the jobs give run one by one, in the
+/// scenario's order, and a value that cannot run is the one-line error the command line prints.
+#[test]
+fn the_workflow_runs_a_scenario_as_its_jobs_do() {
+    use supertwist_lab::{Source, workflow};
+    let src = Source::builtin("nominal", &[]).unwrap();
+    let outcome = workflow::run(&src).unwrap();
+    let jobs = build(&src.spec, &src.origin, 0, &[]).unwrap();
+    assert_eq!(outcome.results.len(), jobs.len());
+    for (r, job) in outcome.results.iter().zip(&jobs) {
+        let alone = supertwist_lab::run_job(job, false);
+        assert_eq!((r.joint, &r.label), (job.joint, &job.label));
+        assert_eq!(r.metrics, alone.metrics, "joint {} {}", r.joint, r.label);
+    }
+    // Metrics only: no trajectories kept, and nominal is not swept.
+    assert!(outcome.results.iter().all(|r| r.trajectory.is_none()));
+    assert!(outcome.sensitivity.is_none());
+    // A value that parses but cannot run is refused when the run is planned, naming its key.
+    let bad = Source::builtin("nominal", &["ts=-1".into()]).unwrap();
+    let e = workflow::run(&bad).unwrap_err();
+    assert!(e.is_usage(), "{e}");
+    assert!(
+        e.to_string().starts_with("scenarios/nominal.toml: ts:"),
+        "{e}"
+    );
+}
