@@ -193,7 +193,6 @@ pub fn sliding_accuracy(_effort: Effort) -> Vec<Check> {
 
 /// `sup |zeta|` against the sample time for STA and SMC, with the slopes 2 and 1.
 fn sliding_plot(ts: &[f64], sta: &[f64], smc: &[f64]) -> Plot {
-    let (ps, pm) = (log_slope(ts, sta), log_slope(ts, smc));
     Plot::single(
         "verify_sliding_accuracy",
         "Steady-state sup |zeta| on a double integrator disturbed by sin t, against the sample time (log-log), with \
@@ -203,18 +202,8 @@ fn sliding_plot(ts: &[f64], sta: &[f64], smc: &[f64]) -> Plot {
             x_label: "sample time Ts (s)".into(),
             y_label: "sup |zeta| for t in [2, 4] s (rad/s)".into(),
             curves: vec![
-                Curve::line(
-                    format!("sta, slope {ps:.2}"),
-                    ts.iter().copied().zip(sta.iter().copied()).collect(),
-                    Role::Measured(0),
-                )
-                .points(),
-                Curve::line(
-                    format!("smc, slope {pm:.2}"),
-                    ts.iter().copied().zip(smc.iter().copied()).collect(),
-                    Role::Measured(4),
-                )
-                .points(),
+                order_curve("sta", ts, sta, 0),
+                order_curve("smc", ts, smc, 4),
                 Curve::line(
                     "Ts^2",
                     ts.iter()
@@ -438,6 +427,16 @@ pub fn levant(effort: Effort) -> Vec<Check> {
     ]
 }
 
+/// The measured values `ys` against `xs` as points, labelled `name` with their log-log slope.
+fn order_curve(name: &str, xs: &[f64], ys: &[f64], i: usize) -> Curve {
+    Curve::line(
+        format!("{name}, slope {:.2}", log_slope(xs, ys)),
+        xs.iter().copied().zip(ys.iter().copied()).collect(),
+        Role::Measured(i),
+    )
+    .points()
+}
+
 /// A check of a measured log-log slope against the range `[lo, hi]` around theory's order,
 /// with the measured values behind it (`what` they are).
 fn slope_check(
@@ -500,11 +499,6 @@ fn levant_plot(
     (taus, e0, e1): (&[f64], &[f64], &[f64]),
     (eps, noisy): (&[f64], &[f64]),
 ) -> Plot {
-    let (s0, s1, sn) = (
-        log_slope(taus, e0),
-        log_slope(taus, e1),
-        log_slope(eps, noisy),
-    );
     Plot {
         name: "verify_levant".into(),
         caption: format!(
@@ -517,18 +511,8 @@ fn levant_plot(
                 x_label: "sample step tau (s)".into(),
                 y_label: "max error, second half".into(),
                 curves: vec![
-                    Curve::line(
-                        format!("z0, slope {s0:.2}"),
-                        taus.iter().copied().zip(e0.iter().copied()).collect(),
-                        Role::Measured(0),
-                    )
-                    .points(),
-                    Curve::line(
-                        format!("z1, slope {s1:.2}"),
-                        taus.iter().copied().zip(e1.iter().copied()).collect(),
-                        Role::Measured(1),
-                    )
-                    .points(),
+                    order_curve("z0", taus, e0, 0),
+                    order_curve("z1", taus, e1, 1),
                 ],
                 log_x: true,
                 log_y: true,
@@ -539,12 +523,7 @@ fn levant_plot(
                 x_label: "noise bound epsilon".into(),
                 y_label: "max |z1 - cos t|".into(),
                 curves: vec![
-                    Curve::line(
-                        format!("z1, slope {sn:.2}"),
-                        eps.iter().copied().zip(noisy.iter().copied()).collect(),
-                        Role::Measured(2),
-                    )
-                    .points(),
+                    order_curve("z1", eps, noisy, 2),
                     Curve::line(
                         "epsilon^1/2",
                         eps.iter()
@@ -721,12 +700,7 @@ fn plant_plot(drift: &[f64], hs: &[f64], errs: &[f64], order: f64) -> Plot {
                 x_label: "step h (s)".into(),
                 y_label: "max state error".into(),
                 curves: vec![
-                    Curve::line(
-                        format!("RK4, slope {order:.2}"),
-                        hs.iter().copied().zip(errs.iter().copied()).collect(),
-                        Role::Measured(1),
-                    )
-                    .points(),
+                    order_curve("RK4", hs, errs, 1),
                     Curve::line(
                         "h^4",
                         hs.iter()
