@@ -48,6 +48,9 @@ pub trait Real:
     fn lt_flag(self, other: Self) -> Self;
     /// 1.0 where `|self| <= limit`, else 0.0 (also for NaN): the divergence test's flag.
     fn within_flag(self, limit: f64) -> Self;
+    /// `f` of each lane: how code written over `Real` calls a function it does not have
+    /// (a plant's `sin`, `cos` or `tanh`), with each lane's value exactly that of `f` alone.
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self;
 }
 
 /// What the controllers' loops need of a number type beyond arithmetic: the exponential's
@@ -105,6 +108,10 @@ impl Real for f64 {
     #[inline(always)]
     fn lane(&self, _i: usize) -> f64 {
         *self
+    }
+    #[inline(always)]
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+        f(self)
     }
     #[inline(always)]
     fn mul_add(self, a: Self, b: Self) -> Self {
@@ -283,6 +290,10 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn lane(&self, i: usize) -> f64 {
         self.0[i]
+    }
+    #[inline(always)]
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+        self.map(f)
     }
     #[inline(always)]
     fn mul_add(self, a: Self, b: Self) -> Self {

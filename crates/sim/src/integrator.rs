@@ -62,6 +62,11 @@ impl Integrator {
 
     /// Checks that this integrator can run `plant`, without preparing anything.
     pub fn check(&self, plant: &Plant) -> Result<(), SimError> {
+        self.check_for(plant.linear().is_some())
+    }
+
+    /// Checks that this integrator can run a plant that is linear or not.
+    pub(crate) fn check_for(&self, linear: bool) -> Result<(), SimError> {
         if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
             return Err(SimError::invalid(
                 "substeps",
@@ -74,7 +79,7 @@ impl Integrator {
         match self.kind {
             IntegratorKind::Rk4 => {}
             IntegratorKind::Exact => {
-                if plant.linear().is_none() {
+                if !linear {
                     return Err(SimError::invalid(
                         "integrator",
                         "'exact' needs a linear plant: set motor_coulomb = 0 or use rk4",
@@ -128,6 +133,7 @@ impl Integrator {
                 rtol,
                 atol,
                 h_guess: ts,
+                scratch: Dopri::new(4),
             },
         };
         Ok(Stepper {
@@ -355,6 +361,7 @@ enum Method {
         rtol: f64,
         atol: f64,
         h_guess: f64,
+        scratch: Dopri,
     },
 }
 
@@ -439,7 +446,18 @@ impl Stepper {
                 rtol,
                 atol,
                 h_guess,
-            } => dopri5(plant, x, t, self.ts, u, d, *rtol, *atol, h_guess),
+                scratch,
+            } => dopri5(
+                &mut |x, s, dx| {
+                    dx.copy_from_slice(&plant.deriv(x.try_into().unwrap(), u + d.at(s)))
+                },
+                x,
+                plant.dim(),
+                (t, self.ts),
+                (*rtol, *atol),
+                h_guess,
+                scratch,
+            ),
         }
     }
 }
@@ -447,17 +465,37 @@ impl Stepper {
 /// Steps Dormand–Prince may take within one sample before the run is declared diverged.
 const MAX_STEPS: usize = 100_000;
 
-/// Dormand–Prince 5(4) (Hairer, Nørsett & Wanner, Table II.5.2) from `t` to `t + span`.
-fn dopri5(
-    plant: &Plant,
-    x: &mut [f64; 4],
-    t: f64,
-    span: f64,
-    u: f64,
-    d: &DisturbanceSignal,
-    rtol: f64,
-    atol: f64,
+/// What Dormand–Prince keeps between calls for `n` states: its stages and trial states.
+#[derive(Clone, Debug)]
+pub(crate) struct Dopri {
+    /// The seven stages, `n` values each.
+    k: Vec<f64>,
+    xs: Vec<f64>,
+    x_new: Vec<f64>,
+}
+
+impl Dopri {
+    pub(crate) fn new(n: usize) -> Self {
+        Dopri {
+            k: vec![0.0; 7 * n],
+            xs: vec![0.0; n],
+            x_new: vec![0.0; n],
+        }
+    }
+}
+
+/// Dormand–Prince 5(4) (Hairer, Nørsett & Wanner, Table II.5.2) of `x' = f(x, s)` from `t` to
+/// `t + span` (`f(x, s, dx)` writes the derivative at time `s`), the error measured on the
+/// first `measured` states (those that move).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dopri5(
+    f: &mut impl FnMut(&[f64], f64, &mut [f64]),
+    x: &mut [f64],
+    measured: usize,
+    (t, span): (f64, f64),
+    (rtol, atol): (f64, f64),
     h_guess: &mut f64,
+    scratch: &mut Dopri,
 ) {
     const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
     const A: [[f64; 6]; 7] = [
@@ -500,44 +538,50 @@ fn dopri5(
         22.0 / 525.0,
         -1.0 / 40.0,
     ];
-    let n = plant.dim();
+    let n = x.len();
+    let Dopri { k, xs, x_new } = scratch;
     let end = t + span;
     let mut now = t;
     let mut h = h_guess.min(span);
-    let mut k = [[0.0; 4]; 7];
-    k[0] = plant.deriv(x, u + d.at(now));
+    f(x, now, &mut k[..n]);
     for _ in 0..MAX_STEPS {
         let remaining = end - now;
         let truncated = h >= remaining * (1.0 - 1e-12);
         let h_step = if truncated { remaining } else { h };
         for s in 1..7 {
-            let mut xs = *x;
-            for (p, kp) in k.iter().enumerate().take(s) {
+            xs.copy_from_slice(x);
+            for p in 0..s {
                 if A[s][p] != 0.0 {
-                    xs = axpy(&xs, h_step * A[s][p], kp);
+                    let a = h_step * A[s][p];
+                    for (v, kp) in xs.iter_mut().zip(&k[p * n..(p + 1) * n]) {
+                        *v += a * kp;
+                    }
                 }
             }
-            k[s] = plant.deriv(&xs, u + d.at(now + C[s] * h_step));
+            f(xs, now + C[s] * h_step, &mut k[s * n..(s + 1) * n]);
         }
-        let mut x_new = *x;
-        for (p, kp) in k.iter().enumerate().take(6) {
-            x_new = axpy(&x_new, h_step * A[6][p], kp);
+        x_new.copy_from_slice(x);
+        for p in 0..6 {
+            let a = h_step * A[6][p];
+            for (v, kp) in x_new.iter_mut().zip(&k[p * n..(p + 1) * n]) {
+                *v += a * kp;
+            }
         }
         let mut err2 = 0.0;
-        for i in 0..n {
-            let e: f64 = (0..7).map(|p| E[p] * k[p][i]).sum::<f64>() * h_step;
+        for i in 0..measured {
+            let e: f64 = (0..7).map(|p| E[p] * k[p * n + i]).sum::<f64>() * h_step;
             let scale = atol + rtol * x[i].abs().max(x_new[i].abs());
             err2 += (e / scale).powi(2);
         }
-        let err = (err2 / n as f64).sqrt();
+        let err = (err2 / measured as f64).sqrt();
         if !err.is_finite() {
             // The state blew up: hand it on, and the loop's divergence test reports it.
-            *x = x_new;
+            x.copy_from_slice(x_new);
             return;
         }
         if err <= 1.0 {
-            *x = x_new;
-            k[0] = k[6]; // first same as last
+            x.copy_from_slice(x_new);
+            k.copy_within(6 * n..7 * n, 0); // first same as last
             let grown = h_step
                 * if err == 0.0 {
                     5.0

@@ -1,7 +1,9 @@
 #![doc = include_str!("../README.md")]
 
 mod batch;
+mod coupled;
 mod disturbance;
+mod dynamics;
 mod error;
 mod integrator;
 mod law;
@@ -9,6 +11,7 @@ mod plant;
 mod reference;
 mod robot;
 mod run;
+mod sample;
 mod sensor;
 mod signal;
 
@@ -16,7 +19,9 @@ pub use batch::{
     LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch,
     simulate_checked_batch, simulate_checked_lanes, simulate_lanes,
 };
+pub use coupled::Coupled;
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
+pub use dynamics::{Dynamics, JointOutputs, StateSpace};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};

@@ -32,7 +32,9 @@
 //! `M_s` depends on `q2` as `s` times `M` does, so `C_s` is its Coriolis matrix: the
 //! undamped, unforced robot conserves its energy for every `s` (a test).
 
+use crate::dynamics::Dynamics;
 use crate::error::{SimError, non_negative, positive};
+use supertwist_core::Real;
 
 /// The parameters of the coupled robot, joint 1 first.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,36 +177,9 @@ impl TwoLink {
     /// `x' = f(x, τ)` with `x = [θ1, θ̇1, q1, q̇1, θ2, θ̇2, q2, q̇2]` (each joint as
     /// [`crate::Plant::flexible_joint`] orders it) and `τ` the motor torques (N·m).
     pub fn deriv(&self, x: &[f64; 8], tau: [f64; 2]) -> [f64; 8] {
-        let p = &self.p;
-        let (theta, theta_dot) = ([x[0], x[4]], [x[1], x[5]]);
-        let (q, q_dot) = ([x[2], x[6]], [x[3], x[7]]);
-        let motor = |i: usize| {
-            (tau[i] - p.motor_damping[i] * theta_dot[i] - p.stiffness[i] * (theta[i] - q[i]))
-                / p.motor_inertia[i]
-        };
-        // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
-        let h = p.coupling * p.a3 * q[1].sin();
-        let c_qdot = [
-            h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
-            h * q_dot[0] * q_dot[0],
-        ];
-        let rhs = |i: usize| {
-            -c_qdot[i] - p.link_damping[i] * q_dot[i] - p.stiffness[i] * (q[i] - theta[i])
-        };
-        let [[m11, m12], [m21, m22]] = self.mass_matrix(q[1]);
-        let (r1, r2) = (rhs(0), rhs(1));
-        let det = m11 * m22 - m12 * m21;
-        let q_ddot = [(m22 * r1 - m12 * r2) / det, (m11 * r2 - m21 * r1) / det];
-        [
-            theta_dot[0],
-            motor(0),
-            q_dot[0],
-            q_ddot[0],
-            theta_dot[1],
-            motor(1),
-            q_dot[1],
-            q_ddot[1],
-        ]
+        let mut dx = [0.0; 8];
+        Dynamics::deriv(self, x, &tau, &mut dx);
+        dx
     }
 
     /// Stored energy (J): `Σ ½ Jm_i θ̇_i² + ½ q̇ᵀ M_s(q) q̇ + Σ ½ Ks_i (θ_i − q_i)²`.
@@ -226,5 +201,58 @@ impl TwoLink {
             + p.motor_damping[1] * x[5] * x[5]
             + p.link_damping[0] * x[3] * x[3]
             + p.link_damping[1] * x[7] * x[7]
+    }
+}
+
+impl Dynamics for TwoLink {
+    fn states(&self) -> usize {
+        8
+    }
+
+    fn joints(&self) -> usize {
+        2
+    }
+
+    #[inline]
+    fn deriv<T: Real>(&self, x: &[T], tau: &[T], dx: &mut [T]) {
+        let p = &self.p;
+        let c = |v: f64| T::splat(v);
+        let (theta, theta_dot) = ([x[0], x[4]], [x[1], x[5]]);
+        let (q, q_dot) = ([x[2], x[6]], [x[3], x[7]]);
+        let motor = |i: usize| {
+            (tau[i] - c(p.motor_damping[i]) * theta_dot[i] - c(p.stiffness[i]) * (theta[i] - q[i]))
+                / c(p.motor_inertia[i])
+        };
+        // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
+        let (sin, cos) = (q[1].map_lanes(f64::sin), q[1].map_lanes(f64::cos));
+        let h = c(p.coupling * p.a3) * sin;
+        let c_qdot = [
+            h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
+            h * q_dot[0] * q_dot[0],
+        ];
+        let rhs = |i: usize| {
+            -c_qdot[i] - c(p.link_damping[i]) * q_dot[i] - c(p.stiffness[i]) * (q[i] - theta[i])
+        };
+        // M_s at cos q2, as `mass_matrix` computes it.
+        let s = p.coupling;
+        let [j1, a2] = p.link_inertia;
+        let m11 = c(j1) + c(s * 2.0 * p.a3) * (cos - c(p.q2_ref.cos()));
+        let m12 = c(s) * (c(a2) + c(p.a3) * cos);
+        let m22 = c(a2);
+        let (r1, r2) = (rhs(0), rhs(1));
+        let det = m11 * m22 - m12 * m12;
+        dx[0] = theta_dot[0];
+        dx[1] = motor(0);
+        dx[2] = q_dot[0];
+        dx[3] = (m22 * r1 - m12 * r2) / det;
+        dx[4] = theta_dot[1];
+        dx[5] = motor(1);
+        dx[6] = q_dot[1];
+        dx[7] = (m11 * r2 - m12 * r1) / det;
+    }
+
+    fn joint_state<T: Copy>(&self, x: &[T], joint: usize) -> [T; 4] {
+        let o = 4 * joint;
+        [x[o], x[o + 1], x[o + 2], x[o + 3]]
     }
 }

@@ -1,11 +1,12 @@
 use crate::disturbance::Disturbance;
 use crate::error::{SimError, positive};
-use crate::integrator::Integrator;
+use crate::integrator::{Integrator, Stepper};
 use crate::law::{Law, LawState};
 use crate::plant::Plant;
 use crate::reference::Reference;
+use crate::sample::{self, Advance, JointLoop, One};
 use crate::sensor::Sensor;
-use supertwist_core::{Measured, Output, Sample};
+use supertwist_core::{Measured, Output};
 
 /// A state or controller value beyond this magnitude ends the run as diverged (docs/spec.md §7).
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
@@ -212,15 +213,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
 }
 
-/// Runs one closed loop, in the order of docs/spec.md §4 at each `t_k = k Ts`:
-///
-/// 1. measure the plant at `t_k`;
-/// 2. reference, errors, sliding variable, RBF outputs (inside the controller);
-/// 3. `u_k` from the current state, then the torque limit;
-/// 4. report the sample; the controller state has advanced by its own update;
-/// 5. hold the applied torque over `[t_k, t_k+1)` and advance the plant;
-///
-/// then the divergence test on the plant and controller states.
+/// Runs one closed loop, in the order of docs/spec.md §4 at each `t_k = k Ts` (see
+/// [`crate::Coupled::simulate`] for the steps, which a run of one joint shares):
+/// measure, control, limit and delay, report, advance the plant, test for divergence.
 ///
 /// The loop is compiled for each instruction set and runs on the best one the processor has
 /// (the numbers are the same on all: no reordering, and a fused multiply-add only where the
@@ -259,70 +254,44 @@ fn simulate_here<O: Observer>(
     law: &Law,
     observer: &mut O,
 ) -> Result<Outcome, SimError> {
-    setup.validate_with(law)?;
-    let ts = setup.ts;
-    let plant = &setup.plant;
-    let mut stepper = setup.integrator.start_for(plant, ts, &setup.disturbance)?;
-    let mut sensor = setup.sensor.start(ts)?;
-    let mut disturbance = setup.disturbance.signal(ts);
-    let mut state = law.initial_state();
-    let mut pending = vec![0.0; setup.delay_samples];
-    let mut x = [0.0; 4];
-    observer.observe_init(setup, law);
-    let mut outcome = Outcome {
-        samples: setup.samples,
-        diverged: None,
+    let mut joint = [JointLoop::start(setup, law)?];
+    let mut plant = Alone {
+        plant: &setup.plant,
+        stepper: setup
+            .integrator
+            .start_for(&setup.plant, setup.ts, &setup.disturbance)?,
     };
-    for k in 0..setup.samples {
-        let t = k as f64 * ts;
-        disturbance.begin_sample(k);
-        let outputs = plant.outputs(&x);
-        let y = sensor.measure(&outputs);
-        let at = setup.reference.sample(t);
-        let (r, r_dot, r_ddot) = at.r;
-        let out = law.update(
-            &mut state,
-            &Sample {
-                r,
-                r_dot,
-                r_ddot,
-                y,
-            },
-            t,
-        );
-        let limited = match setup.torque_limit {
-            Some(limit) => out.u.clamp(-limit, limit),
-            None => out.u,
-        };
-        let u = if pending.is_empty() {
-            limited
-        } else {
-            let slot = k % pending.len();
-            core::mem::replace(&mut pending[slot], limited)
-        };
-        let record = Record {
-            k,
-            t,
-            reference: (r, r_dot, r_ddot),
-            segment: at.segment,
-            since_segment: at.since_segment,
-            x: outputs,
-            y,
-            out,
-            u,
-            disturbance: disturbance.at_sample(),
-        };
-        observer.observe_sample(&record, &state);
-        stepper.advance(plant, &mut x, t, u, &disturbance);
-        let plant_ok = x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT);
-        if !plant_ok || !state.is_bounded(DIVERGENCE_LIMIT) || !u.is_finite() {
-            outcome = Outcome {
-                samples: k + 1,
-                diverged: Some((k + 1) as f64 * ts),
-            };
-            break;
-        }
+    Ok(sample::run(
+        &mut plant,
+        [0.0; 4],
+        &mut joint,
+        (setup.samples, setup.ts),
+        &mut One(observer),
+    ))
+}
+
+/// The plant of a run of one joint, with its integrator.
+struct Alone<'p> {
+    plant: &'p Plant,
+    stepper: Stepper,
+}
+
+impl Advance for Alone<'_> {
+    type State = [f64; 4];
+
+    #[inline(always)]
+    fn outputs(&self, x: &[f64; 4], _joint: usize) -> [f64; 4] {
+        self.plant.outputs(x)
     }
-    observer.observe_final(&outcome, &state);
-    Ok(outcome)
+
+    #[inline(always)]
+    fn advance(&mut self, x: &mut [f64; 4], t: f64, u: &[f64], joints: &[JointLoop]) {
+        self.stepper
+            .advance(self.plant, x, t, u[0], joints[0].disturbance());
+    }
+
+    #[inline(always)]
+    fn within_limit(&self, x: &[f64; 4]) -> bool {
+        x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT)
+    }
 }

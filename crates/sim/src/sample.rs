@@ -1,0 +1,194 @@
+//! The order of one sample (docs/spec.md §4), written once for a run of one joint
+//! ([`crate::simulate`]) and for a coupled plant with a controller per joint
+//! ([`crate::Coupled::simulate`]).
+
+use crate::disturbance::DisturbanceSignal;
+use crate::error::SimError;
+use crate::law::{Law, LawState};
+use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup};
+use crate::sensor::SensorState;
+use supertwist_core::Sample;
+
+/// One joint's part of the loop: its sensor, reference, controller, actuator and disturbance.
+pub(crate) struct JointLoop<'a> {
+    setup: &'a Setup,
+    law: &'a Law,
+    sensor: SensorState,
+    disturbance: DisturbanceSignal<'a>,
+    state: LawState,
+    /// Torques computed and not yet applied (the computation delay), a ring.
+    pending: Vec<f64>,
+}
+
+impl<'a> JointLoop<'a> {
+    /// The joint at `t = 0`; `setup` and `law` checked together.
+    pub(crate) fn start(setup: &'a Setup, law: &'a Law) -> Result<Self, SimError> {
+        setup.validate_with(law)?;
+        Ok(JointLoop {
+            setup,
+            law,
+            sensor: setup.sensor.start(setup.ts)?,
+            disturbance: setup.disturbance.signal(setup.ts),
+            state: law.initial_state(),
+            pending: vec![0.0; setup.delay_samples],
+        })
+    }
+
+    /// The disturbance being played out.
+    #[inline(always)]
+    pub(crate) fn disturbance(&self) -> &DisturbanceSignal<'a> {
+        &self.disturbance
+    }
+
+    /// Steps 1 to 4 of sample `k` at `t_k = t`, the joint's true `[θ, θ̇, φ, φ̇]` being
+    /// `outputs`: the disturbance's sample begins; the sensor measures; the reference, the
+    /// controller's update; the torque limit and the delay. The record holds the torque
+    /// applied over `[t_k, t_k+1)`.
+    #[inline(always)]
+    fn sample(&mut self, k: usize, t: f64, outputs: [f64; 4]) -> Record {
+        self.disturbance.begin_sample(k);
+        let y = self.sensor.measure(&outputs);
+        let at = self.setup.reference.sample(t);
+        let (r, r_dot, r_ddot) = at.r;
+        let out = self.law.update(
+            &mut self.state,
+            &Sample {
+                r,
+                r_dot,
+                r_ddot,
+                y,
+            },
+            t,
+        );
+        let limited = match self.setup.torque_limit {
+            Some(limit) => out.u.clamp(-limit, limit),
+            None => out.u,
+        };
+        let u = if self.pending.is_empty() {
+            limited
+        } else {
+            let slot = k % self.pending.len();
+            core::mem::replace(&mut self.pending[slot], limited)
+        };
+        Record {
+            k,
+            t,
+            reference: (r, r_dot, r_ddot),
+            segment: at.segment,
+            since_segment: at.since_segment,
+            x: outputs,
+            y,
+            out,
+            u,
+            disturbance: self.disturbance.at_sample(),
+        }
+    }
+}
+
+/// How the plant of a loop moves between samples.
+pub(crate) trait Advance {
+    /// The plant's state.
+    type State;
+    /// Joint `joint`'s true `[θ, θ̇, φ, φ̇]`.
+    fn outputs(&self, x: &Self::State, joint: usize) -> [f64; 4];
+    /// Step 5: from `t` to `t + Ts` with the torques `u` (one per joint) held and each
+    /// joint's disturbance acting.
+    fn advance(&mut self, x: &mut Self::State, t: f64, u: &[f64], joints: &[JointLoop]);
+    /// Every state value within [`DIVERGENCE_LIMIT`].
+    fn within_limit(&self, x: &Self::State) -> bool;
+}
+
+/// Who watches each joint of a loop.
+pub(crate) trait Watch {
+    fn init(&mut self, joint: usize, setup: &Setup, law: &Law);
+    fn sample(&mut self, joint: usize, record: &Record, state: &LawState);
+    fn finish(&mut self, joint: usize, outcome: &Outcome, state: &LawState);
+}
+
+/// One observer, of a run of one joint.
+pub(crate) struct One<'o, O>(pub(crate) &'o mut O);
+
+impl<O: Observer> Watch for One<'_, O> {
+    #[inline(always)]
+    fn init(&mut self, _joint: usize, setup: &Setup, law: &Law) {
+        self.0.observe_init(setup, law);
+    }
+    #[inline(always)]
+    fn sample(&mut self, _joint: usize, record: &Record, state: &LawState) {
+        self.0.observe_sample(record, state);
+    }
+    #[inline(always)]
+    fn finish(&mut self, _joint: usize, outcome: &Outcome, state: &LawState) {
+        self.0.observe_final(outcome, state);
+    }
+}
+
+/// An observer per joint.
+pub(crate) struct Each<'s, 'o>(pub(crate) &'s mut [&'o mut dyn Observer]);
+
+impl Watch for Each<'_, '_> {
+    fn init(&mut self, joint: usize, setup: &Setup, law: &Law) {
+        self.0[joint].observe_init(setup, law);
+    }
+    fn sample(&mut self, joint: usize, record: &Record, state: &LawState) {
+        self.0[joint].observe_sample(record, state);
+    }
+    fn finish(&mut self, joint: usize, outcome: &Outcome, state: &LawState) {
+        self.0[joint].observe_final(outcome, state);
+    }
+}
+
+/// The loop of docs/spec.md §4 at each `t_k = k Ts`, for `samples` samples from `x`:
+///
+/// 1. measure the plant at `t_k`;
+/// 2. reference, errors, sliding variable, RBF outputs (inside the controller);
+/// 3. `u_k` from the current state, then the torque limit;
+/// 4. report the sample; the controller state has advanced by its own update;
+///
+/// steps 1 to 4 for each joint in turn, then
+///
+/// 5. hold the applied torques over `[t_k, t_k+1)` and advance the plant;
+///
+/// then the divergence test on the plant's and every controller's state. A coupled plant's
+/// joints diverge together: the run ends for all of them at that sample.
+#[inline(always)]
+pub(crate) fn run<A: Advance, W: Watch>(
+    plant: &mut A,
+    mut x: A::State,
+    joints: &mut [JointLoop],
+    (samples, ts): (usize, f64),
+    watch: &mut W,
+) -> Outcome {
+    for (j, joint) in joints.iter().enumerate() {
+        watch.init(j, joint.setup, joint.law);
+    }
+    let mut u = vec![0.0; joints.len()];
+    let mut outcome = Outcome {
+        samples,
+        diverged: None,
+    };
+    for k in 0..samples {
+        let t = k as f64 * ts;
+        for (j, joint) in joints.iter_mut().enumerate() {
+            let record = joint.sample(k, t, plant.outputs(&x, j));
+            u[j] = record.u;
+            watch.sample(j, &record, &joint.state);
+        }
+        plant.advance(&mut x, t, &u, joints);
+        let controllers_ok = joints
+            .iter()
+            .zip(&u)
+            .all(|(joint, u)| joint.state.is_bounded(DIVERGENCE_LIMIT) && u.is_finite());
+        if !plant.within_limit(&x) || !controllers_ok {
+            outcome = Outcome {
+                samples: k + 1,
+                diverged: Some((k + 1) as f64 * ts),
+            };
+            break;
+        }
+    }
+    for (j, joint) in joints.iter().enumerate() {
+        watch.finish(j, &outcome, &joint.state);
+    }
+    outcome
+}
