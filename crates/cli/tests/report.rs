@@ -101,7 +101,15 @@ fn paper_writes_a_complete_self_contained_report() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let data = outdir::load(&out).unwrap();
-    assert_eq!(data.sensitivity.as_ref().unwrap().sweeps.len(), 4);
+    let sweeps: Vec<&str> = data
+        .sensitivity
+        .as_ref()
+        .unwrap()
+        .sweeps
+        .iter()
+        .map(|s| s.key.as_str())
+        .collect();
+    assert_eq!(sweeps, ["k", "laws", "sensor", "delay", "coupling", "a3"]);
     // The report leads with what fails, before any table: in this scenario RBF-SMC on joint 2
     // holds several degrees of error, and STA on joint 1 tracks the motor angle while the
     // link swings (both far from the thresholds the report uses).

@@ -4,9 +4,12 @@
 use crate::error::LabError;
 use crate::metrics::Metrics;
 use crate::run::build::{Job, build};
+use crate::run::shared::PLAUSIBLE_A3;
 use crate::run::{Workers, run_all_in};
 use crate::scenario::*;
+use crate::text::format_value;
 use serde::{Deserialize, Serialize};
+use supertwist_sim::TwoLinkParams;
 
 /// One re-run setting and what every controller did in it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -97,7 +100,7 @@ pub fn variants(base: &Scenario) -> Vec<(Sweep, Vec<Scenario>)> {
             (format!("k = {k}"), s)
         })
         .collect();
-    vec![
+    let mut sweeps = vec![
         sweep(
             base,
             ("k", "Sliding slope k"),
@@ -138,7 +141,108 @@ pub fn variants(base: &Scenario) -> Vec<(Sweep, Vec<Scenario>)> {
                 ("one sample".into(), with_delay(base, 1)),
             ],
         ),
+    ];
+    sweeps.extend(coupling_sweeps(base));
+    sweeps
+}
+
+/// For a scenario of two flexible joints (decoupled, or already the coupled robot): the
+/// same runs on the coupled robot, its coupling scale from 0 (the paper's model) to 1, and
+/// its `a3` from 0 to near the largest that keeps `M(q)` positive definite.
+fn coupling_sweeps(base: &Scenario) -> Vec<(Sweep, Vec<Scenario>)> {
+    let robot_joints = base.joints.len() == 2
+        && base.joints.iter().all(|j| {
+            j.plant.kind == PlantKind::FlexibleJoint
+                && j.plant.variant.unwrap_or_default() == VariantSpec::Corrected
+                && j.plant.motor_coulomb.unwrap_or(0.0) == 0.0
+                && j.controllers.len() == base.joints[0].controllers.len()
+        });
+    let plant = match &base.plant {
+        None => SharedPlantSpec {
+            kind: SharedPlantKind::TwoLinkFlexible,
+            a3: Some(PLAUSIBLE_A3),
+            coupling: Some(1.0),
+            q2_ref_deg: None,
+            a: None,
+            b: None,
+            motor_angle: None,
+            motor_rate: None,
+            link_angle: None,
+            link_rate: None,
+        },
+        Some(p) if p.kind == SharedPlantKind::TwoLinkFlexible => p.clone(),
+        Some(_) => return vec![],
+    };
+    let Some(largest) = largest_a3(base, &plant).filter(|_| robot_joints) else {
+        return vec![];
+    };
+    let a3 = plant.a3.unwrap_or(PLAUSIBLE_A3);
+    let on_robot = |a3: f64, coupling: f64| {
+        let mut s = base.clone();
+        s.plant = Some(SharedPlantSpec {
+            a3: Some(a3),
+            coupling: Some(coupling),
+            ..plant.clone()
+        });
+        s
+    };
+    let couplings = [0.0, 0.25, 0.5, 0.75, 1.0]
+        .iter()
+        .map(|&c| {
+            let label = match c {
+                0.0 => "0 (paper's model)".to_string(),
+                1.0 => "1 (the robot)".to_string(),
+                c => format!("{c}"),
+            };
+            (label, on_robot(a3, c))
+        })
+        .collect();
+    let a3s = [0.0, 0.25, 0.5, 0.75, 0.95]
+        .iter()
+        .map(|&share| {
+            let label = format!("{} ({:.0} %)", format_value(share * largest), share * 100.0);
+            (label, on_robot(share * largest, 1.0))
+        })
+        .collect();
+    vec![
+        sweep(
+            base,
+            ("coupling", "Coupling of the two links"),
+            &format!(
+                "The paper designs and simulates each joint alone; on the arm the joints move each other through \
+                 the inertia matrix M(q) and the Coriolis and centrifugal terms. Their scale from 0 (the paper's \
+                 decoupled model) to 1 (the robot), a3 = {} kg m².",
+                format_value(a3)
+            ),
+            couplings,
+        ),
+        sweep(
+            base,
+            ("a3", "Coupling inertia a3 = m2 l1 d2 (kg m²)"),
+            &format!(
+                "The paper does not give its links' masses and lengths. a3 from 0 to 95 % of {} kg m², the \
+                 largest for which M(q) stays positive definite with these link inertias, at full coupling.",
+                format_value(largest)
+            ),
+            a3s,
+        ),
     ]
+}
+
+/// The largest `a3` for the true link inertias of `base`'s two joints at `plant`'s reference
+/// configuration and full coupling, if they are valid numbers.
+fn largest_a3(base: &Scenario, plant: &SharedPlantSpec) -> Option<f64> {
+    let inertia = |j: &JointSpec| -> Option<f64> {
+        let jl = j.plant.link_inertia? * (1.0 + j.variation.link_inertia.unwrap_or(0.0));
+        (jl.is_finite() && jl > 0.0).then_some(jl)
+    };
+    let params = TwoLinkParams {
+        link_inertia: [inertia(&base.joints[0])?, inertia(&base.joints[1])?],
+        q2_ref: plant.q2_ref_deg.unwrap_or(90.0).to_radians(),
+        ..TwoLinkParams::paper(0.0, 1.0)
+    };
+    let largest = params.max_a3();
+    largest.is_finite().then_some(largest)
 }
 
 /// A sweep of labelled settings, each the scenario to run; the one that runs as `base` does

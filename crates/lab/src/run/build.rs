@@ -2,6 +2,7 @@
 //! its key path.
 
 use crate::error::LabError;
+use crate::run::shared::{Shared, couple};
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
 use rand::RngExt;
@@ -37,6 +38,8 @@ pub struct Job {
     /// Plant, sensor, reference, … and the controller, checked together: a job cannot fail
     /// to run.
     run: Checked,
+    /// The coupled run this job's joint is part of, if the scenario has a `[plant]`.
+    shared: Option<Shared>,
 }
 
 impl Job {
@@ -50,14 +53,29 @@ impl Job {
         self.run.law()
     }
 
-    /// The checked run, for the simulator.
+    /// The checked run of this joint. Where the joint is part of a coupled run
+    /// ([`Job::shared`]), its `plant` is the joint alone, and the coupled run is what runs.
     pub fn run(&self) -> &Checked {
         &self.run
     }
 
+    /// The coupled run this job's joint is part of, if the scenario has a `[plant]`: the jobs
+    /// of its other joints share it, and a result is this joint's part of it.
+    pub fn shared(&self) -> Option<&Shared> {
+        self.shared.as_ref()
+    }
+
+    pub(super) fn share(&mut self, shared: Shared) {
+        self.shared = Some(shared);
+    }
+
     /// Gives the job the recorded values of its random disturbance (the same numbers it would
-    /// draw), so that it reads them instead of drawing them again.
+    /// draw), so that it reads them instead of drawing them again. A joint of a coupled run
+    /// keeps drawing its own (the same numbers, in the run all its joints share).
     pub(crate) fn record_disturbance(&mut self, recorded: Disturbance) {
+        if self.shared.is_some() {
+            return;
+        }
         self.run
             .replace_disturbance(recorded)
             .expect("a disturbance recorded for this setup's sample time and length is valid");
@@ -71,12 +89,13 @@ pub struct Draw {
     pub variation: Option<Variation>,
 }
 
-struct Ctx<'a> {
+/// Where errors are reported: the file (or built-in scenario) being built.
+pub(super) struct Ctx<'a> {
     origin: &'a str,
 }
 
 impl Ctx<'_> {
-    fn invalid(&self, path: impl Into<String>, message: impl Into<String>) -> LabError {
+    pub(super) fn invalid(&self, path: impl Into<String>, message: impl Into<String>) -> LabError {
         LabError::Invalid {
             origin: self.origin.to_string(),
             path: path.into(),
@@ -85,7 +104,7 @@ impl Ctx<'_> {
     }
 
     /// A simulator error under the key-path prefix `prefix`.
-    fn sim(&self, prefix: &str, e: SimError) -> LabError {
+    pub(super) fn sim(&self, prefix: &str, e: SimError) -> LabError {
         match e {
             SimError::Invalid { parameter, allowed } => {
                 self.invalid(format!("{prefix}{parameter}"), allowed)
@@ -95,7 +114,7 @@ impl Ctx<'_> {
     }
 
     /// A core builder error under `prefix`, mapping the parameter to its key.
-    fn core(&self, prefix: &str, e: ConfigError) -> LabError {
+    pub(super) fn core(&self, prefix: &str, e: ConfigError) -> LabError {
         let key = match e.parameter() {
             "Ts" => return self.invalid("ts", e.to_string()),
             p @ ("eta_w" | "eta_b" | "eta_c" | "width_min" | "sigma" | "center_bound"
@@ -107,7 +126,13 @@ impl Ctx<'_> {
     }
 
     /// A number that must satisfy `ok`.
-    fn number(&self, path: &str, x: f64, ok: bool, allowed: &str) -> Result<f64, LabError> {
+    pub(super) fn number(
+        &self,
+        path: &str,
+        x: f64,
+        ok: bool,
+        allowed: &str,
+    ) -> Result<f64, LabError> {
         if x.is_finite() && ok {
             Ok(x)
         } else {
@@ -116,7 +141,13 @@ impl Ctx<'_> {
     }
 
     /// A key the kind needs.
-    fn required<T>(&self, table: &str, key: &str, v: Option<T>, kind: &str) -> Result<T, LabError> {
+    pub(super) fn required<T>(
+        &self,
+        table: &str,
+        key: &str,
+        v: Option<T>,
+        kind: &str,
+    ) -> Result<T, LabError> {
         v.ok_or_else(|| {
             self.invalid(
                 format!("{table}.{key}"),
@@ -126,7 +157,7 @@ impl Ctx<'_> {
     }
 
     /// Refuses keys the kind does not use.
-    fn unused(
+    pub(super) fn unused(
         &self,
         table: &str,
         present: &[(&str, bool)],
@@ -1063,13 +1094,34 @@ fn build_selected<'a>(
         return Err(ctx.invalid("joints", "needs at least one [[joints]] table"));
     }
     let default_reference = reference(&ctx, "reference", &scenario.reference)?;
-    let mut jobs = Vec::new();
+    let shared = scenario.plant.as_ref();
+    let mut per_joint = Vec::new();
     for (ji, spec) in scenario.joints.iter().enumerate() {
-        if only.is_some_and(|(j, _, _)| j != ji) {
-            continue;
-        }
+        // A coupled plant needs every joint's run, with the same controller, even when one
+        // joint's is wanted.
+        let only_here = match only {
+            Some((j, ci, c)) if j == ji => Some((ji, ci, c)),
+            Some((_, ci, _)) if shared.is_some() => match spec.controllers.get(ci) {
+                Some(c) => Some((ji, ci, c)),
+                None => {
+                    return Err(ctx.invalid(
+                        format!("joints[{ji}].controllers"),
+                        format!(
+                            "a [plant] runs the i-th controller of every joint together: \
+                             this joint has no controller {}",
+                            ci + 1
+                        ),
+                    ));
+                }
+            },
+            Some(_) => continue,
+            None => None,
+        };
         let p = format!("joints[{ji}]");
         let draw = draws.get(ji).cloned().unwrap_or_default();
+        if let Some(sp) = shared {
+            check_shared_joint(&ctx, &p, sp, spec)?;
+        }
         let (truth, model) = plant(&ctx, &p, ji + 1, spec, &draw)?;
         let reference = match &spec.reference {
             Some(r) => reference(&ctx, &format!("{p}.reference"), r)?,
@@ -1095,9 +1147,40 @@ fn build_selected<'a>(
             scenario,
             run,
         };
-        jobs.extend(joint_jobs(at, spec, setup, model, only)?);
+        per_joint.push(joint_jobs(at, spec, setup, model, only_here)?);
     }
-    Ok(jobs)
+    match shared {
+        Some(sp) => couple(&ctx, sp, integrator, per_joint, only.map(|(j, ..)| j)),
+        None => Ok(per_joint.into_iter().flatten().collect()),
+    }
+}
+
+/// What a joint of a `[plant]` cannot have: a variation of a state-space plant (its joints'
+/// tables are only the controllers' model).
+fn check_shared_joint(
+    ctx: &Ctx,
+    p: &str,
+    shared: &SharedPlantSpec,
+    spec: &JointSpec,
+) -> Result<(), LabError> {
+    let v = &spec.variation;
+    let given = [
+        ("motor_inertia", v.motor_inertia),
+        ("motor_damping", v.motor_damping),
+        ("link_inertia", v.link_inertia),
+        ("link_damping", v.link_damping),
+        ("stiffness", v.stiffness),
+        ("mass", v.mass),
+        ("damping", v.damping),
+    ];
+    match (shared.kind, given.iter().find(|(_, x)| x.is_some())) {
+        (SharedPlantKind::StateSpace, Some((key, _))) => Err(ctx.invalid(
+            format!("{p}.variation.{key}"),
+            "has nothing to vary: with a [plant] of kind 'state-space' the true plant is A \
+             and B, and a joint's plant table is only its controllers' model",
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The sample time and the number of samples.
@@ -1254,6 +1337,7 @@ fn joint_jobs<'a>(
             controller: c.kind,
             label: c.label(),
             run: Checked::new(setup.clone(), law).map_err(|e| ctx.sim(&cp, e))?,
+            shared: None,
         });
     }
     Ok(jobs)

@@ -1,15 +1,17 @@
 //! Runs jobs, in parallel, and turns each log into metrics and diagnostics.
 
 pub mod build;
+pub mod shared;
 
 use crate::metrics::{self, Logged, Metrics, RunSums};
 use crate::parallel::Pool;
 use crate::run::build::Job;
+use crate::run::shared::SharedPlant;
 use serde::Serialize;
 use supertwist_core::Real;
 use supertwist_sim::{
-    LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record, Setup,
-    share_lanes, simulate_checked_batch, simulate_checked_lanes,
+    Coupled, LANES, LaneObserver, LaneRecord, LaneValues, Law, LawState, Observer, Outcome, Record,
+    Setup, share_lanes, simulate_checked_batch, simulate_checked_lanes,
 };
 
 /// One trajectory sample, in the CSV's column order (docs/spec.md §7).
@@ -484,17 +486,99 @@ pub fn run_job(job: &Job, keep_trajectory: bool) -> RunResult {
     run_job_with(job, keep_trajectory, &mut Recorder::new(keep_trajectory))
 }
 
-/// Runs one job with a recorder whose buffers are reused.
+/// Runs one job with a recorder whose buffers are reused (a joint of a coupled run: the
+/// whole run, this joint recorded).
 pub fn run_job_with(job: &Job, keep_trajectory: bool, rec: &mut Recorder) -> RunResult {
     rec.reuse(keep_trajectory);
-    let outcome = job.run().simulate(rec);
+    let outcome = match job.shared() {
+        Some(shared) => simulate_shared(shared.run(), &mut [(shared.joint(), rec)]),
+        None => job.run().simulate(rec),
+    };
     result_of(job, outcome, rec)
 }
 
+/// Runs a coupled run once, recording joint `j` to `rec` for each `(j, rec)` of `watched`
+/// (the other joints unwatched).
+fn simulate_shared(run: &Coupled<SharedPlant>, watched: &mut [(usize, &mut Recorder)]) -> Outcome {
+    let mut unwatched: Vec<()> = vec![(); run.joints().len()];
+    let mut observers: Vec<&mut dyn Observer> = unwatched
+        .iter_mut()
+        .map(|u| u as &mut dyn Observer)
+        .collect();
+    for (j, rec) in watched.iter_mut() {
+        observers[*j] = &mut **rec;
+    }
+    run.simulate(&mut observers)
+}
+
+/// Runs the jobs of one coupled run (all sharing it) once, each joint with its own recorder.
+fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -> Vec<RunResult> {
+    let shared = jobs[0].shared().expect("jobs of a coupled run");
+    let recs = ws.recorders(jobs.len());
+    let mut watched: Vec<(usize, &mut Recorder)> = jobs
+        .iter()
+        .zip(recs.iter_mut())
+        .map(|(job, rec)| {
+            rec.reuse(keep_trajectories);
+            (job.shared().expect("one coupled run").joint(), rec)
+        })
+        .collect();
+    let outcome = simulate_shared(shared.run(), &mut watched);
+    jobs.iter()
+        .zip(recs.iter_mut())
+        .map(|(job, rec)| result_of(job, outcome, rec))
+        .collect()
+}
+
+/// `jobs` in groups that run together: the jobs of one coupled run (simulated once), and
+/// the others alone or, with `lanes`, up to [`LANES`] of one shape (in SIMD lanes). Groups
+/// in the order of their first job.
+fn groups(jobs: &[&Job], lanes: bool) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, job) in jobs.iter().enumerate() {
+        let fits = |g: &&mut Vec<usize>| {
+            let first = jobs[g[0]];
+            match (first.shared(), job.shared()) {
+                (Some(a), Some(b)) => a.same_run(b),
+                (None, None) => {
+                    lanes
+                        && g.len() < LANES
+                        && share_lanes((first.setup(), first.law()), (job.setup(), job.law()))
+                }
+                _ => false,
+            }
+        };
+        match groups.iter_mut().find(fits) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups
+}
+
 /// Runs `jobs` in SIMD lanes where they share a shape ([`simulate_batch`]), one by one
-/// where not, with the first `jobs.len()` recorders of `recs`: the same results as
-/// [`run_job_with`] on each.
+/// where not, the joints of one coupled run together, with the workspace's recorders: the
+/// same results as [`run_job_with`] on each, in the order of `jobs`.
 pub fn run_jobs_batched(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
+    if jobs.iter().all(|j| j.shared().is_none()) {
+        return run_alone_batched(jobs, ws);
+    }
+    let mut out: Vec<(usize, RunResult)> = Vec::with_capacity(jobs.len());
+    for g in groups(jobs, true) {
+        let members: Vec<&Job> = g.iter().map(|&i| jobs[i]).collect();
+        let results = if members[0].shared().is_some() {
+            run_shared_jobs(&members, false, ws)
+        } else {
+            run_alone_batched(&members, ws)
+        };
+        out.extend(g.into_iter().zip(results));
+    }
+    out.sort_by_key(|(i, _)| *i);
+    out.into_iter().map(|(_, r)| r).collect()
+}
+
+/// [`run_jobs_batched`] of jobs none of which is part of a coupled run.
+fn run_alone_batched(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
     let mut results = Vec::with_capacity(jobs.len());
     for chunk in jobs.chunks(LANES) {
         if chunk.len() > 1 {
@@ -570,28 +654,17 @@ pub fn run_all_in(
     keep_trajectories: bool,
     done: &(dyn Fn() + Sync),
 ) -> Vec<RunResult> {
-    if keep_trajectories {
-        return pool.map(jobs.len(), &|i, ws| {
-            let r = run_job_with(&jobs[i], true, ws.recorder());
-            done();
-            r
-        });
-    }
-    // Without trajectories, jobs of one shape share SIMD lanes, up to LANES a batch.
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for (i, job) in jobs.iter().enumerate() {
-        let run = (job.setup(), job.law());
-        let fits = |g: &&mut Vec<usize>| {
-            g.len() < LANES && share_lanes((jobs[g[0]].setup(), jobs[g[0]].law()), run)
-        };
-        match groups.iter_mut().find(fits) {
-            Some(g) => g.push(i),
-            None => groups.push(vec![i]),
-        }
-    }
+    let all: Vec<&Job> = jobs.iter().collect();
+    // Without trajectories, jobs of one shape share SIMD lanes, up to LANES a batch; the
+    // joints of a coupled run are simulated once, together, either way.
+    let groups = groups(&all, !keep_trajectories);
     let per_group = pool.map(groups.len(), &|g, ws| {
         let batch: Vec<&Job> = groups[g].iter().map(|&i| &jobs[i]).collect();
-        let results = run_jobs_batched(&batch, ws);
+        let results = match (batch[0].shared(), keep_trajectories) {
+            (Some(_), keep) => run_shared_jobs(&batch, keep, ws),
+            (None, true) => vec![run_job_with(batch[0], true, ws.recorder())],
+            (None, false) => run_alone_batched(&batch, ws),
+        };
         for _ in &results {
             done();
         }

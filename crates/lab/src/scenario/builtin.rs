@@ -14,7 +14,7 @@ pub struct Builtin {
 
 /// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
 /// are docs/spec.md §6's; the others are examples to learn from.
-pub const BUILTINS: [Builtin; 11] = [
+pub const BUILTINS: [Builtin; 13] = [
     Builtin {
         name: "paper",
         toml: include_str!("../../../../scenarios/paper.toml"),
@@ -58,6 +58,14 @@ pub const BUILTINS: [Builtin; 11] = [
     Builtin {
         name: "open-loop-csv",
         toml: include_str!("../../../../scenarios/open-loop-csv.toml"),
+    },
+    Builtin {
+        name: "paper-coupled",
+        toml: include_str!("../../../../scenarios/paper-coupled.toml"),
+    },
+    Builtin {
+        name: "three-inertia-chain",
+        toml: include_str!("../../../../scenarios/three-inertia-chain.toml"),
     },
 ];
 

@@ -33,7 +33,11 @@ pub struct Scenario {
     pub integrator: IntegratorSpec,
     /// The reference every joint follows (unless a joint sets its own).
     pub reference: ReferenceSpec,
-    /// The joints, each an independent plant with its own controllers.
+    /// One plant that all the joints belong to (the coupled robot, a state-space model); if
+    /// absent, each joint is a plant of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<SharedPlantSpec>,
+    /// The joints, each with its own controllers (and, without `[plant]`, its own plant).
     pub joints: Vec<JointSpec>,
     /// A robustness study over this scenario (`supertwist study`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -256,6 +260,55 @@ pub struct JointSpec {
     pub reference: Option<ReferenceSpec>,
     /// The controllers; each runs the joint on its own.
     pub controllers: Vec<ControllerSpec>,
+}
+
+/// `[plant]`: one plant of every joint, whose joints move each other. Each joint's own
+/// `[joints.plant]` table stays what its controllers know (their nominal model).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SharedPlantSpec {
+    /// `two-link-flexible` or `state-space`.
+    pub kind: SharedPlantKind,
+    /// Two-link: `a3 = m2 l1 d2` (kg·m²), the coupling inertia.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a3: Option<f64>,
+    /// Two-link: the scale of the coupling terms, 0 (the paper's decoupled model) to 1 (the
+    /// robot); default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<f64>,
+    /// Two-link: the angle of link 2 (degrees) at which joint 1's `link_inertia` is its
+    /// inertia about joint 1; default 90.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q2_ref_deg: Option<f64>,
+    /// State space: `A`, one row per state.
+    #[serde(rename = "A", default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<Vec<Vec<f64>>>,
+    /// State space: `B`, one row per state, one column per joint.
+    #[serde(rename = "B", default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<Vec<Vec<f64>>>,
+    /// State space: per joint, the state its motor angle sensor reads (from 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_angle: Option<Vec<usize>>,
+    /// State space: per joint, the state its rate sensor reads.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_rate: Option<Vec<usize>>,
+    /// State space: per joint, the link angle's state (default the motor angle's: rigid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_angle: Option<Vec<usize>>,
+    /// State space: per joint, the link rate's state (default the motor rate's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_rate: Option<Vec<usize>>,
+}
+
+/// Kinds of a plant shared by the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SharedPlantKind {
+    /// The paper's robot as it is: two flexible joints coupled through the links' inertia
+    /// (Spong's model, horizontal plane).
+    TwoLinkFlexible,
+    /// `x' = A x + B τ`, any order, one input per joint.
+    StateSpace,
 }
 
 /// `[joints.plant]`.

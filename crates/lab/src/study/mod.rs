@@ -118,8 +118,37 @@ impl Study {
         let seed = seed.or(spec.seed).unwrap_or(scenario.seed);
         let mut s = scenario.clone();
         s.seed = seed;
+        let all = s.joints.len();
+        if s.plant.is_some() && spec.joints.as_ref().is_some_and(|j| j.len() != all) {
+            return Err(invalid(
+                origin,
+                "study.joints",
+                "must list every joint or be left out: the joints of a [plant] run together",
+            ));
+        }
         let (joint_numbers, joints) =
             participating_joints(std::mem::take(&mut s.joints), &spec, origin)?;
+        if let Some(plant) = &s.plant {
+            if joints.len() != all {
+                let key = match spec.joints {
+                    Some(_) => "study.joints",
+                    None => "study.controllers",
+                };
+                return Err(invalid(
+                    origin,
+                    key,
+                    "must leave every joint taking part: the joints of a [plant] run together",
+                ));
+            }
+            if plant.kind == SharedPlantKind::StateSpace && ranges.iter().any(|&r| r > 0.0) {
+                return Err(invalid(
+                    origin,
+                    "study.variation",
+                    "has nothing to vary with a [plant] of kind 'state-space' (its joints' \
+                     tables are only the controllers' model): leave it out",
+                ));
+            }
+        }
         s.joints = joints;
         s.study = None;
         // Validate once: a bad value is an error before any run.
@@ -214,10 +243,17 @@ impl Study {
                 .map(|&run| self.jobs(run))
                 .collect::<Result<_, _>>()?;
             let mut results: Vec<Vec<RunResult>> = jobs.iter().map(|_| Vec::new()).collect();
-            for j in 0..jobs[0].len() {
-                let batch: Vec<&Job> = jobs.iter().map(|run| &run[j]).collect();
-                for (r, result) in run_jobs_batched(&batch, ws).into_iter().enumerate() {
-                    results[r].push(result);
+            if jobs[0].iter().any(|job| job.shared().is_some()) {
+                // The joints of a coupled plant run together, a run's jobs at once.
+                for (run, out) in jobs.iter().zip(&mut results) {
+                    *out = run_jobs_batched(&run.iter().collect::<Vec<_>>(), ws);
+                }
+            } else {
+                for j in 0..jobs[0].len() {
+                    let batch: Vec<&Job> = jobs.iter().map(|run| &run[j]).collect();
+                    for (r, result) in run_jobs_batched(&batch, ws).into_iter().enumerate() {
+                        results[r].push(result);
+                    }
                 }
             }
             let rows: Vec<StudyRow> = groups[g]

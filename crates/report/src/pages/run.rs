@@ -503,10 +503,16 @@ fn fhat_figure(data: &OutputData, j: usize, name: &str, rbf: &[(usize, &RunData)
         .collect();
     Figure {
         name: format!("fhat_joint{j}"),
-        caption: format!(
-            "{name}: the network's estimate f_hat beside the drift f = (-Ks(theta-phi) - Bm theta_dot)/Jm of the true \
-             plant along the same run (y range: the 0.5-99.5 % quantiles)."
-        ),
+        caption: match plant {
+            Some(_) => format!(
+                "{name}: the network's estimate f_hat beside the drift f = (-Ks(theta-phi) - Bm theta_dot)/Jm of the true \
+                 plant along the same run (y range: the 0.5-99.5 % quantiles)."
+            ),
+            None => format!(
+                "{name}: the network's estimate f_hat (the true plant's drift has no one formula here; y range: the \
+                 0.5-99.5 % quantiles)."
+            ),
+        },
         panels,
         columns: 1,
         panel_size: (1000, 400),
@@ -582,6 +588,17 @@ fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
 }
 
 fn true_plant(data: &OutputData, joint: usize) -> Option<supertwist_sim::Plant> {
+    // A joint's own table is only its controllers' model beside a state-space plant. (Beside
+    // the coupled robot it is the joint's motor and spring, whose equation the coupling
+    // leaves as it is: the drift is the same.)
+    if data
+        .scenario
+        .plant
+        .as_ref()
+        .is_some_and(|p| p.kind == SharedPlantKind::StateSpace)
+    {
+        return None;
+    }
     let origin = data.dir.join("scenario.toml").display().to_string();
     let mut s = data.scenario.clone();
     // Only the plant is wanted: drop what could need files next to the original scenario.
@@ -709,6 +726,9 @@ fn origin_of(key: &str) -> &'static str {
         "reference" => "paper, section 5",
         "ts" | "integrator" | "duration" | "delay" | "torque_limit" => "our assumption",
         "width_min" | "sigma" | "center_bound" => "beyond the paper (docs/spec.md §3)",
+        "plant" => "beyond the paper: its robot as it is (docs/spec.md §1)",
+        "a3" => "our assumption: the paper does not give the links' masses and lengths",
+        "coupling" | "q2_ref" => "our choice (docs/spec.md §1)",
         _ => "",
     }
 }
@@ -749,6 +769,9 @@ fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
         .to_lowercase(),
     );
     rows.push("all", "reference", reference_text(&s.reference));
+    if let Some(p) = &s.plant {
+        shared_plant_rows(&mut rows, p);
+    }
     for (ji, j) in s.joints.iter().enumerate() {
         let scope = j
             .name
@@ -760,6 +783,51 @@ fn scenario_rows(s: &Scenario, paper: bool) -> Vec<Vec<String>> {
         }
     }
     rows.rows
+}
+
+/// The plant the joints share.
+fn shared_plant_rows(rows: &mut ScenarioRows, p: &SharedPlantSpec) {
+    match p.kind {
+        SharedPlantKind::TwoLinkFlexible => {
+            rows.push(
+                "all",
+                "plant",
+                "two-link-flexible: one arm, the joints coupled through the links".into(),
+            );
+            if let Some(a3) = p.a3 {
+                rows.push("all", "a3", format!("{a3} kg m²"));
+            }
+            rows.push("all", "coupling", p.coupling.unwrap_or(1.0).to_string());
+            rows.push(
+                "all",
+                "q2_ref",
+                format!("{}°", p.q2_ref_deg.unwrap_or(90.0)),
+            );
+        }
+        SharedPlantKind::StateSpace => {
+            let n = p.a.as_ref().map_or(0, Vec::len);
+            rows.push(
+                "all",
+                "plant",
+                format!("state-space: {n} states, A and B as the scenario gives them"),
+            );
+            let list = |v: &Option<Vec<usize>>| {
+                v.as_ref()
+                    .map_or("the motor's".into(), |v| format!("states {v:?}"))
+            };
+            rows.push(
+                "all",
+                "sensors",
+                format!(
+                    "motor angle: {}; rate: {}; link angle: {}; link rate: {}",
+                    list(&p.motor_angle),
+                    list(&p.motor_rate),
+                    list(&p.link_angle),
+                    list(&p.link_rate)
+                ),
+            );
+        }
+    }
 }
 
 /// A joint's plant, variation, disturbance, sensor, delay and torque limit.
