@@ -39,3 +39,6 @@ pub use scenario::Scenario;
 pub use scenario::builtin::{BUILTINS, Builtin, builtin};
 pub use scenario::load::{apply_overrides, parse_scenario};
 pub use scenario::source::Source;
+/// The simulator the lab runs (and, as `sim::core`, the controllers): what a program that
+/// brings its own plant ([`sim::Dynamics`]) needs beside this crate.
+pub use supertwist_sim as sim;
