@@ -123,11 +123,9 @@ impl<P: Dynamics> pulp::WithSimd for SimulateCoupled<'_, '_, '_, P> {
             })
             .collect();
         let first = run.joints[0].setup();
-        let held = run
-            .joints
-            .iter()
-            .all(|c| !matches!(c.setup().disturbance, Disturbance::Multisine(_)));
-        let mut plant = Moving::start(&run.plant, run.integrator, first.ts, held);
+        let disturbances: Vec<&Disturbance> =
+            run.joints.iter().map(|c| &c.setup().disturbance).collect();
+        let mut plant = Moving::start(&run.plant, run.integrator, first.ts, &disturbances);
         let x = vec![0.0; run.plant.states()];
         sample::run(
             &mut plant,
@@ -150,7 +148,6 @@ enum Method {
     /// disturbance held over a substep.
     Exact {
         substeps: usize,
-        h: f64,
         phi: Vec<f64>,
         gamma: Vec<f64>,
     },
@@ -171,6 +168,13 @@ struct Moving<'p, P> {
     tau: Vec<f64>,
     /// RK4's stages and trial state, `n` values each.
     stages: [Vec<f64>; 5],
+    /// Per joint and tone of a multisine, `(cos ωτ, sin ωτ)` at the offsets `τ = i h / 2`
+    /// into a sample (`i = 0 … 2 substeps`): a tone at a stage time is then its phase at the
+    /// sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin ωτ`, without a sine of a
+    /// large argument per stage.
+    rotations: Vec<Vec<Vec<(f64, f64)>>>,
+    /// The torques of one sample at its stages, `joints` values per stage.
+    stage_tau: Vec<f64>,
 }
 
 /// `y = m x` for row-major `m` of `x.len()` columns.
@@ -194,16 +198,39 @@ fn matmul(a: &[f64], b: &[f64], k: usize, c: usize) -> Vec<f64> {
 }
 
 impl<'p, P: Dynamics> Moving<'p, P> {
-    fn start(plant: &'p P, integrator: Integrator, ts: f64, held: bool) -> Self {
+    fn start(plant: &'p P, integrator: Integrator, ts: f64, disturbances: &[&Disturbance]) -> Self {
         let (n, m) = (plant.states(), plant.joints());
         let substeps = integrator.substeps as usize;
         let h = ts / substeps as f64;
+        let held = disturbances
+            .iter()
+            .all(|d| !matches!(d, Disturbance::Multisine(_)));
+        let rotations = disturbances
+            .iter()
+            .map(|d| match d {
+                Disturbance::Multisine(tones) => tones
+                    .iter()
+                    .map(|tone| {
+                        let w = 2.0 * core::f64::consts::PI * tone.frequency;
+                        (0..=2 * substeps)
+                            .map(|i| {
+                                let (sin, cos) = (w * (i as f64 * 0.5 * h)).sin_cos();
+                                (cos, sin)
+                            })
+                            .collect()
+                    })
+                    .collect(),
+                _ => vec![],
+            })
+            .collect();
         let mut moving = Moving {
             plant,
             method: Method::Rk4 { substeps, h },
             ts,
             tau: vec![0.0; m],
             stages: core::array::from_fn(|_| vec![0.0; n]),
+            rotations,
+            stage_tau: vec![0.0; (2 * substeps + 1) * m],
         };
         moving.method = match (integrator.kind, plant.linear()) {
             (IntegratorKind::Rk4, Some(_)) if held => {
@@ -218,7 +245,6 @@ impl<'p, P: Dynamics> Moving<'p, P> {
                 } else {
                     Method::Exact {
                         substeps,
-                        h,
                         phi,
                         gamma,
                     }
@@ -249,8 +275,14 @@ impl<'p, P: Dynamics> Moving<'p, P> {
             } else {
                 self.tau[c - n] = 1.0;
             }
-            let tau = self.tau.clone();
-            self.rk4_step(&mut x, h, &mut |_, out| out.copy_from_slice(&tau));
+            let held = self.tau.clone();
+            rk4_step(
+                self.plant,
+                (&mut self.stages, &mut self.tau),
+                &mut x,
+                h,
+                &mut |_, out| out.copy_from_slice(&held),
+            );
             for r in 0..n {
                 if c < n {
                     ms[r * n + c] = x[r];
@@ -278,31 +310,36 @@ impl<'p, P: Dynamics> Moving<'p, P> {
         }
         Method::Affine { ms, bu }
     }
+}
 
-    /// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the
-    /// stage `s` (0 start, 1 middle, 2 end).
-    #[inline(always)]
-    fn rk4_step(&mut self, x: &mut [f64], h: f64, torque: &mut impl FnMut(usize, &mut [f64])) {
-        let [k1, k2, k3, k4, xs] = &mut self.stages;
-        let tau = &mut self.tau;
-        let trial = |xs: &mut [f64], x: &[f64], a: f64, k: &[f64]| {
-            for ((s, x), k) in xs.iter_mut().zip(x).zip(k) {
-                *s = x + a * k;
-            }
-        };
-        torque(0, tau);
-        self.plant.deriv(x, tau, k1);
-        torque(1, tau);
-        trial(xs, x, 0.5 * h, k1);
-        self.plant.deriv(xs, tau, k2);
-        trial(xs, x, 0.5 * h, k2);
-        self.plant.deriv(xs, tau, k3);
-        torque(2, tau);
-        trial(xs, x, h, k3);
-        self.plant.deriv(xs, tau, k4);
-        for j in 0..x.len() {
-            x[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+/// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the stage
+/// `s` (0 start, 1 middle, 2 end); `stages` holds the four slopes and the trial state.
+#[inline(always)]
+fn rk4_step<P: Dynamics>(
+    plant: &P,
+    (stages, tau): (&mut [Vec<f64>; 5], &mut [f64]),
+    x: &mut [f64],
+    h: f64,
+    torque: &mut impl FnMut(usize, &mut [f64]),
+) {
+    let [k1, k2, k3, k4, xs] = stages;
+    let trial = |xs: &mut [f64], x: &[f64], a: f64, k: &[f64]| {
+        for ((s, x), k) in xs.iter_mut().zip(x).zip(k) {
+            *s = x + a * k;
         }
+    };
+    torque(0, tau);
+    plant.deriv(x, tau, k1);
+    torque(1, tau);
+    trial(xs, x, 0.5 * h, k1);
+    plant.deriv(xs, tau, k2);
+    trial(xs, x, 0.5 * h, k2);
+    plant.deriv(xs, tau, k3);
+    torque(2, tau);
+    trial(xs, x, h, k3);
+    plant.deriv(xs, tau, k4);
+    for j in 0..x.len() {
+        x[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
     }
 }
 
@@ -334,20 +371,40 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
 
     #[inline(always)]
     fn advance(&mut self, x: &mut Vec<f64>, t: f64, u: &[f64], joints: &[JointLoop]) {
-        // The torque of joint j at time s: its own, plus its disturbance (held or at s).
-        let at = |s: f64, tau: &mut [f64]| {
-            for ((tau, u), joint) in tau.iter_mut().zip(u).zip(joints) {
-                let d = joint.disturbance();
-                *tau = if d.is_held() {
-                    u + d.at_sample()
-                } else {
-                    u + d.at(s)
-                };
+        // The torque of each joint at each stage `i h / 2` into the sample, `m` values a
+        // stage: its own, plus its disturbance (held, or its tones rotated from their phases
+        // at the sample).
+        let m = u.len();
+        let stages = self.stage_tau.len() / m;
+        for (j, (u, joint)) in u.iter().zip(joints).enumerate() {
+            let d = joint.disturbance();
+            if d.is_held() {
+                let held = u + d.at_sample();
+                for i in 0..stages {
+                    self.stage_tau[i * m + j] = held;
+                }
+                continue;
             }
-        };
+            let (tones, phases) = d.tones();
+            for i in 0..stages {
+                let l: f64 = tones
+                    .iter()
+                    .zip(phases)
+                    .zip(&self.rotations[j])
+                    .map(|((tone, (sn, cs)), rot)| {
+                        let (c, s) = rot[i];
+                        tone.amplitude * (sn * c + cs * s)
+                    })
+                    .sum();
+                self.stage_tau[i * m + j] = u + l;
+            }
+        }
+        let stage_tau = &self.stage_tau;
+        let at_stage =
+            |i: usize, tau: &mut [f64]| tau.copy_from_slice(&stage_tau[i * m..(i + 1) * m]);
         match &mut self.method {
             Method::Affine { ms, bu } => {
-                at(t, &mut self.tau);
+                at_stage(0, &mut self.tau);
                 let next = &mut self.stages[0];
                 next.fill(0.0);
                 matvec_add(ms, x, next);
@@ -357,19 +414,22 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
             Method::Rk4 { substeps, h } => {
                 let (substeps, h) = (*substeps, *h);
                 for i in 0..substeps {
-                    let t0 = t + i as f64 * h;
-                    let times = [t0, t0 + 0.5 * h, t0 + h];
-                    self.rk4_step(x, h, &mut |stage, tau| at(times[stage], tau));
+                    rk4_step(
+                        self.plant,
+                        (&mut self.stages, &mut self.tau),
+                        x,
+                        h,
+                        &mut |stage, tau| at_stage(2 * i + stage, tau),
+                    );
                 }
             }
             Method::Exact {
                 substeps,
-                h,
                 phi,
                 gamma,
             } => {
                 for i in 0..*substeps {
-                    at(t + i as f64 * *h, &mut self.tau);
+                    at_stage(2 * i, &mut self.tau);
                     let next = &mut self.stages[0];
                     next.fill(0.0);
                     matvec_add(phi, x, next);
@@ -384,6 +444,17 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
             } => {
                 let (plant, tau) = (self.plant, &mut self.tau);
                 let n = x.len();
+                // Stage times of an adaptive step are anywhere: each tone evaluated there.
+                let at = |s: f64, tau: &mut [f64]| {
+                    for ((tau, u), joint) in tau.iter_mut().zip(u).zip(joints) {
+                        let d = joint.disturbance();
+                        *tau = if d.is_held() {
+                            u + d.at_sample()
+                        } else {
+                            u + d.at(s)
+                        };
+                    }
+                };
                 dopri5(
                     &mut |x, s, dx| {
                         at(s, tau);

@@ -123,6 +123,8 @@ fn mass_matrix(p: &TwoLinkParams, c: f64) -> [[f64; 2]; 2] {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TwoLink {
     p: TwoLinkParams,
+    /// `cos q2_ref`, once.
+    cos_ref: f64,
 }
 
 impl TwoLink {
@@ -161,7 +163,10 @@ impl TwoLink {
                 ),
             ));
         }
-        Ok(TwoLink { p })
+        Ok(TwoLink {
+            p,
+            cos_ref: p.q2_ref.cos(),
+        })
     }
 
     /// The parameters.
@@ -213,8 +218,13 @@ impl Dynamics for TwoLink {
         2
     }
 
-    #[inline]
+    #[inline(always)]
     fn deriv<T: Real>(&self, x: &[T], tau: &[T], dx: &mut [T]) {
+        let (x, tau): (&[T; 8], &[T; 2]) = (
+            x.try_into().expect("8 states"),
+            tau.try_into().expect("2 torques"),
+        );
+        let dx: &mut [T; 8] = dx.try_into().expect("8 derivatives");
         let p = &self.p;
         let c = |v: f64| T::splat(v);
         let (theta, theta_dot) = ([x[0], x[4]], [x[1], x[5]]);
@@ -236,7 +246,7 @@ impl Dynamics for TwoLink {
         // M_s at cos q2, as `mass_matrix` computes it.
         let s = p.coupling;
         let [j1, a2] = p.link_inertia;
-        let m11 = c(j1) + c(s * 2.0 * p.a3) * (cos - c(p.q2_ref.cos()));
+        let m11 = c(j1) + c(s * 2.0 * p.a3) * (cos - c(self.cos_ref));
         let m12 = c(s) * (c(a2) + c(p.a3) * cos);
         let m22 = c(a2);
         let (r1, r2) = (rhs(0), rhs(1));

@@ -2,6 +2,7 @@
 //! its key path.
 
 use crate::error::LabError;
+use crate::run::ctx::Ctx;
 use crate::run::shared::{Shared, couple};
 use crate::scenario::*;
 use crate::seeds::{Purpose, stream};
@@ -12,7 +13,7 @@ use supertwist_core::{
 };
 use supertwist_sim::{
     Checked, Disturbance, FlexibleJointParams, Integrator, Law, Plant, PlantVariant, Reference,
-    SecondOrderParams, Sensor, Setup, Signal, SimError, Tone, Variation, VelocityModel,
+    SecondOrderParams, Sensor, Setup, Signal, Tone, Variation, VelocityModel,
 };
 
 /// The most samples one run may have.
@@ -65,10 +66,6 @@ impl Job {
         self.shared.as_ref()
     }
 
-    pub(super) fn share(&mut self, shared: Shared) {
-        self.shared = Some(shared);
-    }
-
     /// Gives the job the recorded values of its random disturbance (the same numbers it would
     /// draw), so that it reads them instead of drawing them again. A joint of a coupled run
     /// keeps drawing its own (the same numbers, in the run all its joints share).
@@ -87,91 +84,6 @@ impl Job {
 pub struct Draw {
     /// Replaces the joint's variation.
     pub variation: Option<Variation>,
-}
-
-/// Where errors are reported: the file (or built-in scenario) being built.
-pub(super) struct Ctx<'a> {
-    origin: &'a str,
-}
-
-impl Ctx<'_> {
-    pub(super) fn invalid(&self, path: impl Into<String>, message: impl Into<String>) -> LabError {
-        LabError::Invalid {
-            origin: self.origin.to_string(),
-            path: path.into(),
-            message: message.into(),
-        }
-    }
-
-    /// A simulator error under the key-path prefix `prefix`.
-    pub(super) fn sim(&self, prefix: &str, e: SimError) -> LabError {
-        match e {
-            SimError::Invalid { parameter, allowed } => {
-                self.invalid(format!("{prefix}{parameter}"), allowed)
-            }
-            SimError::Core(c) => self.core(prefix, c),
-        }
-    }
-
-    /// A core builder error under `prefix`, mapping the parameter to its key.
-    pub(super) fn core(&self, prefix: &str, e: ConfigError) -> LabError {
-        let key = match e.parameter() {
-            "Ts" => return self.invalid("ts", e.to_string()),
-            p @ ("eta_w" | "eta_b" | "eta_c" | "width_min" | "sigma" | "center_bound"
-            | "widths" | "weights" | "centers" | "neurons") => format!("rbf.{p}"),
-            "center span" => "rbf.center_span".into(),
-            p => p.to_string(),
-        };
-        self.invalid(format!("{prefix}{key}"), e.to_string())
-    }
-
-    /// A number that must satisfy `ok`.
-    pub(super) fn number(
-        &self,
-        path: &str,
-        x: f64,
-        ok: bool,
-        allowed: &str,
-    ) -> Result<f64, LabError> {
-        if x.is_finite() && ok {
-            Ok(x)
-        } else {
-            Err(self.invalid(path, format!("must be {allowed}, got {x}")))
-        }
-    }
-
-    /// A key the kind needs.
-    pub(super) fn required<T>(
-        &self,
-        table: &str,
-        key: &str,
-        v: Option<T>,
-        kind: &str,
-    ) -> Result<T, LabError> {
-        v.ok_or_else(|| {
-            self.invalid(
-                format!("{table}.{key}"),
-                format!("is required for kind = '{kind}'"),
-            )
-        })
-    }
-
-    /// Refuses keys the kind does not use.
-    pub(super) fn unused(
-        &self,
-        table: &str,
-        present: &[(&str, bool)],
-        kind: &str,
-        keys: &str,
-    ) -> Result<(), LabError> {
-        match present.iter().find(|(_, p)| *p) {
-            Some((key, _)) => Err(self.invalid(
-                format!("{table}.{key}"),
-                format!("is not a key of kind = '{kind}' (its keys: {keys})"),
-            )),
-            None => Ok(()),
-        }
-    }
 }
 
 fn reference(ctx: &Ctx, path: &str, r: &ReferenceSpec) -> Result<Reference, LabError> {
@@ -1149,10 +1061,23 @@ fn build_selected<'a>(
         };
         per_joint.push(joint_jobs(at, spec, setup, model, only_here)?);
     }
-    match shared {
-        Some(sp) => couple(&ctx, sp, integrator, per_joint, only.map(|(j, ..)| j)),
-        None => Ok(per_joint.into_iter().flatten().collect()),
+    if let Some(sp) = shared {
+        let runs: Vec<Vec<&Checked>> = per_joint
+            .iter()
+            .map(|jobs| jobs.iter().map(Job::run).collect())
+            .collect();
+        let shares = couple(&ctx, sp, integrator, &runs)?;
+        for (jobs, shares) in per_joint.iter_mut().zip(shares) {
+            for (job, share) in jobs.iter_mut().zip(shares) {
+                job.shared = Some(share);
+            }
+        }
+        // Built for one joint's job: the others' jobs were only its partners.
+        if let Some((j, ..)) = only {
+            return Ok(per_joint.swap_remove(j));
+        }
     }
+    Ok(per_joint.into_iter().flatten().collect())
 }
 
 /// What a joint of a `[plant]` cannot have: a variation of a state-space plant (its joints'

@@ -1,6 +1,7 @@
 //! Runs jobs, in parallel, and turns each log into metrics and diagnostics.
 
 pub mod build;
+mod ctx;
 pub mod shared;
 
 use crate::metrics::{self, Logged, Metrics, RunSums};

@@ -1,13 +1,13 @@
 //! A `[plant]` that every joint belongs to: the coupled two-link robot or a state-space
 //! model, built from the scenario and checked key by key.
 
-use super::build::{Ctx, Job};
+use super::ctx::Ctx;
 use crate::error::LabError;
 use crate::scenario::*;
 use std::sync::Arc;
 use supertwist_sim::core::Real;
 use supertwist_sim::{
-    Coupled, Dynamics, FlexibleJointParams, Integrator, JointOutputs, Plant, PlantVariant,
+    Checked, Coupled, Dynamics, FlexibleJointParams, Integrator, JointOutputs, Plant, PlantVariant,
     SimError, StateSpace, TwoLink, TwoLinkParams,
 };
 
@@ -90,39 +90,38 @@ impl Shared {
 /// lengths; this is an assumption, and a key.
 pub const PLAUSIBLE_A3: f64 = 0.5 * 0.3 * 0.25 / 2.0;
 
-/// The jobs of every joint (`per_joint[j]` the jobs of joint `j`, controller by controller)
-/// coupled by `spec`: the `i`-th controller of every joint run together on one plant. Jobs
-/// in the scenario's order, joint by joint; with `only`, the jobs of that joint alone.
+/// The coupled runs of every joint's runs (`per_joint[j]` those of joint `j`, controller by
+/// controller) on the plant of `spec`: the `i`-th controller of every joint run together.
+/// `shares[j][i]` is the place of joint `j`'s `i`-th run.
 pub(super) fn couple(
     ctx: &Ctx,
     spec: &SharedPlantSpec,
     integrator: Integrator,
-    per_joint: Vec<Vec<Job>>,
-    only: Option<usize>,
-) -> Result<Vec<Job>, LabError> {
+    per_joint: &[Vec<&Checked>],
+) -> Result<Vec<Vec<Shared>>, LabError> {
     let truths: Vec<Plant> = per_joint
         .iter()
-        .map(|jobs| jobs.first().map(|j| j.setup().plant))
+        .map(|runs| runs.first().map(|r| r.setup().plant))
         .collect::<Option<_>>()
         .ok_or_else(|| ctx.invalid("joints", "every joint needs a controller"))?;
     let plant = shared_plant(ctx, spec, &truths)?;
     let n = per_joint[0].len();
-    for (ji, jobs) in per_joint.iter().enumerate() {
-        if jobs.len() != n {
+    for (ji, runs) in per_joint.iter().enumerate() {
+        if runs.len() != n {
             return Err(ctx.invalid(
                 format!("joints[{ji}].controllers"),
                 format!(
                     "a [plant] of kind '{}' runs the i-th controller of every joint together: \
                      joint 1 has {n} controllers, this joint {}",
                     kind_name(spec.kind),
-                    jobs.len()
+                    runs.len()
                 ),
             ));
         }
     }
-    let mut per_joint = per_joint;
+    let mut shares: Vec<Vec<Shared>> = per_joint.iter().map(|_| Vec::new()).collect();
     for i in 0..n {
-        let runs = per_joint.iter().map(|jobs| jobs[i].run().clone()).collect();
+        let runs = per_joint.iter().map(|runs| runs[i].clone()).collect();
         let run =
             Coupled::new(plant.clone(), integrator, runs).map_err(|e| match e.parameter() {
                 "integrator" => ctx.invalid(
@@ -136,19 +135,14 @@ pub(super) fn couple(
                 _ => ctx.sim("plant.", e),
             })?;
         let run = Arc::new(run);
-        for (ji, jobs) in per_joint.iter_mut().enumerate() {
-            jobs[i].share(Shared {
+        for (ji, share) in shares.iter_mut().enumerate() {
+            share.push(Shared {
                 run: run.clone(),
                 joint: ji,
             });
         }
     }
-    Ok(per_joint
-        .into_iter()
-        .enumerate()
-        .filter(|(ji, _)| only.is_none_or(|j| j == *ji))
-        .flat_map(|(_, jobs)| jobs)
-        .collect())
+    Ok(shares)
 }
 
 fn kind_name(kind: SharedPlantKind) -> &'static str {
