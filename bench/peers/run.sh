@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Peer comparison: makes its own virtual environment, installs NumPy and Numba from PyPI,
+# Peer comparisons (nominal.py: the decoupled `nominal`; coupled.py: `paper-coupled` on the
+# coupled robot): makes its own virtual environment, installs NumPy and Numba from PyPI,
 # builds supertwist, checks the peers' metrics against supertwist's and times all of them in
 # the same run. Usage: bench/peers/run.sh [--skip-numpy]  (plain NumPy takes minutes)
 set -euo pipefail
@@ -12,3 +13,4 @@ if [ ! -x "$here/.venv/bin/python" ]; then
 fi
 cd "$here"
 "$here/.venv/bin/python" nominal.py "$repo/target/release/supertwist" "$@"
+"$here/.venv/bin/python" coupled.py "$repo/target/release/supertwist"

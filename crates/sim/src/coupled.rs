@@ -122,18 +122,54 @@ impl<P: Dynamics> pulp::WithSimd for SimulateCoupled<'_, '_, '_, P> {
                     .expect("a checked run passes the checks the loop makes")
             })
             .collect();
-        let first = run.joints[0].setup();
         let disturbances: Vec<&Disturbance> =
             run.joints.iter().map(|c| &c.setup().disturbance).collect();
-        let mut plant = Moving::start(&run.plant, run.integrator, first.ts, &disturbances);
-        let x = vec![0.0; run.plant.states()];
-        sample::run(
-            &mut plant,
-            x,
-            &mut joints,
-            (first.samples, first.ts),
-            &mut Each(self.observers),
-        )
+        // The robot's eight states (or a joint's four) as an array: the loops compiled for
+        // that size.
+        match run.plant.states() {
+            4 => run_with::<P, [f64; 4]>(run, &disturbances, &mut joints, self.observers),
+            8 => run_with::<P, [f64; 8]>(run, &disturbances, &mut joints, self.observers),
+            _ => run_with::<P, Vec<f64>>(run, &disturbances, &mut joints, self.observers),
+        }
+    }
+}
+
+/// The loop of a coupled run with its state in `X`.
+#[inline(always)]
+fn run_with<P: Dynamics, X: Buf>(
+    run: &Coupled<P>,
+    disturbances: &[&Disturbance],
+    joints: &mut [JointLoop],
+    observers: &mut [&mut dyn Observer],
+) -> Outcome {
+    let first = run.joints[0].setup();
+    let mut plant: Moving<P, X> = Moving::start(&run.plant, run.integrator, first.ts, disturbances);
+    let x = X::zeros(run.plant.states());
+    sample::run(
+        &mut plant,
+        x,
+        joints,
+        (first.samples, first.ts),
+        &mut Each(observers),
+    )
+}
+
+/// A plant's state: an array where its size is known when compiling (the loops then unroll
+/// and check no bounds), else a vector.
+trait Buf: AsRef<[f64]> + AsMut<[f64]> {
+    fn zeros(n: usize) -> Self;
+}
+
+impl<const N: usize> Buf for [f64; N] {
+    #[inline(always)]
+    fn zeros(_n: usize) -> Self {
+        [0.0; N]
+    }
+}
+
+impl Buf for Vec<f64> {
+    fn zeros(n: usize) -> Self {
+        vec![0.0; n]
     }
 }
 
@@ -159,15 +195,15 @@ enum Method {
     },
 }
 
-/// A coupled plant during a run, with its integrator's state and scratch.
-struct Moving<'p, P> {
+/// A coupled plant during a run, with its integrator's state and scratch, states in `X`.
+struct Moving<'p, P, X> {
     plant: &'p P,
     method: Method,
     ts: f64,
     /// The torque of each joint at one time.
     tau: Vec<f64>,
     /// RK4's stages and trial state, `n` values each.
-    stages: [Vec<f64>; 5],
+    stages: [X; 5],
     /// Per joint and tone of a multisine, `(cos ωτ, sin ωτ)` at the offsets `τ = i h / 2`
     /// into a sample (`i = 0 … 2 substeps`): a tone at a stage time is then its phase at the
     /// sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin ωτ`, without a sine of a
@@ -197,7 +233,7 @@ fn matmul(a: &[f64], b: &[f64], k: usize, c: usize) -> Vec<f64> {
     out
 }
 
-impl<'p, P: Dynamics> Moving<'p, P> {
+impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
     fn start(plant: &'p P, integrator: Integrator, ts: f64, disturbances: &[&Disturbance]) -> Self {
         let (n, m) = (plant.states(), plant.joints());
         let substeps = integrator.substeps as usize;
@@ -228,7 +264,7 @@ impl<'p, P: Dynamics> Moving<'p, P> {
             method: Method::Rk4 { substeps, h },
             ts,
             tau: vec![0.0; m],
-            stages: core::array::from_fn(|_| vec![0.0; n]),
+            stages: core::array::from_fn(|_| X::zeros(n)),
             rotations,
             stage_tau: vec![0.0; (2 * substeps + 1) * m],
         };
@@ -315,14 +351,14 @@ impl<'p, P: Dynamics> Moving<'p, P> {
 /// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the stage
 /// `s` (0 start, 1 middle, 2 end); `stages` holds the four slopes and the trial state.
 #[inline(always)]
-fn rk4_step<P: Dynamics>(
+fn rk4_step<P: Dynamics, X: Buf>(
     plant: &P,
-    (stages, tau): (&mut [Vec<f64>; 5], &mut [f64]),
+    (stages, tau): (&mut [X; 5], &mut [f64]),
     x: &mut [f64],
     h: f64,
     torque: &mut impl FnMut(usize, &mut [f64]),
 ) {
-    let [k1, k2, k3, k4, xs] = stages;
+    let [k1, k2, k3, k4, xs] = stages.each_mut().map(|s| s.as_mut());
     let trial = |xs: &mut [f64], x: &[f64], a: f64, k: &[f64]| {
         for ((s, x), k) in xs.iter_mut().zip(x).zip(k) {
             *s = x + a * k;
@@ -361,16 +397,17 @@ fn exponential(a: &[f64], b: &[f64], n: usize, m: usize, h: f64) -> (Vec<f64>, V
     (phi, gamma)
 }
 
-impl<P: Dynamics> Advance for Moving<'_, P> {
-    type State = Vec<f64>;
+impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
+    type State = X;
 
     #[inline(always)]
-    fn outputs(&self, x: &Vec<f64>, joint: usize) -> [f64; 4] {
-        self.plant.joint_state(x, joint)
+    fn outputs(&self, x: &X, joint: usize) -> [f64; 4] {
+        self.plant.joint_state(x.as_ref(), joint)
     }
 
     #[inline(always)]
-    fn advance(&mut self, x: &mut Vec<f64>, t: f64, u: &[f64], joints: &[JointLoop]) {
+    fn advance(&mut self, x: &mut X, t: f64, u: &[f64], joints: &[JointLoop]) {
+        let x = x.as_mut();
         // The torque of each joint at each stage `i h / 2` into the sample, `m` values a
         // stage: its own, plus its disturbance (held, or its tones rotated from their phases
         // at the sample).
@@ -405,7 +442,7 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
         match &mut self.method {
             Method::Affine { ms, bu } => {
                 at_stage(0, &mut self.tau);
-                let next = &mut self.stages[0];
+                let next = self.stages[0].as_mut();
                 next.fill(0.0);
                 matvec_add(ms, x, next);
                 matvec_add(bu, &self.tau, next);
@@ -430,7 +467,7 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
             } => {
                 for i in 0..*substeps {
                     at_stage(2 * i, &mut self.tau);
-                    let next = &mut self.stages[0];
+                    let next = self.stages[0].as_mut();
                     next.fill(0.0);
                     matvec_add(phi, x, next);
                     matvec_add(gamma, &self.tau, next);
@@ -472,7 +509,7 @@ impl<P: Dynamics> Advance for Moving<'_, P> {
     }
 
     #[inline(always)]
-    fn within_limit(&self, x: &Vec<f64>) -> bool {
-        x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT)
+    fn within_limit(&self, x: &X) -> bool {
+        x.as_ref().iter().all(|v| v.abs() <= DIVERGENCE_LIMIT)
     }
 }
