@@ -50,6 +50,29 @@ pub struct Row {
     pub disturbance: f64,
 }
 
+impl Row {
+    /// The values in the order of [`CSV_COLUMNS`].
+    pub fn values(&self) -> [f64; 15] {
+        [
+            self.t,
+            self.reference,
+            self.theta,
+            self.theta_dot,
+            self.phi,
+            self.phi_dot,
+            self.theta_measured,
+            self.theta_dot_measured,
+            self.phi_measured,
+            self.e,
+            self.e_dot,
+            self.zeta,
+            self.u,
+            self.f_hat,
+            self.disturbance,
+        ]
+    }
+}
+
 /// The CSV header, in order.
 pub const CSV_COLUMNS: [&str; 15] = [
     "t",
@@ -800,4 +823,64 @@ pub fn output_estimate(jobs: &[Job]) -> u64 {
             j.setup().samples as u64 * (300 + network)
         })
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rows_values_are_its_csv_columns_in_order() {
+        let values: [f64; 15] = core::array::from_fn(|i| i as f64 + 0.5);
+        let [
+            t,
+            reference,
+            theta,
+            theta_dot,
+            phi,
+            phi_dot,
+            tm,
+            tdm,
+            pm,
+            e,
+            e_dot,
+            zeta,
+            u,
+            f_hat,
+            d,
+        ] = values;
+        let row = Row {
+            t,
+            reference,
+            theta,
+            theta_dot,
+            phi,
+            phi_dot,
+            theta_measured: tm,
+            theta_dot_measured: tdm,
+            phi_measured: pm,
+            e,
+            e_dot,
+            zeta,
+            u,
+            f_hat,
+            disturbance: d,
+        };
+        assert_eq!(row.values(), values);
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(vec![]);
+        w.write_record(CSV_COLUMNS).unwrap();
+        w.serialize(row).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next().unwrap(), CSV_COLUMNS.join(","));
+        let written: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        assert_eq!(written, values);
+    }
 }

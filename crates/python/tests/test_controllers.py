@@ -1,0 +1,76 @@
+"""Controllers and estimators stepped from Python: a logged run's measurements give that run's
+torque bit for bit; parameters are checked as a scenario file's."""
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import supertwist
+
+CLASSES = {"sta": supertwist.Sta, "smc": supertwist.Smc, "rbf-sta": supertwist.RbfSta, "rbf-smc": supertwist.RbfSmc}
+
+
+def test_stepping_a_logged_runs_measurements_gives_its_torque_bit_for_bit():
+    result = supertwist.run("paper", progress=False)
+    scenario = tomllib.loads(result.scenario)
+    for run in result:
+        joint = scenario["joints"][run.joint - 1]
+        table = next(c for c in joint["controllers"] if c["kind"] == run.controller)
+        table = {k: v for k, v in table.items() if k not in ("kind", "label")}
+        controller = CLASSES[run.controller](plant=joint["plant"], ts=scenario["ts"], **table)
+        s = run.signals
+        for k in range(len(s["t"])):
+            u = controller.step(s["reference"][k], s["theta_measured"][k], s["theta_dot_measured"][k], s["phi_measured"][k])
+            assert u == s["u"][k], (run.joint, run.label, k)
+        assert controller.output["zeta"] == s["zeta"][-1]
+
+
+def test_the_state_is_readable_and_reset_restores_it():
+    c = supertwist.RbfSta(lambda1=1.0, lambda2=110.0, eta_w=0.01, eta_b=0.001, eta_c=0.001, weights=[0.05] * 9)
+    w0, b0, c0 = c.weights.copy(), c.widths.copy(), c.centers.copy()
+    assert c0.shape == (2, 9) and np.all(b0 == 5.0)
+    for _ in range(50):
+        c.step(0.3, 0.0, 0.0, 0.0)
+    assert c.v > 0 and not np.array_equal(c.weights, w0)
+    peeked = c.peek(0.3, 0.0, 0.0, 0.0)
+    assert c.step(0.3, 0.0, 0.0, 0.0) == peeked
+    c.reset()
+    assert c.v == 0 and np.array_equal(c.weights, w0) and np.array_equal(c.centers, c0)
+    sta = supertwist.Sta(lambda1=50.0, lambda2=300.0)
+    assert sta.kind == "sta" and sta.ts == 1e-3
+    # Rest at zero, r = 20°: u = Jm λ1 sqrt(k r) (docs/spec.md §3), as the closed-loop test of the simulator.
+    r = math.radians(20.0)
+    assert sta.step(r, 0.0, 0.0, 0.0) == pytest.approx(0.0637 * 50.0 * math.sqrt(10.0 * r), rel=1e-14)
+
+
+@pytest.mark.parametrize(
+    "make, key",
+    [
+        (lambda: supertwist.Sta(lambda1=50.0), "lambda2"),
+        (lambda: supertwist.Sta(lambda1=50.0, lambda2=-1.0), "lambda2"),
+        (lambda: supertwist.Smc(K=1.0, lambda1=2.0), "lambda1"),
+        (lambda: supertwist.RbfSta(lambda1=1.0, lambda2=1.0, eta_w=0.0, eta_b=1.0, eta_c=1.0, weights=[0.0] * 9), "eta_w"),
+        (lambda: supertwist.Sta(lambda1=1.0, lambda2=1.0, ts=0.0), "ts"),
+        (lambda: supertwist.Sta(lambda1=1.0, lambda2=1.0, motor_inertia=-1.0), "motor_inertia"),
+    ],
+)
+def test_bad_parameters_name_their_key(make, key):
+    with pytest.raises(supertwist.ScenarioError) as info:
+        make()
+    assert key in str(info.value), str(info.value)
+
+
+def test_estimators_follow_their_formulas():
+    ts, fc = 1e-3, 50.0
+    f = supertwist.FilteredDifference(fc, ts)
+    a = math.exp(-2 * math.pi * fc * ts)
+    assert f.update(0.0) == 0.0
+    assert f.update(1e-3) == pytest.approx((1 - a) * 1e-3 / ts, rel=1e-15)
+    lev = supertwist.Levant(100.0, ts)
+    ys = np.sin(np.arange(2000) * ts)
+    rates = [lev.update(y) for y in ys]
+    assert abs(rates[-1] - math.cos(1999 * ts)) < 0.05
+    with pytest.raises(supertwist.ScenarioError):
+        supertwist.FilteredDifference(600.0, ts)

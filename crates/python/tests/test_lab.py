@@ -1,0 +1,122 @@
+"""The lab from Python: the command line's numbers, scenarios as files, names and dicts, the
+command line's errors, divergence as such, studies independent of threads, Ctrl-C."""
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import numpy as np
+import pytest
+
+import supertwist
+
+
+def test_run_paper_gives_the_command_lines_metrics_bit_for_bit(cli, tmp_path):
+    subprocess.run([cli, "paper", "--metrics-only", "--out", str(tmp_path / "p")], check=True,
+                   stdout=subprocess.DEVNULL)
+    theirs = json.loads((tmp_path / "p" / "metrics.json").read_text())["runs"]
+    ours = supertwist.run("paper", progress=False)
+    assert len(ours) == len(theirs) == 6
+    for r, t in zip(ours, theirs):
+        assert (r.joint, r.controller) == (t["joint"], t["controller"])
+        assert r.metrics == {k: t[k] for k in r.metrics}, (r.joint, r.label)
+        assert not t["diverged"] and r.diverged is None
+        assert r.diagnostics == t.get("diagnostics"), (r.joint, r.label)
+
+
+def test_a_run_owns_its_signals_and_scenario():
+    result = supertwist.run("nominal", progress=False)
+    run = result["joint 1", "rbf-sta"]
+    assert run is result[2]
+    s = run.signals
+    assert set(s) >= {"t", "reference", "theta", "theta_dot", "phi", "phi_dot", "theta_measured",
+                      "theta_dot_measured", "phi_measured", "e", "e_dot", "zeta", "u", "f_hat", "disturbance"}
+    assert all(isinstance(v, np.ndarray) and v.shape == (20_000,) for v in s.values())
+    assert s["t"][1] == pytest.approx(1e-3)
+    # The metrics are those of the signals: ISE is the sum of e² Ts of the true error.
+    e_true = s["reference"] - s["theta"]
+    assert run.metrics["ise"] == pytest.approx(float(np.sum(e_true ** 2) * 1e-3), rel=1e-12)
+    assert run.network is not None and "w1" in run.network
+    assert set(run.diagnostics) >= {"width_projections", "min_width", "dead_fraction"}
+    assert tomllib.loads(result.scenario)["name"] == "nominal"
+    assert "RBF-STA" in result.table()
+
+
+def test_a_dict_with_a_files_keys_runs_as_the_file(repo):
+    as_dict = tomllib.loads((repo / "scenarios" / "nominal.toml").read_text())
+    by_dict = supertwist.run(as_dict, trajectories=False, progress=False)
+    by_name = supertwist.run("nominal", trajectories=False, progress=False)
+    assert by_dict.metrics() == by_name.metrics()
+    by_path = supertwist.run(repo / "scenarios" / "nominal.toml", trajectories=False, progress=False)
+    assert by_path.metrics() == by_name.metrics()
+
+
+def test_set_overrides_by_key_path_as_the_command_line():
+    base = supertwist.run("nominal", trajectories=False, progress=False)
+    changed = supertwist.run("nominal", {"joints[0].controllers[0].lambda2": 90.0}, trajectories=False, progress=False)
+    assert changed[0].metrics != base[0].metrics
+    assert changed[3].metrics == base[3].metrics
+
+
+@pytest.mark.parametrize(
+    "scenario, set, path",
+    [
+        ("paper", {"ts": -1.0}, "ts"),
+        ("paper", {"joints[0].controllers[2].lambda2": float("nan")}, "joints[0].controllers[2].lambda2"),
+        ("no-such-scenario", None, "no-such-scenario"),
+        ({"name": "x", "duration": 1.0, "ts": 1e-3, "reference": {"kind": "step", "amplitude_deg": 1.0},
+          "joints": [{"plant": {"kind": "flexible-joint", "motor_inertia": 0.0}, "controllers": []}]}, None, "joints[0]"),
+        ("paper-coupled", {"plant.a3": 0.07}, "plant.a3"),
+    ],
+)
+def test_bad_input_raises_the_command_lines_one_line(scenario, set, path):
+    with pytest.raises(supertwist.ScenarioError) as info:
+        supertwist.run(scenario, set, progress=False)
+    assert isinstance(info.value, ValueError)
+    message = str(info.value)
+    assert path in message and "\n" not in message, message
+
+
+def test_a_diverged_run_is_reported_as_diverged_never_as_nan():
+    variation = {f"joints[{j}].variation.{p}": -0.2
+                 for j in (0, 1) for p in ("motor_inertia", "motor_damping", "link_inertia", "link_damping", "stiffness")}
+    result = supertwist.run("paper", variation, trajectories=False, progress=False)
+    sta2 = result[2, "sta"]
+    assert sta2.diverged is not None and 0 < sta2.diverged < 20
+    assert sta2.metrics is None
+    for r in result:
+        assert r.metrics is None or all(math.isfinite(v) for v in r.metrics.values())
+
+
+def test_a_study_is_the_same_whatever_the_threads():
+    one = supertwist.study("paper-robustness", {"duration": 1.0}, runs=8, threads=1, progress=False)
+    two = supertwist.study("paper-robustness", {"duration": 1.0}, runs=8, threads=2, progress=False)
+    assert len(one) == 8 * 6
+    for k in one.rows["metrics"]:
+        assert np.array_equal(one.rows["metrics"][k].filled(-1), two.rows["metrics"][k].filled(-1))
+    assert one.rows["variation"].shape == (48, 5)
+    assert np.all(np.abs(one.rows["variation"]) <= 0.2)
+    ise = one.rows["metrics"]["ise"]
+    assert isinstance(ise, np.ma.MaskedArray) and not np.any(np.isnan(ise.compressed()))
+    assert "controllers" in one.summary or one.summary
+
+
+def test_ctrl_c_stops_a_study_cleanly():
+    code = "import supertwist; supertwist.study('paper-robustness', runs=1_000_000, threads=1, progress=False)"
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    _, err = p.communicate(timeout=60)
+    assert p.returncode != 0
+    assert "KeyboardInterrupt" in err, err
+    assert time.monotonic() - t0 < 30
+
+
+def test_verify_quick_passes():
+    checks = supertwist.verify(quick=True, progress=False)
+    assert checks and all(c["status"] != "fail" for c in checks), [c for c in checks if c["status"] == "fail"]
