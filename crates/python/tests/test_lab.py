@@ -120,3 +120,18 @@ def test_ctrl_c_stops_a_study_cleanly():
 def test_verify_quick_passes():
     checks = supertwist.verify(quick=True, progress=False)
     assert checks and all(c["status"] != "fail" for c in checks), [c for c in checks if c["status"] == "fail"]
+
+
+def test_plots_draw_the_tracking():
+    matplotlib = pytest.importorskip("matplotlib")  # python-control brings it
+    matplotlib.use("Agg")
+    result = supertwist.run("nominal", progress=False)
+    ax = result["joint 1", "sta"].plot()
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels == ["reference", "motor angle θ", "link angle φ"]
+    assert np.allclose(ax.get_lines()[1].get_ydata(), np.degrees(result[0].signals["theta"]))
+    fig = result.plot()
+    assert len(fig.axes) == 6
+    no_trajectory = supertwist.run("nominal", trajectories=False, progress=False)
+    with pytest.raises(ValueError):
+        no_trajectory[0].plot()
