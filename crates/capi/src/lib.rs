@@ -96,24 +96,13 @@ pub unsafe extern "C" fn st_controller_new(
         let text = text
             .to_str()
             .map_err(|_| "scenario: must be UTF-8 text".to_string())?;
-        let src = supertwist_lab::Source::from_text(
-            text.to_string(),
-            "<scenario>".into(),
-            "c".into(),
-            &[],
-        )
-        .map_err(|e| e.to_string())?;
-        let jobs =
-            supertwist_lab::build(&src.spec, &src.origin, 0, &[]).map_err(|e| e.to_string())?;
-        let job = jobs
-            .first()
-            .ok_or_else(|| "<scenario>: joints: needs a controller".to_string())?;
-        let law = job.law().clone();
+        let (law, ts) = supertwist_lab::run::build::first_controller(text, "<scenario>")
+            .map_err(|e| e.to_string())?;
         Ok(StController {
             state: law.initial_state(),
             law,
             last: Output::default(),
-            ts: job.setup().ts,
+            ts,
             samples: 0,
         })
     });
@@ -187,7 +176,7 @@ pub unsafe extern "C" fn st_controller_step(
     };
     let t = c.samples as f64 * c.ts;
     let out = catch_unwind(AssertUnwindSafe(|| {
-        update(&c.law, &mut c.state, &sample, t)
+        c.law.update_dispatched(&mut c.state, &sample, t)
     }));
     match out {
         Ok(out) => {
@@ -198,15 +187,6 @@ pub unsafe extern "C" fn st_controller_step(
             StStatus::Ok
         }
         Err(_) => StStatus::Internal,
-    }
-}
-
-/// One sample of `law`: an RBF law in the processor's best vector instructions (the same
-/// numbers on any), the others as they are.
-fn update(law: &Law, state: &mut LawState, s: &Sample, t: f64) -> Output {
-    match (law, state) {
-        (Law::Rbf(c), LawState::Rbf(st)) => supertwist_lab::sim::core::Controller::update(c, st, s),
-        (law, state) => law.update(state, s, t),
     }
 }
 

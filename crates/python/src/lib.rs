@@ -464,15 +464,6 @@ fn verify<'py>(
     Ok(l)
 }
 
-/// One sample of `law`: an RBF law in the processor's best vector instructions (dispatched
-/// here, as the simulator's loop is; the same numbers on any), the others as they are.
-fn update(law: &Law, state: &mut LawState, s: &Sample, t: f64) -> Output {
-    match (law, state) {
-        (Law::Rbf(c), LawState::Rbf(st)) => supertwist_lab::sim::core::Controller::update(c, st, s),
-        (law, state) => law.update(state, s, t),
-    }
-}
-
 /// One controller of a scenario, stepped a sample at a time: the law and its state.
 #[pyclass(module = "supertwist._native")]
 struct Controller {
@@ -488,18 +479,13 @@ impl Controller {
     /// The first controller of the first joint of `scenario` (TOML text).
     #[new]
     fn new(scenario: &str) -> PyResult<Self> {
-        let src = source(scenario, true, vec![])?;
-        let jobs = supertwist_lab::build(&src.spec, &src.origin, 0, &[]).map_err(to_py)?;
-        let job = jobs
-            .first()
-            .ok_or_else(|| ScenarioError::new_err("<dict>: no controller"))?;
-        let law = job.law().clone();
-        let state = law.initial_state();
+        let (law, ts) =
+            supertwist_lab::run::build::first_controller(scenario, "<dict>").map_err(to_py)?;
         Ok(Controller {
+            state: law.initial_state(),
             law,
-            state,
             last: Output::default(),
-            ts: job.setup().ts,
+            ts,
             samples: 0,
         })
     }
@@ -516,8 +502,7 @@ impl Controller {
         r_ddot: f64,
     ) -> f64 {
         let t = self.samples as f64 * self.ts;
-        self.last = update(
-            &self.law,
+        self.last = self.law.update_dispatched(
             &mut self.state,
             &Sample {
                 r,
@@ -541,22 +526,22 @@ impl Controller {
     fn peek(&self, r: f64, theta: f64, theta_dot: f64, phi: f64, r_dot: f64, r_ddot: f64) -> f64 {
         let t = self.samples as f64 * self.ts;
         let mut state = self.state.clone();
-        update(
-            &self.law,
-            &mut state,
-            &Sample {
-                r,
-                r_dot,
-                r_ddot,
-                y: Measured {
-                    theta,
-                    theta_dot,
-                    phi,
+        self.law
+            .update_dispatched(
+                &mut state,
+                &Sample {
+                    r,
+                    r_dot,
+                    r_ddot,
+                    y: Measured {
+                        theta,
+                        theta_dot,
+                        phi,
+                    },
                 },
-            },
-            t,
-        )
-        .u
+                t,
+            )
+            .u
     }
 
     /// Back to the state at `t = 0`.

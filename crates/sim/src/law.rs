@@ -73,6 +73,16 @@ impl Law {
         }
     }
 
+    /// [`Law::update`] for a caller outside a dispatched loop (a controller stepped one sample
+    /// at a time from Python or C): an RBF law's update runs in the processor's best vector
+    /// instructions, dispatched per call; the numbers are the same either way.
+    pub fn update_dispatched(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
+        match (self, state) {
+            (Law::Rbf(c), LawState::Rbf(st)) => Controller::update(c, st, s),
+            (law, state) => law.update(state, s, t),
+        }
+    }
+
     /// The sliding slope `k` (1/s).
     pub fn slope(&self) -> f64 {
         match self {

@@ -61,7 +61,13 @@ impl TwoLinkParams {
     /// Table 1's joints, with `a3` and the coupling scale given.
     pub fn paper(a3: f64, coupling: f64) -> Self {
         use crate::FlexibleJointParams as F;
-        let [j1, j2] = [F::PAPER_JOINT1, F::PAPER_JOINT2];
+        Self::of_joints([F::PAPER_JOINT1, F::PAPER_JOINT2], a3, coupling)
+    }
+
+    /// The robot of two flexible joints' parameters (joint 1 first), with `a3` and the
+    /// coupling scale given and `q2_ref = π/2`.
+    pub fn of_joints(joints: [crate::FlexibleJointParams; 2], a3: f64, coupling: f64) -> Self {
+        let [j1, j2] = joints;
         TwoLinkParams {
             motor_inertia: [j1.motor_inertia, j2.motor_inertia],
             motor_damping: [j1.motor_damping, j2.motor_damping],

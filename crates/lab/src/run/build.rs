@@ -964,6 +964,20 @@ pub fn build(
     build_selected(scenario, origin, run, draws, None)
 }
 
+/// The first controller of the first joint of the scenario `text` (its `[joints.plant]` the
+/// controllers' nominal model) and its sample time: a controller stepped one sample at a time
+/// from another language, built and checked as a scenario file's, with the same errors.
+pub fn first_controller(text: &str, origin: &str) -> Result<(Law, f64), LabError> {
+    let src = crate::Source::from_text(text.to_string(), origin.to_string(), "text".into(), &[])?;
+    let jobs = build(&src.spec, &src.origin, 0, &[])?;
+    let job = jobs.first().ok_or_else(|| LabError::Invalid {
+        origin: origin.to_string(),
+        path: "joints".into(),
+        message: "needs a joint with a controller".into(),
+    })?;
+    Ok((job.law().clone(), job.setup().ts))
+}
+
 /// The one run of [`build`] for controller `controller` of joint `joint` (both 0-based), with
 /// `spec` in place of that controller's table: the job [`build`] makes there for the scenario
 /// so changed, without building (or cloning) the others. What a tune's candidates need, one

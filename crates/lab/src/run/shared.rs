@@ -232,16 +232,9 @@ fn two_link(ctx: &Ctx, spec: &SharedPlantSpec, truths: &[Plant]) -> Result<TwoLi
     let a3 = ctx.required("plant", "a3", spec.a3, "two-link-flexible")?;
     let q2_ref = spec.q2_ref_deg.unwrap_or(90.0);
     ctx.number("plant.q2_ref_deg", q2_ref, true, "a finite angle (degrees)")?;
-    let [j1, j2] = joints;
     let params = TwoLinkParams {
-        motor_inertia: [j1.motor_inertia, j2.motor_inertia],
-        motor_damping: [j1.motor_damping, j2.motor_damping],
-        link_inertia: [j1.link_inertia, j2.link_inertia],
-        link_damping: [j1.link_damping, j2.link_damping],
-        stiffness: [j1.stiffness, j2.stiffness],
-        a3,
         q2_ref: q2_ref.to_radians(),
-        coupling: spec.coupling.unwrap_or(1.0),
+        ..TwoLinkParams::of_joints(joints, a3, spec.coupling.unwrap_or(1.0))
     };
     TwoLink::new(params).map_err(|e: SimError| ctx.sim("plant.", e))
 }
