@@ -215,7 +215,7 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 
 /// `supertwist.run`: see the package.
 #[pyfunction]
-#[pyo3(signature = (scenario, toml, sets, trajectories, sensitivity, threads, progress))]
+#[pyo3(signature = (scenario, toml, sets, trajectories, sensitivity, threads, progress, out, force))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -226,7 +226,10 @@ fn run<'py>(
     sensitivity: bool,
     threads: usize,
     progress: bool,
+    out: Option<std::path::PathBuf>,
+    force: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use supertwist_lab::results::folder::{Destination, Kind, Origin};
     let src = source(scenario, toml, sets)?;
     let plan = workflow::plan_run(
         &src,
@@ -237,8 +240,27 @@ fn run<'py>(
         },
     )
     .map_err(to_py)?;
+    // The folder is claimed before anything runs, as the command line claims it: a folder
+    // supertwist did not write, or a result of another kind, is refused and left alone.
+    let kind = if trajectories {
+        Kind::Run
+    } else {
+        Kind::Metrics
+    };
+    let dest = match &out {
+        Some(path) => Some(Destination::claim(path, Origin::of(kind, &src), force).map_err(to_py)?),
+        None => None,
+    };
     let total = plan.runs();
     let outcome = supervise(py, (total, progress), |p| plan.execute(p))?;
+    if let Some(dest) = dest {
+        let (spec, results) = (&src.spec, &outcome.results);
+        let sens = outcome.sensitivity.as_ref();
+        py.detach(|| {
+            supertwist_report::folders::run(dest, spec, results, sens, trajectories, threads)
+        })
+        .map_err(to_py)?;
+    }
     let d = PyDict::new(py);
     d.set_item("name", &src.spec.name)?;
     d.set_item("origin", &src.origin)?;

@@ -135,3 +135,23 @@ def test_plots_draw_the_tracking():
     no_trajectory = supertwist.run("nominal", trajectories=False, progress=False)
     with pytest.raises(ValueError):
         no_trajectory[0].plot()
+
+
+def test_a_run_writes_the_command_lines_folder_and_never_a_foreign_one(cli, tmp_path):
+    supertwist.run("nominal", trajectories=False, progress=False, out=tmp_path / "mine")
+    subprocess.run([cli, "paper", "--scenario", "nominal", "--metrics-only", "--out", str(tmp_path / "theirs")],
+                   check=True, stdout=subprocess.DEVNULL)
+    mine = json.loads((tmp_path / "mine" / "metrics.json").read_text())
+    theirs = json.loads((tmp_path / "theirs" / "metrics.json").read_text())
+    assert mine["runs"] == theirs["runs"]
+    full = supertwist.run("nominal", progress=False, out=tmp_path / "full")
+    assert (tmp_path / "full" / "report.html").is_file() and (tmp_path / "full" / "joint1_sta.csv").is_file()
+    written = json.loads((tmp_path / "full" / "metrics.json").read_text())["runs"][0]
+    assert full[0].metrics == {k: written[k] for k in full[0].metrics}
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "mine.txt").write_text("mine")
+    with pytest.raises(Exception) as info:
+        supertwist.run("nominal", trajectories=False, progress=False, out=foreign, force=True)
+    assert "notes" in str(info.value)
+    assert (foreign / "mine.txt").read_text() == "mine" and sorted(p.name for p in foreign.iterdir()) == ["mine.txt"]

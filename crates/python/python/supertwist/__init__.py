@@ -225,8 +225,15 @@ def run(
     sensitivity: bool = False,
     threads: int = 0,
     progress: Optional[bool] = None,
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    force: bool = False,
 ) -> Result:
     """Runs a scenario: every controller on every joint, as ``supertwist run`` does.
+
+    With ``out``, the result folder is written as ``supertwist run --out`` writes it
+    (``metrics.json``, the scenario, and with trajectories the CSVs, figures and report),
+    atomically; a folder supertwist did not write, or a result of another kind, is refused and
+    left alone (``force`` lets a result of another scenario be replaced, nothing else).
 
     ``scenario`` is a file path, a built-in name (``supertwist.scenarios()``) or a dict with the
     keys of a scenario file. ``set`` overrides values by key path, as ``--set`` does:
@@ -237,7 +244,8 @@ def run(
     ``Ctrl-C`` stops the call with ``KeyboardInterrupt``.
     """
     text, is_toml = _scenario(scenario)
-    raw = _native.run(text, is_toml, _sets(set), trajectories, sensitivity, threads, _progress(progress))
+    folder = None if out is None else os.fspath(out)
+    raw = _native.run(text, is_toml, _sets(set), trajectories, sensitivity, threads, _progress(progress), folder, force)
     return Result(raw)
 
 

@@ -9,7 +9,15 @@ class ScenarioError(ValueError):
 
 def dict_to_toml(json: str) -> str: ...
 def run(
-    scenario: str, toml: bool, sets: List[str], trajectories: bool, sensitivity: bool, threads: int, progress: bool
+    scenario: str,
+    toml: bool,
+    sets: List[str],
+    trajectories: bool,
+    sensitivity: bool,
+    threads: int,
+    progress: bool,
+    out: Optional[str],
+    force: bool,
 ) -> Dict[str, Any]: ...
 def study(
     scenario: str,
