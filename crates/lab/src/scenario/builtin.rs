@@ -14,7 +14,7 @@ pub struct Builtin {
 
 /// The built-in scenarios: the files under `scenarios/`, compiled in. `paper` and `nominal`
 /// are docs/spec.md §6's; the others are examples to learn from.
-pub const BUILTINS: [Builtin; 13] = [
+pub const BUILTINS: [Builtin; 14] = [
     Builtin {
         name: "paper",
         toml: include_str!("../../../../scenarios/paper.toml"),
@@ -62,6 +62,10 @@ pub const BUILTINS: [Builtin; 13] = [
     Builtin {
         name: "paper-coupled",
         toml: include_str!("../../../../scenarios/paper-coupled.toml"),
+    },
+    Builtin {
+        name: "paper-coupled-robustness",
+        toml: include_str!("../../../../scenarios/paper-coupled-robustness.toml"),
     },
     Builtin {
         name: "three-inertia-chain",
