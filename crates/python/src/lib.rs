@@ -469,16 +469,12 @@ fn compare<'py>(
 
 /// `supertwist.verify`: see the package.
 #[pyfunction]
-#[pyo3(signature = (quick, threads, progress))]
-fn verify<'py>(
-    py: Python<'py>,
-    quick: bool,
-    threads: usize,
-    progress: bool,
-) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (quick, threads))]
+fn verify<'py>(py: Python<'py>, quick: bool, threads: usize) -> PyResult<Bound<'py, PyList>> {
     let effort = if quick { Effort::Quick } else { Effort::Full };
+    // The checks do not count their steps: no bar, but Ctrl-C still ends the wait.
     let checks =
-        supervise(py, (0, progress), |_| workflow::verify(effort, threads))?.map_err(to_py)?;
+        supervise(py, (0, false), |_| workflow::verify(effort, threads))?.map_err(to_py)?;
     let l = PyList::empty(py);
     for c in &checks {
         l.append(json_to_py(py, &serde_json::to_value(c).expect("plain"))?)?;

@@ -118,7 +118,7 @@ def test_ctrl_c_stops_a_study_cleanly():
 
 
 def test_verify_quick_passes():
-    checks = supertwist.verify(quick=True, progress=False)
+    checks = supertwist.verify(quick=True)
     assert checks and all(c["status"] != "fail" for c in checks), [c for c in checks if c["status"] == "fail"]
 
 

@@ -412,7 +412,15 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
         // stage: its own, plus its disturbance (held, or its tones rotated from their phases
         // at the sample).
         let m = u.len();
-        let stages = self.stage_tau.len() / m;
+        // The stages this sample's method reads: every half substep for RK4, the substeps'
+        // starts for `exact`, the sample's start for the affine map; Dormand–Prince's stage
+        // times are its own (below).
+        let stages = match &self.method {
+            Method::Rk4 { .. } => self.stage_tau.len() / m,
+            Method::Exact { substeps, .. } => 2 * substeps - 1,
+            Method::Affine { .. } => 1,
+            Method::Dopri5 { .. } => 0,
+        };
         for (j, (u, joint)) in u.iter().zip(joints).enumerate() {
             let d = joint.disturbance();
             if d.is_held() {

@@ -335,10 +335,10 @@ def compare(
     return raw
 
 
-def verify(*, quick: bool = True, threads: int = 0, progress: Optional[bool] = None) -> List[Dict[str, Any]]:
+def verify(*, quick: bool = True, threads: int = 0) -> List[Dict[str, Any]]:
     """Holds the simulator against sliding-mode theory, as ``supertwist verify`` does: one
     dict per check (its name, status, what was measured and expected)."""
-    return _native.verify(quick, threads, _progress(progress))
+    return _native.verify(quick, threads)
 
 
 def scenarios() -> List[Tuple[str, str]]:
