@@ -348,6 +348,21 @@ impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
     }
 }
 
+/// `steps` classical RK4 steps of `h` of `plant` from `x`, the torques `tau` (one per joint)
+/// held: the integrator a coupled run uses between samples, for checks against theory
+/// (energy, convergence order) and for users who integrate a plant of their own.
+pub fn rk4<P: Dynamics>(plant: &P, x: &mut [f64], tau: &[f64], h: f64, steps: usize) {
+    assert_eq!(x.len(), plant.states(), "one value per state");
+    assert_eq!(tau.len(), plant.joints(), "one torque per joint");
+    let mut stages: [Vec<f64>; 5] = core::array::from_fn(|_| vec![0.0; x.len()]);
+    let mut held = tau.to_vec();
+    for _ in 0..steps {
+        rk4_step(plant, (&mut stages, &mut held), x, h, &mut |_, t| {
+            t.copy_from_slice(tau)
+        });
+    }
+}
+
 /// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the stage
 /// `s` (0 start, 1 middle, 2 end); `stages` holds the four slopes and the trial state.
 #[inline(always)]

@@ -19,7 +19,7 @@ pub use batch::{
     LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch,
     simulate_checked_batch, simulate_checked_lanes, simulate_lanes,
 };
-pub use coupled::Coupled;
+pub use coupled::{Coupled, rk4};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use dynamics::{Dynamics, JointOutputs, StateSpace};
 pub use error::SimError;

@@ -271,6 +271,44 @@ impl Plant {
     }
 }
 
+/// A plant of one joint is a [`crate::Dynamics`] too, with the same arithmetic as
+/// [`Plant::deriv`]: it runs under [`crate::Coupled`] and [`crate::rk4`] like any other.
+impl crate::dynamics::Dynamics for Plant {
+    fn states(&self) -> usize {
+        4
+    }
+
+    fn joints(&self) -> usize {
+        1
+    }
+
+    #[inline(always)]
+    fn deriv<T: supertwist_core::Real>(&self, x: &[T], tau: &[T], dx: &mut [T]) {
+        let c = T::splat;
+        let a = &self.a;
+        let row = |i: usize| {
+            c(a[i][0]) * x[0] + c(a[i][1]) * x[1] + c(a[i][2]) * x[2] + c(a[i][3]) * x[3]
+        };
+        let mut motor = row(1) + c(self.b[1]) * tau[0];
+        if self.coulomb != 0.0 {
+            let slip = (x[1] / c(COULOMB_VELOCITY)).map_lanes(f64::tanh);
+            motor = motor - c(self.coulomb) * slip;
+        }
+        dx[0] = x[1];
+        dx[1] = motor;
+        dx[2] = x[3];
+        dx[3] = row(3);
+    }
+
+    fn joint_state<T: Copy>(&self, x: &[T], _joint: usize) -> [T; 4] {
+        self.outputs(&[x[0], x[1], x[2], x[3]])
+    }
+
+    fn linear(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        Plant::linear(self).map(|(a, b)| (a.concat(), b.to_vec()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,6 +346,24 @@ mod tests {
             - p.motor_damping / p.motor_inertia * x[1]
             + 0.5 / p.motor_inertia;
         assert!((e53[1] - want).abs() < 1e-12 * want.abs());
+    }
+
+    #[test]
+    fn a_joint_as_dynamics_computes_what_deriv_does() {
+        use crate::dynamics::Dynamics;
+        let x = [0.3, -1.0, 0.1, 2.0];
+        for coulomb in [0.0, 0.2] {
+            let p = Plant::flexible_joint(
+                FlexibleJointParams::PAPER_JOINT2,
+                PlantVariant::Corrected,
+                coulomb,
+            )
+            .unwrap();
+            let mut dx = [0.0; 4];
+            Dynamics::deriv(&p, &x, &[0.5], &mut dx);
+            assert_eq!(dx, p.deriv(&x, 0.5));
+            assert_eq!(Dynamics::linear(&p).is_some(), coulomb == 0.0);
+        }
     }
 
     #[test]

@@ -1028,12 +1028,115 @@ pub fn paper_bound(_effort: Effort) -> Result<Vec<Check>, LabError> {
     Ok(checks)
 }
 
+/// The coupled robot (docs/spec.md §1): undamped and unforced it conserves its energy; RK4
+/// converges on it with order 4; without coupling it is the two flexible joints of the
+/// decoupled model.
+pub fn robot(effort: Effort) -> Vec<Check> {
+    use supertwist_sim::{Dynamics, TwoLink, TwoLinkParams, rk4};
+    let undamped = TwoLinkParams {
+        motor_damping: [0.0; 2],
+        link_damping: [0.0; 2],
+        ..TwoLinkParams::paper(0.03, 1.0)
+    };
+    let robot = TwoLink::new(undamped).expect("an admissible a3");
+    // Both joints moving, link 2 away from the reference configuration.
+    let x0 = [0.0, 2.0, 0.1, -1.0, 0.0, 3.0, 0.5, 1.0];
+    let seconds = if effort == Effort::Full { 5.0 } else { 1.0 };
+    let h = 1e-4;
+    let e0 = robot.energy(&x0);
+    let mut x = x0;
+    let mut worst = 0.0f64;
+    for _ in 0..(seconds / 0.01) as usize {
+        rk4(&robot, &mut x, &[0.0; 2], h, 100);
+        worst = worst.max((robot.energy(&x) - e0).abs() / e0);
+    }
+    // Convergence: 0.4 s with steps of 1 ms / n, n = 2 … 16, against 1 ms / 256: the range
+    // where the error is RK4's h^4 term (at 1 ms and beyond it is not yet; below 60 µs
+    // round-off takes over).
+    let end = |n: usize| {
+        let mut x = x0;
+        rk4(&robot, &mut x, &[0.0; 2], 1e-3 / n as f64, 400 * n);
+        x
+    };
+    let reference = end(256);
+    let ns = [2usize, 4, 8, 16];
+    let hs: Vec<f64> = ns.iter().map(|&n| 1e-3 / n as f64).collect();
+    let errs: Vec<f64> = ns
+        .iter()
+        .map(|&n| {
+            let x = end(n);
+            x.iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let order = log_slope(&hs, &errs);
+    // Without coupling: each joint as the decoupled plant integrates it.
+    let decoupled = TwoLink::new(TwoLinkParams::paper(0.03, 0.0)).expect("valid");
+    let tau = [0.3, -0.05];
+    let mut xr = x0;
+    rk4(&decoupled, &mut xr, &tau, 1e-4, 10_000);
+    let mut gap = 0.0f64;
+    for (j, p) in [
+        FlexibleJointParams::PAPER_JOINT1,
+        FlexibleJointParams::PAPER_JOINT2,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let joint = Plant::flexible_joint(p, PlantVariant::Corrected, 0.0).expect("valid");
+        let mut xj: [f64; 4] = decoupled.joint_state(&x0, j);
+        rk4(&joint, &mut xj, &[tau[j]], 1e-4, 10_000);
+        let robot_j = decoupled.joint_state(&xr, j);
+        for i in 0..4 {
+            gap = gap.max((robot_j[i] - xj[i]).abs());
+        }
+    }
+    vec![
+        Check {
+            group: 4,
+            name: "the coupled robot conserves energy without damping or input".into(),
+            measured: format!("relative drift {}", format_value(worst)),
+            expected: "< 1e-9".into(),
+            status: if worst < 1e-9 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: format!("{seconds} s of RK4 at 0.1 ms, a3 = 0.03 kg m², full coupling"),
+            figure: None,
+        },
+        slope_check(
+            4,
+            "RK4 converges with order 4 on the coupled robot",
+            order,
+            ("4 (within 3.7-4.3)", 3.7, 4.3),
+            ("errors", &errs),
+        ),
+        Check {
+            group: 4,
+            name: "without coupling the robot is the two flexible joints".into(),
+            measured: format!("largest state difference {}", format_value(gap)),
+            expected: "< 1e-9 (round-off of 1 s of RK4)".into(),
+            status: if gap < 1e-9 {
+                Status::Pass
+            } else {
+                Status::Fail
+            },
+            detail: "held torques 0.3 and -0.05 N m from a moving state".into(),
+            figure: None,
+        },
+    ]
+}
+
 /// Every check.
 pub fn run_checks(effort: Effort, threads: usize) -> Result<Vec<Check>, LabError> {
     let mut all = sliding_accuracy(effort);
     all.extend(sta_convergence(effort));
     all.extend(levant(effort));
     all.extend(plant(effort));
+    all.extend(robot(effort));
     all.extend(drift(effort, threads)?);
     all.extend(paper_bound(effort)?);
     Ok(all)
