@@ -254,6 +254,27 @@ fn check(file: &Path, sets: &[String]) -> anyhow::Result<()> {
         let st = supertwist_lab::study::Study::new(&src.spec, origin, None, None, false)?;
         sections += &format!("; [study] of {} runs", st.runs);
     }
+    if let Some(shared) = jobs.first().and_then(|j| j.shared()) {
+        use supertwist_lab::run::shared::SharedPlant;
+        use supertwist_lab::sim::Dynamics;
+        let coupled = jobs.len() / shared.run().joints().len().max(1);
+        sections += &match shared.run().plant() {
+            SharedPlant::TwoLink(robot) => {
+                let p = robot.params();
+                format!(
+                    "; one plant, two-link-flexible: a3 = {} kg m² (at most {} with these link \
+                     inertias at this coupling), coupling {}, {coupled} coupled simulation(s)",
+                    supertwist_lab::text::format_value(p.a3),
+                    supertwist_lab::text::format_value(p.max_a3()),
+                    p.coupling,
+                )
+            }
+            SharedPlant::StateSpace(plant) => format!(
+                "; one plant, state-space: {} states, {coupled} coupled simulation(s)",
+                plant.states()
+            ),
+        };
+    }
     if src.spec.tune.is_some() {
         let t = supertwist_lab::tune::Tune::new(&src.spec, origin, None, None)?;
         sections += &format!(

@@ -75,6 +75,19 @@ fn every_shipped_scenario_checks_and_runs() {
         let name = f.file_stem().unwrap().to_str().unwrap();
         let check = supertwist(&["check", f.to_str().unwrap()], &repo);
         assert!(check.status.success(), "check {name}: {}", stderr(&check));
+        // A scenario's one plant is named, with what bounds it.
+        let said = String::from_utf8_lossy(&check.stdout);
+        match name {
+            "paper-coupled" => assert!(
+                said.contains("one plant, two-link-flexible: a3 = 0.01875 kg m² (at most 0.05818")
+                    && said.contains("3 coupled simulation(s)"),
+                "{said}"
+            ),
+            "three-inertia-chain" => {
+                assert!(said.contains("one plant, state-space: 6 states"), "{said}")
+            }
+            _ => {}
+        }
         let dir = out.join(name);
         let run = supertwist(
             &[
