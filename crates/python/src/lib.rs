@@ -482,6 +482,20 @@ fn verify<'py>(py: Python<'py>, quick: bool, threads: usize) -> PyResult<Bound<'
     Ok(l)
 }
 
+/// One sample's input, in `step`'s argument order.
+fn sample(r: f64, theta: f64, theta_dot: f64, phi: f64, r_dot: f64, r_ddot: f64) -> Sample {
+    Sample {
+        r,
+        r_dot,
+        r_ddot,
+        y: Measured {
+            theta,
+            theta_dot,
+            phi,
+        },
+    }
+}
+
 /// One controller of a scenario, stepped a sample at a time: the law and its state.
 #[pyclass(module = "supertwist._native")]
 struct Controller {
@@ -522,16 +536,7 @@ impl Controller {
         let t = self.samples as f64 * self.ts;
         self.last = self.law.update_dispatched(
             &mut self.state,
-            &Sample {
-                r,
-                r_dot,
-                r_ddot,
-                y: Measured {
-                    theta,
-                    theta_dot,
-                    phi,
-                },
-            },
+            &sample(r, theta, theta_dot, phi, r_dot, r_ddot),
             t,
         );
         self.samples += 1;
@@ -547,16 +552,7 @@ impl Controller {
         self.law
             .update_dispatched(
                 &mut state,
-                &Sample {
-                    r,
-                    r_dot,
-                    r_ddot,
-                    y: Measured {
-                        theta,
-                        theta_dot,
-                        phi,
-                    },
-                },
+                &sample(r, theta, theta_dot, phi, r_dot, r_ddot),
                 t,
             )
             .u

@@ -102,7 +102,10 @@ def test_a_study_is_the_same_whatever_the_threads():
     assert np.all(np.abs(one.rows["variation"]) <= 0.2)
     ise = one.rows["metrics"]["ise"]
     assert isinstance(ise, np.ma.MaskedArray) and not np.any(np.isnan(ise.compressed()))
-    assert "controllers" in one.summary or one.summary
+    # summary.json: a group per joint and controller, each counting this study's runs.
+    groups = one.summary["groups"]
+    assert len(groups) == 6 and all(g["runs"] == 8 for g in groups)
+    assert {g["controller"] for g in groups} == {"sta", "rbf-smc", "rbf-sta"}
 
 
 def test_ctrl_c_stops_a_study_cleanly():

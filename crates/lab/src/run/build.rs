@@ -66,13 +66,22 @@ impl Job {
         self.shared.as_ref()
     }
 
+    /// Whether the job would read its random disturbance recorded ([`Job::record_disturbance`])
+    /// rather than draw it: a random disturbance on a joint alone. A joint of a coupled run
+    /// keeps drawing its own (the same numbers, in the run all its joints share), so nothing
+    /// is drawn for it in advance.
+    pub(crate) fn reads_recorded(&self) -> bool {
+        self.shared.is_none() && matches!(self.setup().disturbance, Disturbance::Random { .. })
+    }
+
     /// Gives the job the recorded values of its random disturbance (the same numbers it would
-    /// draw), so that it reads them instead of drawing them again. A joint of a coupled run
-    /// keeps drawing its own (the same numbers, in the run all its joints share).
+    /// draw), so that it reads them instead of drawing them again; only for a job that
+    /// [`Job::reads_recorded`].
     pub(crate) fn record_disturbance(&mut self, recorded: Disturbance) {
-        if self.shared.is_some() {
-            return;
-        }
+        debug_assert!(
+            self.reads_recorded(),
+            "only a random disturbance on a joint alone"
+        );
         self.run
             .replace_disturbance(recorded)
             .expect("a disturbance recorded for this setup's sample time and length is valid");
@@ -933,10 +942,10 @@ fn rbf_law(
 pub fn share_disturbances(jobs: &mut [Job]) {
     let mut drawn: Vec<(Disturbance, f64, usize, Disturbance)> = Vec::new();
     for job in jobs {
-        let s = job.setup();
-        if !matches!(s.disturbance, Disturbance::Random { .. }) {
+        if !job.reads_recorded() {
             continue;
         }
+        let s = job.setup();
         let known = drawn
             .iter()
             .find(|(d, ts, n, _)| *d == s.disturbance && *ts == s.ts && *n == s.samples);

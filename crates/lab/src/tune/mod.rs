@@ -565,11 +565,13 @@ impl Tune {
     fn job(&self, t: &Target, values: &[f64], m: usize) -> Option<Job> {
         let (run, draws) = &self.plants[m];
         let mut job = self.build_with(t, values, *run, draws).ok()?;
-        let setup = job.setup();
-        let recorded = self.disturbances[(t.joint - 1) * self.plants.len() + m]
-            .get_or_init(|| setup.disturbance.recorded(setup.ts, setup.samples))
-            .clone();
-        job.record_disturbance(recorded);
+        if job.reads_recorded() {
+            let setup = job.setup();
+            let recorded = self.disturbances[(t.joint - 1) * self.plants.len() + m]
+                .get_or_init(|| setup.disturbance.recorded(setup.ts, setup.samples))
+                .clone();
+            job.record_disturbance(recorded);
+        }
         Some(job)
     }
 

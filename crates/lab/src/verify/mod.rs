@@ -59,6 +59,15 @@ pub struct Check {
     pub figure: Option<Plot>,
 }
 
+/// Pass if `x < limit` (a NaN fails).
+fn below(x: f64, limit: f64) -> Status {
+    if x < limit {
+        Status::Pass
+    } else {
+        Status::Fail
+    }
+}
+
 fn within(x: f64, lo: f64, hi: f64) -> Status {
     if (lo..=hi).contains(&x) {
         Status::Pass
@@ -565,11 +574,7 @@ pub fn plant(effort: Effort) -> Vec<Check> {
             name: "free oscillation at omega² = Ks (1/Jm + 1/Jl)".into(),
             measured: format!("{have:.6} rad/s"),
             expected: format!("{omega:.6} rad/s (within 1e-6)"),
-            status: if rel_f < 1e-6 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
+            status: below(rel_f, 1e-6),
             detail: format!("relative error {}", format_value(rel_f)),
             figure: Some(plant_plot(&drift, &hs, &errs, order)),
         },
@@ -578,11 +583,7 @@ pub fn plant(effort: Effort) -> Vec<Check> {
             name: "energy conserved without damping or input".into(),
             measured: format!("relative drift {}", format_value(worst)),
             expected: "< 1e-9".into(),
-            status: if worst < 1e-9 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
+            status: below(worst, 1e-9),
             detail: format!("{seconds} s of RK4 with 10 substeps of 0.1 ms"),
             figure: None,
         },
@@ -1099,11 +1100,7 @@ pub fn robot(effort: Effort) -> Vec<Check> {
             name: "the coupled robot conserves energy without damping or input".into(),
             measured: format!("relative drift {}", format_value(worst)),
             expected: "< 1e-9".into(),
-            status: if worst < 1e-9 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
+            status: below(worst, 1e-9),
             detail: format!("{seconds} s of RK4 at 0.1 ms, a3 = 0.03 kg m², full coupling"),
             figure: None,
         },
@@ -1119,11 +1116,7 @@ pub fn robot(effort: Effort) -> Vec<Check> {
             name: "without coupling the robot is the two flexible joints".into(),
             measured: format!("largest state difference {}", format_value(gap)),
             expected: "< 1e-9 (round-off of 1 s of RK4)".into(),
-            status: if gap < 1e-9 {
-                Status::Pass
-            } else {
-                Status::Fail
-            },
+            status: below(gap, 1e-9),
             detail: "held torques 0.3 and -0.05 N m from a moving state".into(),
             figure: None,
         },
