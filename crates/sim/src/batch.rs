@@ -397,14 +397,19 @@ enum Play<'r> {
 }
 
 impl<'r> Play<'r> {
-    fn of(kind: &Disturbance, signals: &[DisturbanceSignal<'r>]) -> Self {
+    fn of(kind: &Disturbance, sources: impl Iterator<Item = &'r Disturbance>) -> Self {
         match kind {
             Disturbance::None => Play::Zero,
             Disturbance::Multisine(_) => Play::Tones,
             Disturbance::Random { .. } => Play::Drawn,
-            Disturbance::Recorded(_) => {
-                Play::Read(signals.iter().filter_map(|s| s.recorded()).collect())
-            }
+            Disturbance::Recorded(_) => Play::Read(
+                sources
+                    .filter_map(|s| match s {
+                        Disturbance::Recorded(values) => Some(&values[..]),
+                        _ => None,
+                    })
+                    .collect(),
+            ),
         }
     }
 }
@@ -430,9 +435,9 @@ impl<B: LaneObserver> pulp::WithSimd for RunBatch<'_, '_, B> {
 /// The loop of [`simulate`] over the lanes: the same steps in the same order, with each lane
 /// leaving the batch (observed final, then never again) at its own divergence.
 #[inline(always)]
-fn run_batch<B: LaneObserver>(
-    mut b: Batch<'_>,
-    runs: &[(&Setup, &Law)],
+fn run_batch<'r, B: LaneObserver>(
+    mut b: Batch<'r>,
+    runs: &[(&'r Setup, &Law)],
     real: usize,
     observer: &mut B,
 ) -> Vec<Outcome> {
@@ -453,7 +458,7 @@ fn run_batch<B: LaneObserver>(
     }
     let keep_states = observer.needs_state();
     let held = b.disturbances[0].is_held();
-    let play = Play::of(&setup.disturbance, &b.disturbances);
+    let play = Play::of(&setup.disturbance, runs.iter().map(|(s, _)| &s.disturbance));
     let mut x = [L::splat(0.0); 4];
     for k in 0..samples {
         let t = k as f64 * ts;

@@ -6,7 +6,7 @@ use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::{Dopri, Integrator, IntegratorKind, dopri5};
 use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome};
-use crate::sample::{self, Advance, Each, JointLoop};
+use crate::sample::{self, Advance, Each, JointLoop, JointState};
 use nalgebra::DMatrix;
 
 /// A plant of several joints with a checked run per joint: each joint's sensor, reference,
@@ -114,13 +114,23 @@ impl<P: Dynamics> pulp::WithSimd for SimulateCoupled<'_, '_, '_, P> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Outcome {
         let run = self.run;
-        let mut joints: Vec<JointLoop> = run
+        let mut live: Vec<JointState> = run
             .joints
             .iter()
             .map(|c| {
-                JointLoop::start(c.setup(), c.law())
-                    .expect("a checked run passes the checks the loop makes")
+                JointState::start(
+                    c.setup(),
+                    c.law(),
+                    c.setup().disturbance.signal(c.setup().ts),
+                )
+                .expect("a checked run passes the checks the loop makes")
             })
+            .collect();
+        let mut joints: Vec<JointLoop> = run
+            .joints
+            .iter()
+            .zip(&mut live)
+            .map(|(c, live)| JointLoop::new(c.setup(), c.law(), live))
             .collect();
         let disturbances: Vec<&Disturbance> =
             run.joints.iter().map(|c| &c.setup().disturbance).collect();

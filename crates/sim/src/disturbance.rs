@@ -3,6 +3,7 @@ use core::f64::consts::PI;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
+use std::borrow::Cow;
 use std::sync::Arc;
 
 /// One term `a sin(2π f t + p)` of a multisine.
@@ -92,7 +93,19 @@ impl Disturbance {
 
     /// The signal of one run.
     pub fn signal(&self, ts: f64) -> DisturbanceSignal<'_> {
-        let random = match *self {
+        DisturbanceSignal::of(Cow::Borrowed(self), ts)
+    }
+
+    /// The signal of one run, owning its disturbance: for a loop that lives on, stepped a
+    /// sample at a time (an FMU's).
+    pub fn into_signal(self, ts: f64) -> DisturbanceSignal<'static> {
+        DisturbanceSignal::of(Cow::Owned(self), ts)
+    }
+}
+
+impl<'a> DisturbanceSignal<'a> {
+    fn of(source: Cow<'a, Disturbance>, ts: f64) -> Self {
+        let random = match *source {
             Disturbance::Random {
                 std,
                 cutoff_hz,
@@ -109,12 +122,12 @@ impl Disturbance {
             }),
             _ => None,
         };
-        let tones = match self {
+        let tones = match &*source {
             Disturbance::Multisine(t) => t.len(),
             _ => 0,
         };
         DisturbanceSignal {
-            source: self,
+            source,
             random,
             ts,
             k: 0,
@@ -136,7 +149,7 @@ struct RandomState {
 /// A disturbance being played out over one run.
 #[derive(Clone, Debug)]
 pub struct DisturbanceSignal<'a> {
-    source: &'a Disturbance,
+    source: Cow<'a, Disturbance>,
     random: Option<RandomState>,
     ts: f64,
     /// The current sample.
@@ -145,10 +158,10 @@ pub struct DisturbanceSignal<'a> {
     phases: Vec<(f64, f64)>,
 }
 
-impl<'a> DisturbanceSignal<'a> {
+impl DisturbanceSignal<'_> {
     /// The recorded values, if the disturbance is [`Disturbance::Recorded`].
-    pub fn recorded(&self) -> Option<&'a [f64]> {
-        match self.source {
+    pub fn recorded(&self) -> Option<&[f64]> {
+        match &*self.source {
             Disturbance::Recorded(values) => Some(values),
             _ => None,
         }
@@ -159,7 +172,7 @@ impl<'a> DisturbanceSignal<'a> {
     #[inline(always)]
     pub fn begin_sample(&mut self, k: usize) {
         self.k = k;
-        if let Disturbance::Multisine(tones) = self.source {
+        if let Disturbance::Multisine(tones) = &*self.source {
             let t = k as f64 * self.ts;
             for (ph, tone) in self.phases.iter_mut().zip(tones) {
                 *ph = (2.0 * PI * tone.frequency * t + tone.phase).sin_cos();
@@ -178,7 +191,7 @@ impl<'a> DisturbanceSignal<'a> {
     /// `L(t)` (N·m) at a time inside the current sample.
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
-        match self.source {
+        match &*self.source {
             Disturbance::None => 0.0,
             Disturbance::Multisine(tones) => tones
                 .iter()
@@ -192,7 +205,7 @@ impl<'a> DisturbanceSignal<'a> {
     /// `L(t_k)` at the current sample (after [`Self::begin_sample`]).
     #[inline]
     pub fn at_sample(&self) -> f64 {
-        match self.source {
+        match &*self.source {
             Disturbance::None => 0.0,
             Disturbance::Multisine(tones) => tones
                 .iter()
@@ -207,7 +220,7 @@ impl<'a> DisturbanceSignal<'a> {
     /// The tones and their `(sin θ, cos θ)` at the current sample (empty unless multisine).
     #[inline]
     pub fn tones(&self) -> (&[Tone], &[(f64, f64)]) {
-        match self.source {
+        match &*self.source {
             Disturbance::Multisine(t) => (t, &self.phases),
             _ => (&[], &[]),
         }
@@ -215,7 +228,7 @@ impl<'a> DisturbanceSignal<'a> {
 
     /// Whether `L` is constant over a sample (so integrators need not re-evaluate it).
     pub fn is_held(&self) -> bool {
-        !matches!(self.source, Disturbance::Multisine(_))
+        !matches!(*self.source, Disturbance::Multisine(_))
     }
 }
 

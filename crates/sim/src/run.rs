@@ -4,7 +4,7 @@ use crate::integrator::{Integrator, Stepper};
 use crate::law::{Law, LawState};
 use crate::plant::Plant;
 use crate::reference::Reference;
-use crate::sample::{self, Advance, JointLoop, One};
+use crate::sample::{self, Advance, JointLoop, JointState, One};
 use crate::sensor::Sensor;
 use supertwist_core::{Measured, Output};
 
@@ -254,12 +254,14 @@ fn simulate_here<O: Observer>(
     law: &Law,
     observer: &mut O,
 ) -> Result<Outcome, SimError> {
-    let mut joint = [JointLoop::start(setup, law)?];
+    let mut live = JointState::start(setup, law, setup.disturbance.signal(setup.ts))?;
+    let mut joint = [JointLoop::new(setup, law, &mut live)];
+    let mut stepper = setup
+        .integrator
+        .start_for(&setup.plant, setup.ts, &setup.disturbance)?;
     let mut plant = Alone {
         plant: &setup.plant,
-        stepper: setup
-            .integrator
-            .start_for(&setup.plant, setup.ts, &setup.disturbance)?,
+        stepper: &mut stepper,
     };
     Ok(sample::run(
         &mut plant,
@@ -271,9 +273,9 @@ fn simulate_here<O: Observer>(
 }
 
 /// The plant of a run of one joint, with its integrator.
-struct Alone<'p> {
-    plant: &'p Plant,
-    stepper: Stepper,
+pub(crate) struct Alone<'p> {
+    pub(crate) plant: &'p Plant,
+    pub(crate) stepper: &'p mut Stepper,
 }
 
 impl Advance for Alone<'_> {

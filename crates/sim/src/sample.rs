@@ -9,35 +9,98 @@ use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup};
 use crate::sensor::SensorState;
 use supertwist_core::Sample;
 
-/// One joint's part of the loop: its sensor, reference, controller, actuator and disturbance.
-pub(crate) struct JointLoop<'a> {
-    setup: &'a Setup,
-    law: &'a Law,
+/// What a joint's part of the loop keeps from sample to sample: its sensor's state, its
+/// disturbance being played out, its controller's state and its actuator. It borrows nothing
+/// but (for `'d` short of `'static`) its disturbance, so a loop that lives on between calls
+/// (an FMU's, [`crate::Live`]) can own it.
+#[derive(Clone, Debug)]
+pub(crate) struct JointState<'d> {
     sensor: SensorState,
-    disturbance: DisturbanceSignal<'a>,
+    disturbance: DisturbanceSignal<'d>,
     state: LawState,
-    /// Torques computed and not yet applied (the computation delay), a ring.
+    actuator: Actuator,
+}
+
+impl<'d> JointState<'d> {
+    /// The joint at `t = 0`, its disturbance played from `disturbance` (the setup's own, or
+    /// a copy that the state owns); `setup` and `law` checked together.
+    pub(crate) fn start(
+        setup: &Setup,
+        law: &Law,
+        disturbance: DisturbanceSignal<'d>,
+    ) -> Result<Self, SimError> {
+        setup.validate_with(law)?;
+        Ok(JointState {
+            sensor: setup.sensor.start(setup.ts)?,
+            disturbance,
+            state: law.initial_state(),
+            actuator: Actuator::new(setup.torque_limit, setup.delay_samples),
+        })
+    }
+
+    /// The controller's state.
+    pub(crate) fn law_state(&self) -> &LawState {
+        &self.state
+    }
+}
+
+/// The torque limit and the computation delay between a controller and its plant: a torque
+/// computed at sample `k` is limited, then applied `delay` samples later (zero before).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuator {
+    limit: Option<f64>,
+    /// Torques computed and not yet applied, a ring.
     pending: Vec<f64>,
 }
 
-impl<'a> JointLoop<'a> {
-    /// The joint at `t = 0`; `setup` and `law` checked together.
-    pub(crate) fn start(setup: &'a Setup, law: &'a Law) -> Result<Self, SimError> {
-        setup.validate_with(law)?;
-        Ok(JointLoop {
-            setup,
-            law,
-            sensor: setup.sensor.start(setup.ts)?,
-            disturbance: setup.disturbance.signal(setup.ts),
-            state: law.initial_state(),
-            pending: vec![0.0; setup.delay_samples],
-        })
+impl Actuator {
+    /// A symmetric `limit` (N·m), or none, and `delay` whole samples.
+    pub fn new(limit: Option<f64>, delay: usize) -> Self {
+        Actuator {
+            limit,
+            pending: vec![0.0; delay],
+        }
+    }
+
+    /// The torque applied over `[t_k, t_k+1)` when `u` is computed at sample `k` (samples
+    /// counted from 0, one call each).
+    #[inline(always)]
+    pub fn apply(&mut self, k: usize, u: f64) -> f64 {
+        let limited = match self.limit {
+            Some(limit) => u.clamp(-limit, limit),
+            None => u,
+        };
+        if self.pending.is_empty() {
+            limited
+        } else {
+            let slot = k % self.pending.len();
+            core::mem::replace(&mut self.pending[slot], limited)
+        }
+    }
+
+    /// Back to `t = 0`: nothing pending.
+    pub fn reset(&mut self) {
+        self.pending.fill(0.0);
+    }
+}
+
+/// One joint's part of the loop: its setup and controller, and its state.
+pub(crate) struct JointLoop<'a, 'd> {
+    setup: &'a Setup,
+    law: &'a Law,
+    live: &'a mut JointState<'d>,
+}
+
+impl<'a, 'd> JointLoop<'a, 'd> {
+    /// `live`, the state of the joint run by `setup` and `law`.
+    pub(crate) fn new(setup: &'a Setup, law: &'a Law, live: &'a mut JointState<'d>) -> Self {
+        JointLoop { setup, law, live }
     }
 
     /// The disturbance being played out.
     #[inline(always)]
-    pub(crate) fn disturbance(&self) -> &DisturbanceSignal<'a> {
-        &self.disturbance
+    pub(crate) fn disturbance(&self) -> &DisturbanceSignal<'d> {
+        &self.live.disturbance
     }
 
     /// Steps 1 to 4 of sample `k` at `t_k = t`, the joint's true `[θ, θ̇, φ, φ̇]` being
@@ -46,12 +109,13 @@ impl<'a> JointLoop<'a> {
     /// applied over `[t_k, t_k+1)`.
     #[inline(always)]
     fn sample(&mut self, k: usize, t: f64, outputs: [f64; 4]) -> Record {
-        self.disturbance.begin_sample(k);
-        let y = self.sensor.measure(&outputs);
+        let live = &mut *self.live;
+        live.disturbance.begin_sample(k);
+        let y = live.sensor.measure(&outputs);
         let at = self.setup.reference.sample(t);
         let (r, r_dot, r_ddot) = at.r;
         let out = self.law.update(
-            &mut self.state,
+            &mut live.state,
             &Sample {
                 r,
                 r_dot,
@@ -60,16 +124,7 @@ impl<'a> JointLoop<'a> {
             },
             t,
         );
-        let limited = match self.setup.torque_limit {
-            Some(limit) => out.u.clamp(-limit, limit),
-            None => out.u,
-        };
-        let u = if self.pending.is_empty() {
-            limited
-        } else {
-            let slot = k % self.pending.len();
-            core::mem::replace(&mut self.pending[slot], limited)
-        };
+        let u = live.actuator.apply(k, out.u);
         Record {
             k,
             t,
@@ -80,7 +135,7 @@ impl<'a> JointLoop<'a> {
             y,
             out,
             u,
-            disturbance: self.disturbance.at_sample(),
+            disturbance: live.disturbance.at_sample(),
         }
     }
 }
@@ -138,19 +193,9 @@ impl Watch for Each<'_, '_> {
     }
 }
 
-/// The loop of docs/spec.md §4 at each `t_k = k Ts`, for `samples` samples from `x`:
-///
-/// 1. measure the plant at `t_k`;
-/// 2. reference, errors, sliding variable, RBF outputs (inside the controller);
-/// 3. `u_k` from the current state, then the torque limit;
-/// 4. report the sample; the controller state has advanced by its own update;
-///
-/// steps 1 to 4 for each joint in turn, then
-///
-/// 5. hold the applied torques over `[t_k, t_k+1)` and advance the plant;
-///
-/// then the divergence test on the plant's and every controller's state. A coupled plant's
-/// joints diverge together: the run ends for all of them at that sample.
+/// The loop of docs/spec.md §4 at each `t_k = k Ts`, for `samples` samples from `x`, one
+/// [`step`] each; the run ends at the first sample that fails the divergence test. A coupled
+/// plant's joints diverge together: the run ends for all of them at that sample.
 #[inline(always)]
 pub(crate) fn run<A: Advance, W: Watch>(
     plant: &mut A,
@@ -168,18 +213,7 @@ pub(crate) fn run<A: Advance, W: Watch>(
         diverged: None,
     };
     for k in 0..samples {
-        let t = k as f64 * ts;
-        for (j, joint) in joints.iter_mut().enumerate() {
-            let record = joint.sample(k, t, plant.outputs(&x, j));
-            u[j] = record.u;
-            watch.sample(j, &record, &joint.state);
-        }
-        plant.advance(&mut x, t, &u, joints);
-        let controllers_ok = joints
-            .iter()
-            .zip(&u)
-            .all(|(joint, u)| joint.state.is_bounded(DIVERGENCE_LIMIT) && u.is_finite());
-        if !plant.within_limit(&x) || !controllers_ok {
+        if !step(plant, &mut x, joints, (k, ts), &mut u, watch) {
             outcome = Outcome {
                 samples: k + 1,
                 diverged: Some((k + 1) as f64 * ts),
@@ -188,7 +222,43 @@ pub(crate) fn run<A: Advance, W: Watch>(
         }
     }
     for (j, joint) in joints.iter().enumerate() {
-        watch.finish(j, &outcome, &joint.state);
+        watch.finish(j, &outcome, &joint.live.state);
     }
     outcome
+}
+
+/// Sample `k` at `t_k = k Ts`:
+///
+/// 1. measure the plant at `t_k`;
+/// 2. reference, errors, sliding variable, RBF outputs (inside the controller);
+/// 3. `u_k` from the current state, then the torque limit and the delay;
+/// 4. report the sample; the controller state has advanced by its own update;
+///
+/// steps 1 to 4 for each joint in turn (`u` holds the applied torques), then
+///
+/// 5. hold the applied torques over `[t_k, t_k+1)` and advance the plant;
+///
+/// then the divergence test on the plant's and every controller's state: `false` if it
+/// fails (the run has diverged at `t_k+1`).
+#[inline(always)]
+pub(crate) fn step<A: Advance, W: Watch>(
+    plant: &mut A,
+    x: &mut A::State,
+    joints: &mut [JointLoop],
+    (k, ts): (usize, f64),
+    u: &mut [f64],
+    watch: &mut W,
+) -> bool {
+    let t = k as f64 * ts;
+    for (j, joint) in joints.iter_mut().enumerate() {
+        let record = joint.sample(k, t, plant.outputs(x, j));
+        u[j] = record.u;
+        watch.sample(j, &record, &joint.live.state);
+    }
+    plant.advance(x, t, u, joints);
+    let controllers_ok = joints
+        .iter()
+        .zip(u.iter())
+        .all(|(joint, u)| joint.live.state.is_bounded(DIVERGENCE_LIMIT) && u.is_finite());
+    plant.within_limit(x) && controllers_ok
 }
