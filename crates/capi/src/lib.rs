@@ -11,9 +11,18 @@
 //! [`StStatus::Internal`]). Stepping allocates nothing. A controller is not shared: use
 //! each from one thread at a time; different controllers may run on different threads.
 //!
+//! The same library carries the FMI 2.0 and 3.0 functions of the FMUs `supertwist fmu`
+//! writes ([`fmi`], around `supertwist_lab::cosim`): an FMU's binary is this library.
+//!
 //! This crate is the project's one boundary to C: the `unsafe` here is the raw pointers C
 //! hands over, each block with why it is sound.
 #![allow(unsafe_code)]
+
+/// The FMUs' FMI 2.0 and 3.0 functions: their declarations are the standards' own headers,
+/// not this library's.
+///
+/// cbindgen:ignore
+pub mod fmi;
 
 use std::ffi::{CStr, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use supertwist_lab::results::folder::{Destination, Kind, Origin, default_folder_of};
 use supertwist_lab::workflow::{self, Progress};
-use supertwist_lab::{BUILTINS, LabError, Source, parse_scenario};
+use supertwist_lab::{BUILTINS, LabError, Source, cosim, parse_scenario};
 use supertwist_report::{folders, terminal};
 
 #[derive(Parser, Debug)]
@@ -128,6 +128,34 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// Exports a scenario's controllers, plants and closed loops as co-simulation FMUs
+    /// (FMI 2.0 and 3.0) for Simulink, OpenModelica, Dymola, fmpy or any FMI master.
+    Fmu {
+        /// The scenario (TOML), or a built-in name such as `nominal`.
+        file: PathBuf,
+        /// Which FMUs: `controller`, `plant`, `closed-loop` (comma-separated; default all).
+        #[arg(long = "kind", value_delimiter = ',', value_parser = fmu_kind)]
+        kinds: Vec<cosim::FmuKind>,
+        /// Which standards: `2`, `3` (comma-separated; default both).
+        #[arg(long = "fmi", value_delimiter = ',', value_parser = fmi_version)]
+        fmis: Vec<cosim::xml::Fmi>,
+        /// Only this joint (1-based; default every joint).
+        #[arg(long)]
+        joint: Option<usize>,
+        /// The shared library of the FMI functions (default: the one `cargo build --release
+        /// -p supertwist-capi` puts beside this program).
+        #[arg(long)]
+        library: Option<PathBuf>,
+        /// Output directory (default: out/<scenario>-fmu, with `-set-…` after --set).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace FMUs in --out made from another scenario (never anything else).
+        #[arg(long)]
+        force: bool,
+        /// Overrides one value by its key path.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
     /// Makes the figures and the report of an output directory again, without simulating.
     Report {
         /// A directory written by `paper`, `run` or `study`.
@@ -214,6 +242,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Check { file, sets } => check(&file, &sets),
         Command::Verify { out, jobs, quick } => verify(&out, jobs, quick),
         Command::Report { dir } => report(&dir),
+        Command::Fmu {
+            file,
+            kinds,
+            fmis,
+            joint,
+            library,
+            out,
+            force,
+            sets,
+        } => fmu(&file, &kinds, &fmis, joint, library, out, force, &sets),
         Command::Study {
             file,
             runs,
@@ -313,6 +351,133 @@ fn verify(out: &Path, jobs: usize, quick: bool) -> anyhow::Result<()> {
         .count();
     if failed > 0 {
         anyhow::bail!("{failed} check(s) failed");
+    }
+    Ok(())
+}
+
+/// `--kind` of `fmu`.
+fn fmu_kind(s: &str) -> Result<cosim::FmuKind, String> {
+    cosim::FmuKind::ALL
+        .into_iter()
+        .find(|k| k.name() == s)
+        .ok_or_else(|| {
+            format!("'{s}' is not an FMU kind (allowed: controller, plant, closed-loop)")
+        })
+}
+
+/// `--fmi` of `fmu`.
+fn fmi_version(s: &str) -> Result<cosim::xml::Fmi, String> {
+    match s {
+        "2" | "2.0" => Ok(cosim::xml::Fmi::V2),
+        "3" | "3.0" => Ok(cosim::xml::Fmi::V3),
+        _ => Err(format!("'{s}' is not an FMI version (allowed: 2, 3)")),
+    }
+}
+
+/// The library of the FMI functions: `--library`, or the one built beside this program.
+fn fmi_library(library: Option<PathBuf>) -> anyhow::Result<Vec<u8>> {
+    let name = format!(
+        "{}supertwist{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let (path, given) = match library {
+        Some(p) => (p, true),
+        None => {
+            let exe = std::env::current_exe()?;
+            (exe.with_file_name(&name), false)
+        }
+    };
+    let missing = |why: String| LabError::Invalid {
+        origin: "--library".into(),
+        path: path.display().to_string(),
+        message: why,
+    };
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) if !given && e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(missing(format!(
+                "no FMI library beside this program: build it with `cargo build --release -p                  supertwist-capi` (it lands beside `supertwist` in target/release), or give                  --library {name}"
+            ))
+            .into());
+        }
+        Err(e) => return Err(missing(format!("cannot be read: {e}")).into()),
+    };
+    let has = |symbol: &[u8]| bytes.windows(symbol.len()).any(|w| w == symbol);
+    if !(has(b"fmi2DoStep") && has(b"fmi3DoStep")) {
+        return Err(missing(format!(
+            "is not supertwist's FMI library (it has no fmi2DoStep and fmi3DoStep): give {name}              from `cargo build --release -p supertwist-capi`"
+        ))
+        .into());
+    }
+    Ok(bytes)
+}
+
+/// `fmu`: a scenario's FMUs, in a folder of their own.
+fn fmu(
+    file: &Path,
+    kinds: &[cosim::FmuKind],
+    fmis: &[cosim::xml::Fmi],
+    joint: Option<usize>,
+    library: Option<PathBuf>,
+    out: Option<PathBuf>,
+    force: bool,
+    sets: &[String],
+) -> anyhow::Result<()> {
+    let src = Source::open(file, sets)?;
+    let kinds = if kinds.is_empty() {
+        &cosim::FmuKind::ALL[..]
+    } else {
+        kinds
+    };
+    let fmis = if fmis.is_empty() {
+        &cosim::xml::Fmi::ALL[..]
+    } else {
+        fmis
+    };
+    let joints = src.spec.joints.len();
+    if let Some(j) = joint
+        && !(1..=joints).contains(&j)
+    {
+        return Err(LabError::Invalid {
+            origin: "--joint".into(),
+            path: j.to_string(),
+            message: format!("the scenario has joints 1 to {joints}"),
+        }
+        .into());
+    }
+    let (specs, skipped) = cosim::specs_of(&src.spec, &src.shown, kinds)?;
+    let specs: Vec<_> = specs
+        .into_iter()
+        .filter(|s| joint.is_none_or(|j| s.joint == j))
+        .collect();
+    if specs.is_empty() {
+        let why = skipped
+            .iter()
+            .map(|s| format!("{}: {}", s.what, s.why))
+            .collect::<Vec<_>>()
+            .join("; ");
+        return Err(LabError::Invalid {
+            origin: src.shown.clone(),
+            path: "--kind".into(),
+            message: format!("no FMU of these kinds can be made: {why}"),
+        }
+        .into());
+    }
+    let bytes = fmi_library(library)?;
+    let out = out.unwrap_or_else(|| default_folder_of(Kind::Fmu, &src));
+    let dest = Destination::claim(&out, Origin::of(Kind::Fmu, &src), force)?;
+    let mut written = vec![];
+    dest.write(|dir| {
+        written = cosim::export::write_fmus(dir, &specs, fmis, &bytes)?;
+        std::fs::write(dir.join("scenario.toml"), &src.text).map_err(LabError::io(dir))?;
+        Ok(())
+    })?;
+    for s in &skipped {
+        println!("skipped {}: {}", s.what, s.why);
+    }
+    for w in &written {
+        println!("wrote {}", out.join(&w.file).display());
     }
     Ok(())
 }

@@ -1032,3 +1032,85 @@ fn tune_and_compare_from_the_command_line() {
     let report = std::fs::read_to_string(Path::new(&c).join("report.md")).unwrap();
     assert!(report.contains("## Who wins") && report.contains("STA (paper)"));
 }
+
+#[test]
+fn fmu_refuses_what_it_cannot_export_by_name_and_writes_nothing() {
+    let dir = scratch("fmu-refused");
+    let out = dir.join("fmus");
+    let o = out.to_str().unwrap();
+    // A stand-in for the library: the checks look for both standards' step functions.
+    let lib = dir.join("libstandin.so");
+    std::fs::write(&lib, b"...fmi2DoStep...fmi3DoStep...").unwrap();
+    let lib = lib.to_str().unwrap();
+    for (args, says) in [
+        (
+            vec!["fmu", "paper-coupled", "--library", lib],
+            "plant: cannot be exported as FMUs: its joints share one plant",
+        ),
+        (
+            vec![
+                "fmu",
+                "open-loop-chirp",
+                "--kind",
+                "controller",
+                "--library",
+                lib,
+            ],
+            "an open-loop controller reads no measurement",
+        ),
+        (
+            vec!["fmu", "nominal", "--joint", "3", "--library", lib],
+            "--joint: 3: the scenario has joints 1 to 2",
+        ),
+        (
+            vec!["fmu", "nominal", "--library", "no/such/libsupertwist.so"],
+            "--library: no/such/libsupertwist.so: cannot be read",
+        ),
+        (
+            vec!["fmu", "nominal", "--library", "Cargo.toml"],
+            "is not supertwist's FMI library",
+        ),
+    ] {
+        let mut args = args;
+        args.extend(["--out", o]);
+        let r = supertwist(&args, &repo());
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(says), "{args:?}: {}", stderr(&r));
+        assert_eq!(stderr(&r).lines().count(), 1, "{}", stderr(&r));
+        assert!(!out.exists(), "{args:?} wrote nothing");
+    }
+    // The stand-in passes the checks: the FMUs are written around it, each with its
+    // scenario, and listed.
+    let r = supertwist(
+        &[
+            "fmu",
+            "open-loop-chirp",
+            "--library",
+            lib,
+            "--fmi",
+            "3",
+            "--out",
+            o,
+        ],
+        &repo(),
+    );
+    assert!(r.status.success(), "{}", stderr(&r));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        stdout.contains("skipped joints[0].controllers[0] (controller)"),
+        "{stdout}"
+    );
+    let listed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fmus.json")).unwrap()).unwrap();
+    let files: Vec<&str> = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["file"].as_str().unwrap())
+        .collect();
+    assert!(files.iter().all(|f| f.starts_with("fmi3/")), "{files:?}");
+    assert!(files.contains(&"fmi3/joint1_plant.fmu"), "{files:?}");
+    for f in &files {
+        assert!(out.join(f).is_file());
+    }
+}

@@ -17,6 +17,7 @@
 //! this crate and never the reverse.
 
 pub mod compare;
+pub mod cosim;
 mod error;
 pub mod metrics;
 pub mod parallel;

@@ -162,6 +162,7 @@ pub fn remake(dir: &Path, threads: usize) -> Result<(), LabError> {
             "holds a verification, whose figures come from the checks as they ran; run \
              `supertwist verify` again (about 12 s) to remake it",
         ),
+        Kind::Fmu => Some("holds FMUs, which have no report: `supertwist fmu` writes them"),
     };
     if let Some(message) = again {
         return Err(refuse(message.into()));

@@ -78,6 +78,11 @@ impl Actuator {
         }
     }
 
+    /// A new limit, the torques pending kept.
+    pub fn set_limit(&mut self, limit: Option<f64>) {
+        self.limit = limit;
+    }
+
     /// Back to `t = 0`: nothing pending.
     pub fn reset(&mut self) {
         self.pending.fill(0.0);

@@ -49,6 +49,8 @@ pub enum Kind {
     Compare,
     /// `verify`.
     Verify,
+    /// `fmu`: FMUs and their list.
+    Fmu,
 }
 
 impl Kind {
@@ -61,6 +63,7 @@ impl Kind {
             Kind::Tune => "-tune",
             Kind::Compare => "-compare",
             Kind::Verify => "-verify",
+            Kind::Fmu => "-fmu",
         }
     }
 
@@ -73,6 +76,7 @@ impl Kind {
             Kind::Tune => "a tune (`tune`)",
             Kind::Compare => "a comparison (`compare`)",
             Kind::Verify => "a verification (`verify`)",
+            Kind::Fmu => "FMUs (`fmu`)",
         }
     }
 }

@@ -366,23 +366,7 @@ impl Observer for Recorder {
             }
         }
         if let Some(rows) = &mut self.rows {
-            rows.push(Row {
-                t: r.t,
-                reference: r.reference.0,
-                theta: r.x[0],
-                theta_dot: r.x[1],
-                phi: r.x[2],
-                phi_dot: r.x[3],
-                theta_measured: r.y.theta,
-                theta_dot_measured: r.y.theta_dot,
-                phi_measured: r.y.phi,
-                e: r.out.e,
-                e_dot: r.out.e_dot,
-                zeta: r.out.zeta,
-                u: r.u,
-                f_hat: r.out.f_hat,
-                disturbance: r.disturbance,
-            });
+            rows.push(Row::from(r));
         }
     }
 

@@ -195,7 +195,7 @@ pub fn tunable_keys() -> Vec<&'static str> {
 
 /// The current value of `key` in `c` (with the builder's defaults), `None` if unset and
 /// without a default.
-fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
+pub(crate) fn get(c: &ControllerSpec, key: &str) -> Option<f64> {
     let rbf = c.rbf.as_ref();
     match key {
         "k" => Some(c.slope()),

@@ -1,0 +1,235 @@
+"""The FMUs `supertwist fmu` writes, checked by a master no one here wrote: fmpy.
+
+- fmpy's validation finds no problem in any FMU, FMI 2.0 or 3.0;
+- each closed-loop FMU, simulated by fmpy, gives the CSV `supertwist run` writes for its joint
+  and controller (same samples, every column within 1e-12 relative);
+- each controller FMU connected to its joint's plant FMU in a master loop over fmpy's FMU
+  classes reproduces the `nominal` scenario's metrics to 1e-9;
+- a non-finite input or a parameter out of range answers with the FMI error status and a logged
+  message; a saved state, restored, replays the same steps.
+
+Run from the repository root after `cargo build -p supertwist -p supertwist-capi`:
+`SUPERTWIST_BIN=target/debug/supertwist SUPERTWIST_FMI_LIBRARY=target/debug/libsupertwist.so
+pytest crates/capi/tests/fmpy`.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+BIN = os.environ.get("SUPERTWIST_BIN", "target/debug/supertwist")
+LIBRARY = os.environ.get("SUPERTWIST_FMI_LIBRARY", "target/debug/libsupertwist.so")
+TS = 1e-3
+
+
+@pytest.fixture(scope="module")
+def nominal(tmp_path_factory):
+    """The nominal scenario's FMUs, and its run's CSVs and metrics."""
+    fmus = tmp_path_factory.mktemp("fmus") / "nominal-fmu"
+    subprocess.run(
+        [BIN, "fmu", "nominal", "--out", str(fmus), "--library", LIBRARY],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    run = tmp_path_factory.mktemp("run") / "nominal"
+    subprocess.run(
+        [BIN, "run", "nominal", "--out", str(run)], check=True, stdout=subprocess.DEVNULL
+    )
+    listed = json.loads((fmus / "fmus.json").read_text())
+    metrics = json.loads((run / "metrics.json").read_text())["runs"]
+    return fmus, run, listed, metrics
+
+
+class Slave:
+    """One co-simulation instance of either standard, by variable name."""
+
+    def __init__(self, path, name):
+        md = read_model_description(str(path))
+        self.dir = extract(str(path))
+        self.v3 = md.fmiVersion == "3.0"
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.start = {v.name: v.start for v in md.modelVariables}
+        cls = FMU3Slave if self.v3 else FMU2Slave
+        self.fmu = cls(
+            guid=md.guid,
+            unzipDirectory=self.dir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate()
+        if self.v3:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+
+    def init(self):
+        self.fmu.exitInitializationMode()
+
+    def get(self, names):
+        vrs = [self.vr[n] for n in names]
+        return self.fmu.getFloat64(vrs) if self.v3 else self.fmu.getReal(vrs)
+
+    def set(self, names, values):
+        vrs = [self.vr[n] for n in names]
+        if self.v3:
+            self.fmu.setFloat64(vrs, list(values))
+        else:
+            self.fmu.setReal(vrs, list(values))
+
+    def step(self, t, h=TS):
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def free(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def test_fmpy_finds_no_problem_in_any_fmu(nominal):
+    fmus, _, listed, _ = nominal
+    # Both standards, three kinds, both joints, every controller.
+    assert len(listed) == 2 * 2 * (3 + 1 + 3)
+    assert {f["fmi_version"] for f in listed} == {"2.0", "3.0"}
+    for f in listed:
+        assert validate_fmu(str(fmus / f["file"])) == [], f["file"]
+
+
+def test_each_closed_loop_fmu_gives_the_runs_csv(nominal):
+    fmus, run, listed, _ = nominal
+    loops = [f for f in listed if f["kind"] == "closed-loop"]
+    assert len(loops) == 12
+    for f in loops:
+        want = np.genfromtxt(run / f["csv"], delimiter=",", names=True)
+        got = simulate_fmu(str(fmus / f["file"]), output_interval=TS)
+        assert len(got) == len(want) == 20000, f["file"]
+        assert np.array_equal(got["time"], want["t"])
+        for name in want.dtype.names[1:]:
+            a, b = got[name], want[name]
+            rel = np.abs(a - b) / np.maximum(np.abs(b), np.finfo(float).tiny)
+            assert np.all((a == b) | (rel <= 1e-12)), (f["file"], name, rel.max())
+
+
+def metrics_of(r, theta, theta_dot, phi, u, k):
+    """docs/spec.md §5, from a run's samples (r_dot = 0: a square wave)."""
+    n = len(r)
+    duration = n * TS
+    e = r - theta
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(r) != 0) + 1, [n]])
+    window = np.zeros(n, dtype=bool)
+    for a, b in zip(starts[:-1], starts[1:]):
+        window[a + (b - a) // 2 : b] = True
+    zeta = -theta_dot + k * e
+    ise = np.sum(e**2) * TS
+    effort = np.sum(u**2) * TS
+    return {
+        "ise": ise,
+        "mse": ise / duration,
+        "iae": np.sum(np.abs(e)) * TS,
+        "control_effort": effort,
+        "mechanical_work": np.sum(np.abs(u * theta_dot)) * TS,
+        "link_ise": np.sum((r - phi) ** 2) * TS,
+        "rms_u": np.sqrt(effort / duration),
+        "max_abs_u": np.max(np.abs(u)),
+        "control_variation": np.sum(np.abs(np.diff(u))) / duration,
+        "steady_state_error_deg": np.degrees(np.mean(np.abs(e[window]))),
+        "max_steady_state_error_deg": np.degrees(np.max(np.abs(e[window]))),
+        "sliding_sup": np.max(np.abs(zeta[window])),
+    }
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_controller_and_plant_connected_reproduce_the_nominal_metrics(nominal, version):
+    fmus, run, listed, metrics = nominal
+    controllers = [
+        f for f in listed if f["kind"] == "controller" and f["file"].startswith(version)
+    ]
+    assert len(controllers) == 6
+    for f in controllers:
+        want = next(
+            m for m in metrics if m["joint"] == f["joint"] and m["label"] == f["controller"]
+        )
+        ref = np.genfromtxt(run / f["csv"], delimiter=",", names=True)["reference"]
+        c = Slave(fmus / f["file"], "controller")
+        p = Slave(fmus / version / f"joint{f['joint']}_plant.fmu", "plant")
+        c.init()
+        p.init()
+        n = len(ref)
+        log = np.zeros((n, 5))
+        for i in range(n):
+            t = i * TS
+            y = p.get(["theta", "theta_dot", "phi", "phi_dot", "theta_measured",
+                       "theta_dot_measured", "phi_measured"])
+            c.set(["r", "r_dot", "r_ddot", "theta", "theta_dot", "phi"],
+                  [ref[i], 0.0, 0.0, y[4], y[5], y[6]])
+            (u,) = c.get(["u"])
+            p.set(["u"], [u])
+            log[i] = [ref[i], y[0], y[1], y[2], u]
+            if i + 1 < n:
+                c.step(t)
+                p.step(t)
+        k = c.start["k"]
+        c.free()
+        p.free()
+        got = metrics_of(*log.T, float(k))
+        for key, value in got.items():
+            assert value == pytest.approx(want[key], rel=1e-9, abs=1e-300), (f["file"], key)
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_bad_values_answer_the_error_status_with_a_logged_message(nominal, version, capfd):
+    fmus, _, _, _ = nominal
+    c = Slave(fmus / version / "joint1_sta_controller.fmu", "c")
+    c.init()
+    with pytest.raises(FMICallException) as e:
+        c.set(["theta"], [float("nan")])
+    assert e.value.status == 3
+    with pytest.raises(FMICallException):
+        c.set(["lambda2"], [-1.0])
+    with pytest.raises(FMICallException):
+        c.step(0.0, 2 * TS)
+    out = capfd.readouterr().out
+    assert "theta: must be a finite number, got NaN" in out
+    assert "lambda2 = -1" in out and "lambda2" in out
+    assert "a controller steps one sample" in out
+    # Refused values changed nothing: the controller goes on.
+    assert c.get(["lambda2"])[0] == 300.0
+    c.set(["theta"], [0.1])
+    c.step(0.0)
+    c.free()
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_saved_state_restored_replays_the_same_steps(nominal, version):
+    fmus, _, _, _ = nominal
+    loop = Slave(fmus / version / "joint1_rbf-sta_closed-loop.fmu", "loop")
+    loop.init()
+    for i in range(1000):
+        loop.step(i * TS)
+    fmu = loop.fmu
+    state = fmu.getFMUState() if loop.v3 else fmu.getFMUstate()
+    first = []
+    for i in range(1000, 1500):
+        loop.step(i * TS)
+        first.append(loop.get(["u", "theta"]))
+    if loop.v3:
+        fmu.setFMUState(state)
+        fmu.freeFMUState(state)
+    else:
+        fmu.setFMUstate(state)
+        fmu.freeFMUstate(state)
+    again = []
+    for i in range(1000, 1500):
+        loop.step(i * TS)
+        again.append(loop.get(["u", "theta"]))
+    assert first == again
+    loop.free()
