@@ -446,10 +446,10 @@ fn fmu(
         }
         .into());
     }
-    let (specs, skipped) = cosim::specs_of(&src.spec, &src.shown, kinds)?;
+    let (specs, skipped) = cosim::specs_of(&src.spec, kinds);
     let specs: Vec<_> = specs
         .into_iter()
-        .filter(|s| joint.is_none_or(|j| s.joint == j))
+        .filter(|s| joint.is_none_or(|j| s.joint == j || s.joint == 0))
         .collect();
     if specs.is_empty() {
         let why = skipped

@@ -1044,10 +1044,6 @@ fn fmu_refuses_what_it_cannot_export_by_name_and_writes_nothing() {
     let lib = lib.to_str().unwrap();
     for (args, says) in [
         (
-            vec!["fmu", "paper-coupled", "--library", lib],
-            "plant: cannot be exported as FMUs: its joints share one plant",
-        ),
-        (
             vec![
                 "fmu",
                 "open-loop-chirp",
@@ -1112,5 +1108,28 @@ fn fmu_refuses_what_it_cannot_export_by_name_and_writes_nothing() {
     assert!(files.contains(&"fmi3/joint1_plant.fmu"), "{files:?}");
     for f in &files {
         assert!(out.join(f).is_file());
+    }
+    // Joints that share one plant: the plant and each closed loop are of both joints.
+    let coupled = dir.join("coupled");
+    let r = supertwist(
+        &[
+            "fmu",
+            "paper-coupled",
+            "--library",
+            lib,
+            "--fmi",
+            "2",
+            "--out",
+            coupled.to_str().unwrap(),
+        ],
+        &repo(),
+    );
+    assert!(r.status.success(), "{}", stderr(&r));
+    for f in [
+        "plant.fmu",
+        "joints_sta_closed-loop.fmu",
+        "joint2_rbf-sta_controller.fmu",
+    ] {
+        assert!(coupled.join("fmi2").join(f).is_file(), "{f}");
     }
 }

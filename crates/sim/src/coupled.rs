@@ -6,7 +6,7 @@ use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::{Dopri, Integrator, IntegratorKind, dopri5};
 use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome};
-use crate::sample::{self, Advance, Each, JointLoop, JointState};
+use crate::sample::{self, Advance, Disturbances, Each, JointLoop, JointState};
 use nalgebra::DMatrix;
 
 /// A plant of several joints with a checked run per joint: each joint's sensor, reference,
@@ -153,7 +153,12 @@ fn run_with<P: Dynamics, X: Buf>(
     observers: &mut [&mut dyn Observer],
 ) -> Outcome {
     let first = run.joints[0].setup();
-    let mut plant: Moving<P, X> = Moving::start(&run.plant, run.integrator, first.ts, disturbances);
+    let mut integrating: Integrating<X> =
+        Integrating::start(&run.plant, run.integrator, first.ts, disturbances);
+    let mut plant = Moving {
+        plant: &run.plant,
+        int: &mut integrating,
+    };
     let x = X::zeros(run.plant.states());
     sample::run(
         &mut plant,
@@ -166,7 +171,7 @@ fn run_with<P: Dynamics, X: Buf>(
 
 /// A plant's state: an array where its size is known when compiling (the loops then unroll
 /// and check no bounds), else a vector.
-trait Buf: AsRef<[f64]> + AsMut<[f64]> {
+pub(crate) trait Buf: AsRef<[f64]> + AsMut<[f64]> {
     fn zeros(n: usize) -> Self;
 }
 
@@ -184,6 +189,7 @@ impl Buf for Vec<f64> {
 }
 
 /// How a coupled plant is advanced over one sample.
+#[derive(Clone, Debug)]
 enum Method {
     /// A linear plant with held torques (RK4 or `exact`): the whole sample as one affine
     /// map, `x+ = ms x + bu τ` (`ms` row-major `n × n`, `bu` `n × joints`).
@@ -205,9 +211,16 @@ enum Method {
     },
 }
 
-/// A coupled plant during a run, with its integrator's state and scratch, states in `X`.
-struct Moving<'p, P, X> {
-    plant: &'p P,
+/// A coupled plant during a run: the plant, and its integrator's state and scratch.
+pub(crate) struct Moving<'p, P, X> {
+    pub(crate) plant: &'p P,
+    pub(crate) int: &'p mut Integrating<X>,
+}
+
+/// A coupled plant's integrator during a run, states in `X`: what it keeps from sample to
+/// sample, owning all of it (a loop stepped by its caller keeps it between calls).
+#[derive(Clone, Debug)]
+pub(crate) struct Integrating<X> {
     method: Method,
     ts: f64,
     /// The torque of each joint at one time.
@@ -243,8 +256,14 @@ fn matmul(a: &[f64], b: &[f64], k: usize, c: usize) -> Vec<f64> {
     out
 }
 
-impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
-    fn start(plant: &'p P, integrator: Integrator, ts: f64, disturbances: &[&Disturbance]) -> Self {
+impl<X: Buf> Integrating<X> {
+    /// The integrator of `plant` for a run at `ts` with these disturbances, one per joint.
+    pub(crate) fn start<P: Dynamics>(
+        plant: &P,
+        integrator: Integrator,
+        ts: f64,
+        disturbances: &[&Disturbance],
+    ) -> Self {
         let (n, m) = (plant.states(), plant.joints());
         let substeps = integrator.substeps as usize;
         let h = ts / substeps as f64;
@@ -269,8 +288,7 @@ impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
                 _ => vec![],
             })
             .collect();
-        let mut moving = Moving {
-            plant,
+        let mut moving = Integrating {
             method: Method::Rk4 { substeps, h },
             ts,
             tau: vec![0.0; m],
@@ -280,7 +298,7 @@ impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
         };
         moving.method = match (integrator.kind, plant.linear()) {
             (IntegratorKind::Rk4, Some(_)) if held => {
-                let (sub, g) = moving.rk4_map(h);
+                let (sub, g) = moving.rk4_map(plant, h);
                 Self::compose(&sub, &g, n, m, substeps)
             }
             (IntegratorKind::Rk4, _) => Method::Rk4 { substeps, h },
@@ -308,8 +326,8 @@ impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
 
     /// One RK4 step of `h` with the torques held, as the affine map `(M, G)`: found by
     /// stepping the unit states and unit torques (exact: the step is linear in both).
-    fn rk4_map(&mut self, h: f64) -> (Vec<f64>, Vec<f64>) {
-        let (n, m) = (self.plant.states(), self.plant.joints());
+    fn rk4_map<P: Dynamics>(&mut self, plant: &P, h: f64) -> (Vec<f64>, Vec<f64>) {
+        let (n, m) = (plant.states(), plant.joints());
         let mut ms = vec![0.0; n * n];
         let mut g = vec![0.0; n * m];
         let mut x = vec![0.0; n];
@@ -323,7 +341,7 @@ impl<'p, P: Dynamics, X: Buf> Moving<'p, P, X> {
             }
             let held = self.tau.clone();
             rk4_step(
-                self.plant,
+                plant,
                 (&mut self.stages, &mut self.tau),
                 &mut x,
                 h,
@@ -431,7 +449,7 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
     }
 
     #[inline(always)]
-    fn advance(&mut self, x: &mut X, t: f64, u: &[f64], joints: &[JointLoop]) {
+    fn advance<D: Disturbances + ?Sized>(&mut self, x: &mut X, t: f64, u: &[f64], ds: &D) {
         let x = x.as_mut();
         // The torque of each joint at each stage `i h / 2` into the sample, `m` values a
         // stage: its own, plus its disturbance (held, or its tones rotated from their phases
@@ -440,18 +458,18 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
         // The stages this sample's method reads: every half substep for RK4, the substeps'
         // starts for `exact`, the sample's start for the affine map; Dormand–Prince's stage
         // times are its own (below).
-        let stages = match &self.method {
-            Method::Rk4 { .. } => self.stage_tau.len() / m,
+        let stages = match &self.int.method {
+            Method::Rk4 { .. } => self.int.stage_tau.len() / m,
             Method::Exact { substeps, .. } => 2 * substeps - 1,
             Method::Affine { .. } => 1,
             Method::Dopri5 { .. } => 0,
         };
-        for (j, (u, joint)) in u.iter().zip(joints).enumerate() {
-            let d = joint.disturbance();
+        for (j, u) in u.iter().enumerate() {
+            let d = ds.disturbance(j);
             if d.is_held() {
                 let held = u + d.at_sample();
                 for i in 0..stages {
-                    self.stage_tau[i * m + j] = held;
+                    self.int.stage_tau[i * m + j] = held;
                 }
                 continue;
             }
@@ -460,25 +478,25 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 let l: f64 = tones
                     .iter()
                     .zip(phases)
-                    .zip(&self.rotations[j])
+                    .zip(&self.int.rotations[j])
                     .map(|((tone, (sn, cs)), rot)| {
                         let (c, s) = rot[i];
                         tone.amplitude * (sn * c + cs * s)
                     })
                     .sum();
-                self.stage_tau[i * m + j] = u + l;
+                self.int.stage_tau[i * m + j] = u + l;
             }
         }
-        let stage_tau = &self.stage_tau;
+        let stage_tau = &self.int.stage_tau;
         let at_stage =
             |i: usize, tau: &mut [f64]| tau.copy_from_slice(&stage_tau[i * m..(i + 1) * m]);
-        match &mut self.method {
+        match &mut self.int.method {
             Method::Affine { ms, bu } => {
-                at_stage(0, &mut self.tau);
-                let next = self.stages[0].as_mut();
+                at_stage(0, &mut self.int.tau);
+                let next = self.int.stages[0].as_mut();
                 next.fill(0.0);
                 matvec_add(ms, x, next);
-                matvec_add(bu, &self.tau, next);
+                matvec_add(bu, &self.int.tau, next);
                 x.copy_from_slice(next);
             }
             Method::Rk4 { substeps, h } => {
@@ -486,7 +504,7 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 for i in 0..substeps {
                     rk4_step(
                         self.plant,
-                        (&mut self.stages, &mut self.tau),
+                        (&mut self.int.stages, &mut self.int.tau),
                         x,
                         h,
                         &mut |stage, tau| at_stage(2 * i + stage, tau),
@@ -499,11 +517,11 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 gamma,
             } => {
                 for i in 0..*substeps {
-                    at_stage(2 * i, &mut self.tau);
-                    let next = self.stages[0].as_mut();
+                    at_stage(2 * i, &mut self.int.tau);
+                    let next = self.int.stages[0].as_mut();
                     next.fill(0.0);
                     matvec_add(phi, x, next);
-                    matvec_add(gamma, &self.tau, next);
+                    matvec_add(gamma, &self.int.tau, next);
                     x.copy_from_slice(next);
                 }
             }
@@ -512,12 +530,12 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 h_guess,
                 scratch,
             } => {
-                let (plant, tau) = (self.plant, &mut self.tau);
+                let (plant, tau) = (self.plant, &mut self.int.tau);
                 let n = x.len();
                 // Stage times of an adaptive step are anywhere: each tone evaluated there.
                 let at = |s: f64, tau: &mut [f64]| {
-                    for ((tau, u), joint) in tau.iter_mut().zip(u).zip(joints) {
-                        let d = joint.disturbance();
+                    for (j, (tau, u)) in tau.iter_mut().zip(u).enumerate() {
+                        let d = ds.disturbance(j);
                         *tau = if d.is_held() {
                             u + d.at_sample()
                         } else {
@@ -532,7 +550,7 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                     },
                     x,
                     n,
-                    (t, self.ts),
+                    (t, self.int.ts),
                     *tolerances,
                     h_guess,
                     scratch,

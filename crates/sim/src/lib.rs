@@ -26,7 +26,7 @@ pub use dynamics::{Dynamics, JointOutputs, StateSpace};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};
-pub use live::{Live, LivePlant, Stop};
+pub use live::{Live, LiveCoupled, LiveCoupledPlant, LivePlant, Stop};
 pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
 pub use reference::{Reference, ReferenceSample};
 pub use robot::{TwoLink, TwoLinkParams};

@@ -6,12 +6,14 @@
 //! plant, its integrator, its disturbance and the sensor, with the torque given at each
 //! sample.
 
+use crate::coupled::{Coupled, Integrating, Moving};
 use crate::disturbance::DisturbanceSignal;
+use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::Stepper;
 use crate::law::LawState;
 use crate::run::{Alone, Checked, DIVERGENCE_LIMIT, Outcome, Record, Setup};
-use crate::sample::{self, JointLoop, JointState, Watch};
+use crate::sample::{self, Advance, JointLoop, JointState, Watch};
 use crate::sensor::SensorState;
 use supertwist_core::Measured;
 
@@ -39,16 +41,43 @@ pub struct Live {
     stop: Option<Stop>,
 }
 
-/// Keeps the record of the sample just taken.
-struct Latest(Option<Record>);
+/// Keeps the record of the sample just taken, of each joint.
+struct Latest(Vec<Option<Record>>);
 
 impl Watch for Latest {
     fn init(&mut self, _joint: usize, _setup: &Setup, _law: &crate::Law) {}
     #[inline(always)]
-    fn sample(&mut self, _joint: usize, record: &Record, _state: &LawState) {
-        self.0 = Some(*record);
+    fn sample(&mut self, joint: usize, record: &Record, _state: &LawState) {
+        self.0[joint] = Some(*record);
     }
     fn finish(&mut self, _joint: usize, _outcome: &Outcome, _state: &LawState) {}
+}
+
+/// The record before any sample is taken.
+fn no_record() -> Record {
+    Record {
+        k: 0,
+        t: 0.0,
+        reference: (0.0, 0.0, 0.0),
+        segment: 0,
+        since_segment: 0.0,
+        x: [0.0; 4],
+        y: Measured::default(),
+        out: Default::default(),
+        u: 0.0,
+        disturbance: 0.0,
+    }
+}
+
+/// Why a loop that just took sample `k` of `samples` cannot take the next, if it cannot.
+fn stop_after(k: usize, ok: bool, samples: usize, ts: f64) -> Option<Stop> {
+    if !ok {
+        Some(Stop::Diverged((k + 1) as f64 * ts))
+    } else if k + 1 >= samples {
+        Some(Stop::Finished)
+    } else {
+        None
+    }
 }
 
 impl Live {
@@ -70,18 +99,7 @@ impl Live {
             joint,
             stepper,
             x: [0.0; 4],
-            record: Record {
-                k: 0,
-                t: 0.0,
-                reference: (0.0, 0.0, 0.0),
-                segment: 0,
-                since_segment: 0.0,
-                x: [0.0; 4],
-                y: Measured::default(),
-                out: Default::default(),
-                u: 0.0,
-                disturbance: 0.0,
-            },
+            record: no_record(),
             stop: None,
         };
         live.take(0);
@@ -96,7 +114,7 @@ impl Live {
             plant: &setup.plant,
             stepper: &mut self.stepper,
         };
-        let mut latest = Latest(None);
+        let mut latest = Latest(vec![None]);
         let ok = sample::step(
             &mut plant,
             &mut self.x,
@@ -105,14 +123,8 @@ impl Live {
             &mut [0.0],
             &mut latest,
         );
-        self.record = latest.0.expect("a step reports its sample");
-        self.stop = if !ok {
-            Some(Stop::Diverged((k + 1) as f64 * setup.ts))
-        } else if k + 1 >= setup.samples {
-            Some(Stop::Finished)
-        } else {
-            None
-        };
+        self.record = latest.0[0].expect("a step reports its sample");
+        self.stop = stop_after(k, ok, setup.samples, setup.ts);
     }
 
     /// The next sample, if the run goes on.
@@ -234,5 +246,219 @@ impl LivePlant {
     /// The setup.
     pub fn setup(&self) -> &Setup {
         &self.setup
+    }
+}
+
+/// A coupled run ([`Coupled`]: one plant of several joints, a controller each), a sample at
+/// a time, as [`Coupled::simulate`] runs it. After [`LiveCoupled::start`], the records are
+/// those of sample 0, one per joint.
+#[derive(Clone, Debug)]
+pub struct LiveCoupled<P> {
+    run: Coupled<P>,
+    joints: Vec<JointState<'static>>,
+    integrating: Integrating<Vec<f64>>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    records: Vec<Record>,
+    stop: Option<Stop>,
+}
+
+impl<P: Dynamics> LiveCoupled<P> {
+    /// The run at `t = 0`, sample 0 taken.
+    pub fn start(run: Coupled<P>) -> Self {
+        let joints = run
+            .joints()
+            .iter()
+            .map(|c| {
+                let setup = c.setup();
+                JointState::start(
+                    setup,
+                    c.law(),
+                    setup.disturbance.clone().into_signal(setup.ts),
+                )
+                .expect("a checked run passes the checks the loop makes")
+            })
+            .collect();
+        let first = run.joints()[0].setup();
+        let disturbances: Vec<_> = run
+            .joints()
+            .iter()
+            .map(|c| &c.setup().disturbance)
+            .collect();
+        let integrating =
+            Integrating::start(run.plant(), run.integrator(), first.ts, &disturbances);
+        let n = run.joints().len();
+        let mut live = LiveCoupled {
+            x: vec![0.0; run.plant().states()],
+            u: vec![0.0; n],
+            records: vec![no_record(); n],
+            run,
+            joints,
+            integrating,
+            stop: None,
+        };
+        live.take(0);
+        live
+    }
+
+    fn take(&mut self, k: usize) {
+        let run = &self.run;
+        let mut joints: Vec<JointLoop> = run
+            .joints()
+            .iter()
+            .zip(&mut self.joints)
+            .map(|(c, live)| JointLoop::new(c.setup(), c.law(), live))
+            .collect();
+        let mut plant = Moving {
+            plant: run.plant(),
+            int: &mut self.integrating,
+        };
+        let mut latest = Latest(vec![None; joints.len()]);
+        let (ts, samples) = (run.joints()[0].setup().ts, run.joints()[0].setup().samples);
+        let ok = sample::step(
+            &mut plant,
+            &mut self.x,
+            &mut joints,
+            (k, ts),
+            &mut self.u,
+            &mut latest,
+        );
+        for (r, l) in self.records.iter_mut().zip(latest.0) {
+            *r = l.expect("a step reports every joint's sample");
+        }
+        self.stop = stop_after(k, ok, samples, ts);
+    }
+
+    /// The next sample, if the run goes on: each joint's record.
+    pub fn step(&mut self) -> Result<&[Record], Stop> {
+        if let Some(stop) = self.stop {
+            return Err(stop);
+        }
+        self.take(self.records[0].k + 1);
+        Ok(&self.records)
+    }
+
+    /// The latest sample's record of each joint.
+    pub fn records(&self) -> &[Record] {
+        &self.records
+    }
+
+    /// The run.
+    pub fn run(&self) -> &Coupled<P> {
+        &self.run
+    }
+}
+
+/// A coupled plant with each joint's disturbance and sensor (those of the joint's run in a
+/// [`Coupled`]), its torques given at each sample: [`LivePlant`] for a plant of several
+/// joints.
+#[derive(Clone, Debug)]
+pub struct LiveCoupledPlant<P> {
+    run: Coupled<P>,
+    sensors: Vec<SensorState>,
+    disturbances: Vec<DisturbanceSignal<'static>>,
+    integrating: Integrating<Vec<f64>>,
+    x: Vec<f64>,
+    k: usize,
+    measured: Vec<Measured>,
+    stop: Option<Stop>,
+}
+
+impl<P: Dynamics> LiveCoupledPlant<P> {
+    /// The plant of `run` at `t = 0`, measured (its controllers are not used).
+    pub fn start(run: Coupled<P>) -> Result<Self, SimError> {
+        let first = run.joints()[0].setup();
+        let (ts, n) = (first.ts, run.joints().len());
+        let sensors = run
+            .joints()
+            .iter()
+            .map(|c| c.setup().sensor.start(ts))
+            .collect::<Result<_, _>>()?;
+        let disturbances = run
+            .joints()
+            .iter()
+            .map(|c| c.setup().disturbance.clone().into_signal(ts))
+            .collect();
+        let sources: Vec<_> = run
+            .joints()
+            .iter()
+            .map(|c| &c.setup().disturbance)
+            .collect();
+        let integrating = Integrating::start(run.plant(), run.integrator(), ts, &sources);
+        let mut plant = LiveCoupledPlant {
+            x: vec![0.0; run.plant().states()],
+            measured: vec![Measured::default(); n],
+            run,
+            sensors,
+            disturbances,
+            integrating,
+            k: 0,
+            stop: None,
+        };
+        plant.measure();
+        Ok(plant)
+    }
+
+    fn measure(&mut self) {
+        for (j, (d, s)) in self
+            .disturbances
+            .iter_mut()
+            .zip(&mut self.sensors)
+            .enumerate()
+        {
+            d.begin_sample(self.k);
+            self.measured[j] = s.measure(&self.run.plant().joint_state(&self.x, j));
+        }
+    }
+
+    /// The torques `u` (one per joint, N·m, any disturbance of the caller's added) held over
+    /// `[t_k, t_k+1)` with each joint's own disturbance acting; then the next measurement.
+    pub fn step(&mut self, u: &[f64]) -> Result<(), Stop> {
+        if let Some(stop) = self.stop {
+            return Err(stop);
+        }
+        let ts = self.run.joints()[0].setup().ts;
+        let samples = self.run.joints()[0].setup().samples;
+        let mut plant = Moving {
+            plant: self.run.plant(),
+            int: &mut self.integrating,
+        };
+        plant.advance(&mut self.x, self.k as f64 * ts, u, &self.disturbances[..]);
+        self.k += 1;
+        if !plant.within_limit(&self.x) {
+            let stop = Stop::Diverged(self.k as f64 * ts);
+            self.stop = Some(stop);
+            return Err(stop);
+        }
+        if self.k + 1 >= samples {
+            self.stop = Some(Stop::Finished);
+        }
+        self.measure();
+        Ok(())
+    }
+
+    /// Joint `j`'s true `[θ, θ̇, φ, φ̇]` at the current sample.
+    pub fn outputs(&self, j: usize) -> [f64; 4] {
+        self.run.plant().joint_state(&self.x, j)
+    }
+
+    /// What joint `j`'s sensor reads at the current sample.
+    pub fn measured(&self, j: usize) -> Measured {
+        self.measured[j]
+    }
+
+    /// Joint `j`'s own disturbance `L(t_k)` at the current sample (N·m).
+    pub fn disturbance(&self, j: usize) -> f64 {
+        self.disturbances[j].at_sample()
+    }
+
+    /// The current sample `k`.
+    pub fn sample(&self) -> usize {
+        self.k
+    }
+
+    /// The run whose plant this is.
+    pub fn run(&self) -> &Coupled<P> {
+        &self.run
     }
 }

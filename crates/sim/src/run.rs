@@ -4,7 +4,7 @@ use crate::integrator::{Integrator, Stepper};
 use crate::law::{Law, LawState};
 use crate::plant::Plant;
 use crate::reference::Reference;
-use crate::sample::{self, Advance, JointLoop, JointState, One};
+use crate::sample::{self, Advance, Disturbances, JointLoop, JointState, One};
 use crate::sensor::Sensor;
 use supertwist_core::{Measured, Output};
 
@@ -287,9 +287,9 @@ impl Advance for Alone<'_> {
     }
 
     #[inline(always)]
-    fn advance(&mut self, x: &mut [f64; 4], t: f64, u: &[f64], joints: &[JointLoop]) {
+    fn advance<D: Disturbances + ?Sized>(&mut self, x: &mut [f64; 4], t: f64, u: &[f64], d: &D) {
         self.stepper
-            .advance(self.plant, x, t, u[0], joints[0].disturbance());
+            .advance(self.plant, x, t, u[0], d.disturbance(0));
     }
 
     #[inline(always)]

@@ -145,6 +145,25 @@ impl<'a, 'd> JointLoop<'a, 'd> {
     }
 }
 
+/// Each joint's disturbance being played out, by joint.
+pub(crate) trait Disturbances {
+    fn disturbance(&self, joint: usize) -> &DisturbanceSignal<'_>;
+}
+
+impl Disturbances for [JointLoop<'_, '_>] {
+    #[inline(always)]
+    fn disturbance(&self, joint: usize) -> &DisturbanceSignal<'_> {
+        self[joint].disturbance()
+    }
+}
+
+impl Disturbances for [DisturbanceSignal<'_>] {
+    #[inline(always)]
+    fn disturbance(&self, joint: usize) -> &DisturbanceSignal<'_> {
+        &self[joint]
+    }
+}
+
 /// How the plant of a loop moves between samples.
 pub(crate) trait Advance {
     /// The plant's state.
@@ -153,7 +172,13 @@ pub(crate) trait Advance {
     fn outputs(&self, x: &Self::State, joint: usize) -> [f64; 4];
     /// Step 5: from `t` to `t + Ts` with the torques `u` (one per joint) held and each
     /// joint's disturbance acting.
-    fn advance(&mut self, x: &mut Self::State, t: f64, u: &[f64], joints: &[JointLoop]);
+    fn advance<D: Disturbances + ?Sized>(
+        &mut self,
+        x: &mut Self::State,
+        t: f64,
+        u: &[f64],
+        disturbances: &D,
+    );
     /// Every state value within [`DIVERGENCE_LIMIT`].
     fn within_limit(&self, x: &Self::State) -> bool;
 }
@@ -260,7 +285,7 @@ pub(crate) fn step<A: Advance, W: Watch>(
         u[j] = record.u;
         watch.sample(j, &record, &joint.live.state);
     }
-    plant.advance(x, t, u, joints);
+    plant.advance(x, t, u, &*joints);
     let controllers_ok = joints
         .iter()
         .zip(u.iter())

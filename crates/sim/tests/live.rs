@@ -179,3 +179,104 @@ fn a_live_run_that_diverges_stops_at_the_time_simulate_reports() {
     assert_eq!(taken, outcome.samples);
     assert_eq!(live.stopped(), Some(Stop::Diverged(diverged)));
 }
+
+/// Joint `j` (0-based) of the paper's robot for a coupled run: its STA, a tone disturbance
+/// on joint 1 and a random one on joint 2, an encoder on both.
+fn robot_joint(j: usize, samples: usize) -> Checked {
+    let (setup, _) = setup(samples, (50.0, 300.0));
+    let p = [
+        FlexibleJointParams::PAPER_JOINT1,
+        FlexibleJointParams::PAPER_JOINT2,
+    ][j];
+    let setup = Setup {
+        plant: Plant::flexible_joint(p, PlantVariant::Corrected, 0.0).unwrap(),
+        disturbance: if j == 0 {
+            Disturbance::Multisine(vec![supertwist_sim::Tone {
+                amplitude: 0.3,
+                frequency: 1.5,
+                phase: 0.2,
+            }])
+        } else {
+            setup.disturbance
+        },
+        ..setup
+    };
+    let law = Law::Model(
+        ModelController::try_new(
+            10.0,
+            Switching::super_twisting(50.0, 300.0).unwrap(),
+            p.nominal_model().unwrap(),
+            1e-3,
+        )
+        .unwrap(),
+    );
+    Checked::new(setup, law).unwrap()
+}
+
+fn coupled_logs<P: supertwist_sim::Dynamics>(run: &supertwist_sim::Coupled<P>) -> Vec<Log> {
+    let mut logs: Vec<Log> = run.joints().iter().map(|_| Log::default()).collect();
+    let mut observers: Vec<&mut dyn Observer> =
+        logs.iter_mut().map(|l| l as &mut dyn Observer).collect();
+    run.simulate(&mut observers);
+    logs
+}
+
+#[test]
+fn a_live_coupled_run_and_its_live_plant_give_the_records_of_the_coupled_simulation() {
+    use supertwist_sim::{Coupled, LiveCoupled, LiveCoupledPlant, TwoLink, TwoLinkParams};
+    let robot = TwoLink::new(TwoLinkParams::paper(0.0188, 1.0)).unwrap();
+    for integrator in [Integrator::rk4(4), Integrator::dopri5(1e-9, 1e-11)] {
+        let run = Coupled::new(
+            robot,
+            integrator,
+            vec![robot_joint(0, 1500), robot_joint(1, 1500)],
+        )
+        .unwrap();
+        let logs = coupled_logs(&run);
+        let mut live = LiveCoupled::start(run.clone());
+        let mut plant = LiveCoupledPlant::start(run.clone()).unwrap();
+        let mut states: Vec<LawState> = run
+            .joints()
+            .iter()
+            .map(|c| c.law().initial_state())
+            .collect();
+        let mut actuators: Vec<Actuator> = run
+            .joints()
+            .iter()
+            .map(|c| Actuator::new(c.setup().torque_limit, c.setup().delay_samples))
+            .collect();
+        for k in 0..1500 {
+            let mut u = [0.0; 2];
+            for j in 0..2 {
+                let want = &logs[j].records[k];
+                assert_eq!(bits(&live.records()[j]), bits(want), "joint {j} sample {k}");
+                let c = &run.joints()[j];
+                let t = k as f64 * 1e-3;
+                let at = c.setup().reference.sample(t);
+                let y = plant.measured(j);
+                assert_eq!(y, want.y);
+                assert_eq!(plant.outputs(j).map(f64::to_bits), want.x.map(f64::to_bits));
+                let out = c.law().update(
+                    &mut states[j],
+                    &Sample {
+                        r: at.r.0,
+                        r_dot: at.r.1,
+                        r_ddot: at.r.2,
+                        y,
+                    },
+                    t,
+                );
+                u[j] = actuators[j].apply(k, out.u);
+                assert_eq!(u[j].to_bits(), want.u.to_bits());
+                assert_eq!(plant.disturbance(j).to_bits(), want.disturbance.to_bits());
+            }
+            let stepped = live.step().map(|_| ());
+            assert_eq!(stepped, plant.step(&u));
+            if k + 1 < 1500 {
+                stepped.unwrap();
+            } else {
+                assert_eq!(stepped, Err(Stop::Finished));
+            }
+        }
+    }
+}

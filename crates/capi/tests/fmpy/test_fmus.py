@@ -109,7 +109,7 @@ def test_each_closed_loop_fmu_gives_the_runs_csv(nominal):
     loops = [f for f in listed if f["kind"] == "closed-loop"]
     assert len(loops) == 12
     for f in loops:
-        want = np.genfromtxt(run / f["csv"], delimiter=",", names=True)
+        want = np.genfromtxt(run / f["csvs"][0], delimiter=",", names=True)
         got = simulate_fmu(str(fmus / f["file"]), output_interval=TS)
         assert len(got) == len(want) == 20000, f["file"]
         assert np.array_equal(got["time"], want["t"])
@@ -158,7 +158,7 @@ def test_controller_and_plant_connected_reproduce_the_nominal_metrics(nominal, v
         want = next(
             m for m in metrics if m["joint"] == f["joint"] and m["label"] == f["controller"]
         )
-        ref = np.genfromtxt(run / f["csv"], delimiter=",", names=True)["reference"]
+        ref = np.genfromtxt(run / f["csvs"][0], delimiter=",", names=True)["reference"]
         c = Slave(fmus / f["file"], "controller")
         p = Slave(fmus / version / f"joint{f['joint']}_plant.fmu", "plant")
         c.init()
@@ -233,3 +233,66 @@ def test_a_saved_state_restored_replays_the_same_steps(nominal, version):
         again.append(loop.get(["u", "theta"]))
     assert first == again
     loop.free()
+
+
+@pytest.fixture(scope="module")
+def coupled(tmp_path_factory):
+    """The coupled robot's FMUs (two joints, one plant) and its run, 3 s of it."""
+    sets = ["--set", "duration=3"]
+    fmus = tmp_path_factory.mktemp("fmus") / "coupled-fmu"
+    subprocess.run(
+        [BIN, "fmu", "paper-coupled", "--out", str(fmus), "--library", LIBRARY, *sets],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    run = tmp_path_factory.mktemp("run") / "coupled"
+    subprocess.run(
+        [BIN, "run", "paper-coupled", "--out", str(run), *sets],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    listed = json.loads((fmus / "fmus.json").read_text())
+    return fmus, run, listed
+
+
+def test_a_shared_plants_fmus_validate_and_its_closed_loops_give_the_runs_csvs(coupled):
+    fmus, run, listed = coupled
+    # Per standard: 6 controllers, the plant of both joints, 3 closed loops of both joints.
+    assert len(listed) == 2 * (6 + 1 + 3)
+    for f in listed:
+        assert validate_fmu(str(fmus / f["file"])) == [], f["file"]
+    for f in [f for f in listed if f["kind"] == "closed-loop"]:
+        got = simulate_fmu(str(fmus / f["file"]), output_interval=TS)
+        assert f["joint"] == 0 and len(f["csvs"]) == 2
+        for j, csv in enumerate(f["csvs"], start=1):
+            want = np.genfromtxt(run / csv, delimiter=",", names=True)
+            assert len(got) == len(want) == 3000
+            for name in want.dtype.names[1:]:
+                assert np.array_equal(got[f"joint{j}.{name}"], want[name]), (f["file"], j, name)
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_shared_plant_with_a_controller_per_joint_gives_the_coupled_run(coupled, version):
+    fmus, run, listed = coupled
+    want = [np.genfromtxt(run / f"joint{j}_rbf-sta.csv", delimiter=",", names=True)
+            for j in (1, 2)]
+    p = Slave(fmus / version / "plant.fmu", "plant")
+    cs = [Slave(fmus / version / f"joint{j}_rbf-sta_controller.fmu", f"c{j}") for j in (1, 2)]
+    p.init()
+    for c in cs:
+        c.init()
+    for i in range(len(want[0])):
+        for j, c in enumerate(cs, start=1):
+            y = p.get([f"joint{j}.theta_measured", f"joint{j}.theta_dot_measured",
+                       f"joint{j}.phi_measured"])
+            c.set(["r", "r_dot", "r_ddot", "theta", "theta_dot", "phi"],
+                  [want[j - 1]["reference"][i], 0.0, 0.0, *y])
+            (u,) = c.get(["u"])
+            assert u == want[j - 1]["u"][i], (j, i)
+            p.set([f"joint{j}.u"], [u])
+        if i + 1 < len(want[0]):
+            for c in cs:
+                c.step(i * TS)
+            p.step(i * TS)
+    for s in (p, *cs):
+        s.free()

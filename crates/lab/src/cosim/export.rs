@@ -20,13 +20,14 @@ pub struct Written {
     pub fmi_version: &'static str,
     /// Controller, plant or closed loop.
     pub kind: &'static str,
-    /// The joint (1-based).
+    /// The joint (1-based; 0 for the plant or closed loop of every joint of a shared plant).
     pub joint: usize,
     /// The controller's label (for a plant, that of the run whose plant it is), as
     /// `metrics.json` names it.
     pub controller: String,
-    /// The CSV `supertwist run` writes of that run.
-    pub csv: String,
+    /// The CSVs `supertwist run` writes of that run (one per joint for an FMU of every
+    /// joint of a shared plant).
+    pub csvs: Vec<String>,
     /// Its GUID or instantiation token.
     pub token: String,
     /// `[name, causality, unit]` of each variable, in value-reference order from 1.
@@ -36,9 +37,14 @@ pub struct Written {
 /// The file name of an FMU of `kind` whose run's CSV is `csv`: `joint1_sta_controller.fmu`,
 /// `joint1_plant.fmu`.
 pub fn file_name(kind: FmuKind, joint: usize, csv: &str) -> String {
-    match kind {
-        FmuKind::Plant => format!("joint{joint}_plant.fmu"),
-        kind => csv.replace(".csv", &format!("_{}.fmu", kind.name())),
+    match (kind, joint) {
+        (FmuKind::Plant, 0) => "plant.fmu".into(),
+        (FmuKind::Plant, _) => format!("joint{joint}_plant.fmu"),
+        // Every joint's closed loop: `joints_sta_closed-loop.fmu`.
+        (kind, 0) => csv
+            .replacen("joint1_", "joints_", 1)
+            .replace(".csv", &format!("_{}.fmu", kind.name())),
+        (kind, _) => csv.replace(".csv", &format!("_{}.fmu", kind.name())),
     }
 }
 
@@ -80,7 +86,7 @@ pub fn write_fmus(
             let description = instance.description();
             let token = spec.token();
             let model = xml::model_description(description, &token, MODEL_IDENTIFIER, *fmi);
-            let mut name = file_name(spec.kind, spec.joint, &description.csv);
+            let mut name = file_name(spec.kind, spec.joint, &description.csvs[0]);
             // Two controllers of one label: the second is told apart by its number.
             if written
                 .iter()
@@ -112,7 +118,7 @@ pub fn write_fmus(
                 kind: spec.kind.name(),
                 joint: spec.joint,
                 controller: description.label.clone(),
-                csv: description.csv.clone(),
+                csvs: description.csvs.clone(),
                 token,
                 variables: description
                     .variables

@@ -21,13 +21,16 @@
 pub mod export;
 pub mod xml;
 
-use crate::error::LabError;
 use crate::run::Row;
 use crate::run::build::{Job, build_one};
+use crate::run::shared::SharedPlant;
 use crate::scenario::{ControllerKind, PlantSpec, Scenario};
 use serde::{Deserialize, Serialize};
 use supertwist_sim::core::{Output, Sample};
-use supertwist_sim::{Actuator, DIVERGENCE_LIMIT, Law, LawState, Live, LivePlant, Record, Stop};
+use supertwist_sim::{
+    Actuator, DIVERGENCE_LIMIT, Law, LawState, Live, LiveCoupled, LiveCoupledPlant, LivePlant,
+    Record, Stop,
+};
 
 /// Which part of a joint's run an FMU is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -163,6 +166,35 @@ enum Key {
     TorqueLimit,
     /// A key of the joint's `plant` table.
     Plant(&'static str),
+    /// A key of the scenario's `[plant]`, the plant of every joint.
+    Shared(&'static str),
+}
+
+/// The numeric keys of a `two-link-flexible` `[plant]`, with the builder's defaults: name,
+/// default, unit, description.
+const SHARED_KEYS: [(&str, Option<f64>, Option<&str>, &str); 3] = [
+    ("a3", None, Some("kg.m2"), "coupling inertia a3 = m2 l1 d2"),
+    (
+        "coupling",
+        Some(1.0),
+        None,
+        "scale of the coupling terms: 0 the paper's decoupled joints, 1 the robot",
+    ),
+    (
+        "q2_ref_deg",
+        Some(90.0),
+        None,
+        "angle of link 2 (degrees) at which joint 1's link_inertia is its inertia",
+    ),
+];
+
+fn shared_slot<'a>(p: &'a mut crate::scenario::SharedPlantSpec, key: &str) -> &'a mut Option<f64> {
+    match key {
+        "a3" => &mut p.a3,
+        "coupling" => &mut p.coupling,
+        "q2_ref_deg" => &mut p.q2_ref_deg,
+        _ => unreachable!("one of SHARED_KEYS"),
+    }
 }
 
 /// A controller key: unit, description, and whether it may change during a simulation.
@@ -386,8 +418,9 @@ pub struct Description {
     /// The label of the controller's run (for a plant, of the run whose plant it is): what
     /// `metrics.json` calls it.
     pub label: String,
-    /// The CSV `supertwist run` writes of that run.
-    pub csv: String,
+    /// The CSVs `supertwist run` writes of that run: one, or one per joint for an FMU of a
+    /// shared plant's every joint.
+    pub csvs: Vec<String>,
 }
 
 /// The running part of an instance.
@@ -399,6 +432,12 @@ enum Running {
         inputs: [f64; 2],
     },
     Loop(Box<Live>),
+    /// A plant of several joints: per joint, its torque and disturbance.
+    SharedPlant {
+        plant: Box<LiveCoupledPlant<SharedPlant>>,
+        inputs: Vec<f64>,
+    },
+    SharedLoop(Box<LiveCoupled<SharedPlant>>),
 }
 
 /// A controller stepped by a master.
@@ -498,7 +537,8 @@ impl Instance {
     /// The scenario with the current parameter values.
     fn patched(&self) -> Scenario {
         let mut s = self.spec.scenario.clone();
-        let joint = &mut s.joints[self.spec.joint - 1];
+        let shared = &mut s.plant;
+        let joint = &mut s.joints[self.spec.joint.max(1) - 1];
         for (key, value) in self.keys.iter().zip(&self.values) {
             match key {
                 Some(Key::Controller(k)) => {
@@ -506,6 +546,11 @@ impl Instance {
                 }
                 Some(Key::TorqueLimit) => joint.torque_limit = Some(*value),
                 Some(Key::Plant(k)) => set_plant_value(&mut joint.plant, k, *value),
+                Some(Key::Shared(k)) => {
+                    if let Some(p) = shared.as_mut() {
+                        *shared_slot(p, k) = Some(*value);
+                    }
+                }
                 None => {}
             }
         }
@@ -601,7 +646,10 @@ impl Instance {
                 c.next = None;
             }
             Running::Plant { inputs, .. } => inputs[n] = value,
-            Running::Loop(_) => unreachable!("a closed loop has no inputs"),
+            Running::SharedPlant { inputs, .. } => inputs[n] = value,
+            Running::Loop(_) | Running::SharedLoop(_) => {
+                unreachable!("a closed loop has no inputs")
+            }
         }
     }
 
@@ -640,6 +688,25 @@ impl Instance {
                 ][n]
             }
             Running::Loop(live) => Row::from(live.record()).values()[n + 1],
+            Running::SharedPlant { plant, .. } => {
+                let (j, n) = (n / PLANT_OUTPUTS.len(), n % PLANT_OUTPUTS.len());
+                let x = plant.outputs(j);
+                let y = plant.measured(j);
+                [
+                    x[0],
+                    x[1],
+                    x[2],
+                    x[3],
+                    y.theta,
+                    y.theta_dot,
+                    y.phi,
+                    plant.disturbance(j),
+                ][n]
+            }
+            Running::SharedLoop(live) => {
+                let (j, n) = (n / LOOP_UNITS.len(), n % LOOP_UNITS.len());
+                Row::from(&live.records()[j]).values()[n + 1]
+            }
         })
     }
 
@@ -649,6 +716,10 @@ impl Instance {
             Running::Controller(c) => time_of(c.k, c.ts),
             Running::Plant { plant, .. } => time_of(plant.sample(), plant.setup().ts),
             Running::Loop(live) => live.record().t,
+            Running::SharedPlant { plant, .. } => {
+                time_of(plant.sample(), plant.run().joints()[0].setup().ts)
+            }
+            Running::SharedLoop(live) => live.records()[0].t,
         }
     }
 
@@ -724,6 +795,17 @@ impl Instance {
                     live.step().map_err(stopped)?;
                 }
             }
+            Running::SharedPlant { plant, inputs } => {
+                let u: Vec<f64> = inputs.chunks_exact(2).map(|ud| ud[0] + ud[1]).collect();
+                for _ in 0..n {
+                    plant.step(&u).map_err(stopped)?;
+                }
+            }
+            Running::SharedLoop(live) => {
+                for _ in 0..n {
+                    live.step().map_err(stopped)?;
+                }
+            }
         }
         Ok(())
     }
@@ -742,6 +824,23 @@ fn inputs(description: &Description, values: &[f64]) -> Vec<f64> {
 
 /// The model of `spec` built as `job` at `t = 0`, its inputs at `inputs`.
 fn start(spec: &FmuSpec, job: &Job, inputs: &[f64]) -> Result<Running, String> {
+    if spec.joint == 0 {
+        let shared = job
+            .shared()
+            .expect("an FMU of every joint is made of a [plant]")
+            .run()
+            .clone();
+        return Ok(match spec.kind {
+            FmuKind::Plant => Running::SharedPlant {
+                plant: Box::new(
+                    LiveCoupledPlant::start(shared).map_err(|e| format!("{ORIGIN}: {e}"))?,
+                ),
+                inputs: inputs.to_vec(),
+            },
+            FmuKind::ClosedLoop => Running::SharedLoop(Box::new(LiveCoupled::start(shared))),
+            FmuKind::Controller => unreachable!("a controller is of one joint"),
+        });
+    }
     Ok(match spec.kind {
         FmuKind::Controller => Running::Controller(Box::new(Controller {
             law: job.law().clone(),
@@ -771,7 +870,9 @@ fn retuned(actuator: &Actuator, limit: Option<f64>) -> Actuator {
 
 /// The job of `spec`'s joint and controller in `scenario`.
 fn job(spec: &FmuSpec, scenario: &Scenario) -> Result<Job, String> {
-    let (j, c) = (spec.joint - 1, spec.controller - 1);
+    // An FMU of every joint of a shared plant is built from its first joint's job, which
+    // carries the coupled run.
+    let (j, c) = (spec.joint.max(1) - 1, spec.controller - 1);
     let controller = scenario
         .joints
         .get(j)
@@ -788,13 +889,19 @@ fn job(spec: &FmuSpec, scenario: &Scenario) -> Result<Job, String> {
 /// Why `spec` cannot be an FMU, if it cannot.
 pub fn refusal(spec: &FmuSpec) -> Option<String> {
     let s = &spec.scenario;
-    if s.plant.is_some() {
-        return Some(
-            "its joints share one plant ([plant]): FMUs are made of a joint with a plant of its own"
-                .into(),
-        );
+    match (s.plant.is_some(), spec.kind, spec.joint) {
+        (true, FmuKind::Plant | FmuKind::ClosedLoop, j) if j != 0 => {
+            return Some(
+                "its joints share one plant ([plant]): the plant and the closed loop are of every joint (joint 0)"
+                    .into(),
+            );
+        }
+        (false, _, 0) | (true, FmuKind::Controller, 0) => {
+            return Some("joint 0 (every joint) is only for a scenario with a [plant]".into());
+        }
+        _ => {}
     }
-    let joint = s.joints.get(spec.joint.checked_sub(1)?)?;
+    let joint = s.joints.get(spec.joint.max(1) - 1)?;
     let c = joint.controllers.get(spec.controller.checked_sub(1)?)?;
     if spec.kind == FmuKind::Controller && c.kind == ControllerKind::OpenLoop {
         return Some(
@@ -811,6 +918,9 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>), String> {
         return Err(format!("{ORIGIN}: {why}"));
     }
     let job = job(spec, &spec.scenario)?;
+    if spec.joint == 0 {
+        return Ok(describe_shared(spec, &job));
+    }
     let joint = &spec.scenario.joints[spec.joint - 1];
     let controller = &joint.controllers[spec.controller - 1];
     let mut vars: Vec<Variable> = vec![];
@@ -983,9 +1093,155 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>), String> {
         ts: job.setup().ts,
         samples: job.setup().samples,
         label: job.label.clone(),
-        csv: crate::results::run::csv_name(spec.joint, &job.label),
+        csvs: vec![crate::results::run::csv_name(spec.joint, &job.label)],
     };
     Ok((description, keys))
+}
+
+/// The variables of the FMU of every joint of a shared plant: its plant, or its closed loop
+/// with the `controller`-th controller of every joint. Per joint, the variables of the FMU
+/// of one joint, named `joint<N>.<name>`; parameters, the `[plant]`'s own.
+fn describe_shared(spec: &FmuSpec, job: &Job) -> (Description, Vec<Option<Key>>) {
+    let shared = spec
+        .scenario
+        .plant
+        .as_ref()
+        .expect("joint 0 is of a [plant]");
+    let joints = spec.scenario.joints.len();
+    let mut vars: Vec<Variable> = vec![];
+    let mut keys = vec![];
+    let mut push = |name: String,
+                    causality,
+                    variability,
+                    unit: Option<&'static str>,
+                    description: String,
+                    start: Option<f64>,
+                    key: Option<Key>| {
+        vars.push(Variable {
+            name,
+            vr: vars.len() as u32 + 1,
+            causality,
+            variability,
+            unit,
+            description,
+            start,
+            depends_on_inputs: false,
+        });
+        keys.push(key);
+    };
+    if shared.kind == crate::scenario::SharedPlantKind::TwoLinkFlexible {
+        let mut p = shared.clone();
+        for (key, default, unit, description) in SHARED_KEYS {
+            if let Some(value) = shared_slot(&mut p, key).or(default) {
+                push(
+                    key.to_string(),
+                    Causality::Parameter,
+                    Variability::Fixed,
+                    unit,
+                    description.to_string(),
+                    Some(value),
+                    Some(Key::Shared(key)),
+                );
+            }
+        }
+    }
+    // The run's labels, as the builder gives them, per joint.
+    let jobs = crate::build(&spec.scenario, ORIGIN, 0, &[]).unwrap_or_default();
+    let labels: Vec<String> = (1..=joints)
+        .map(|j| {
+            jobs.iter()
+                .filter(|x| x.joint == j)
+                .nth(spec.controller - 1)
+                .map_or_else(|| job.label.clone(), |x| x.label.clone())
+        })
+        .collect();
+    for j in 1..=joints {
+        match spec.kind {
+            FmuKind::Plant => {
+                for (name, unit, description) in PLANT_INPUTS {
+                    push(
+                        format!("joint{j}.{name}"),
+                        Causality::Input,
+                        Variability::Continuous,
+                        Some(unit),
+                        format!("joint {j}: {description}"),
+                        Some(0.0),
+                        None,
+                    );
+                }
+            }
+            _ => {}
+        }
+    }
+    for j in 1..=joints {
+        match spec.kind {
+            FmuKind::Plant => {
+                for (name, unit, description) in PLANT_OUTPUTS {
+                    push(
+                        format!("joint{j}.{name}"),
+                        Causality::Output,
+                        Variability::Continuous,
+                        Some(unit),
+                        format!("joint {j}: {description}"),
+                        None,
+                        None,
+                    );
+                }
+            }
+            _ => {
+                for (name, unit) in crate::run::CSV_COLUMNS[1..].iter().zip(LOOP_UNITS) {
+                    push(
+                        format!("joint{j}.{name}"),
+                        Causality::Output,
+                        Variability::Continuous,
+                        Some(unit),
+                        format!("joint {j}: the run's CSV column {name}"),
+                        None,
+                        None,
+                    );
+                }
+            }
+        }
+    }
+    let kind = match shared.kind {
+        crate::scenario::SharedPlantKind::TwoLinkFlexible => "two-link-flexible",
+        crate::scenario::SharedPlantKind::StateSpace => "state-space",
+    };
+    let what = match spec.kind {
+        FmuKind::Plant => {
+            format!("the {kind} plant of its {joints} joints, with their disturbances and sensors")
+        }
+        _ => format!(
+            "the closed loop of the {kind} plant of its {joints} joints, each driven by its {} controller",
+            job.label
+        ),
+    };
+    let description = Description {
+        model_name: format!(
+            "{} {}{}",
+            spec.scenario.name,
+            match spec.kind {
+                FmuKind::Plant => String::new(),
+                _ => format!("{} ", job.label),
+            },
+            spec.kind.name()
+        ),
+        description: format!(
+            "supertwist: {what}, of the scenario '{}', sampled every {} s",
+            spec.scenario.name,
+            job.setup().ts
+        ),
+        variables: vars,
+        ts: job.setup().ts,
+        samples: job.setup().samples,
+        label: job.label.clone(),
+        csvs: labels
+            .iter()
+            .enumerate()
+            .map(|(j, l)| crate::results::run::csv_name(j + 1, l))
+            .collect(),
+    };
+    (description, keys)
 }
 
 impl From<&Record> for Row {
@@ -1021,15 +1277,52 @@ pub struct Skipped {
 
 /// The FMUs of `kinds` that `scenario` gives: per joint, each controller's controller FMU
 /// and closed-loop FMU, and the joint's plant, in that order; with those it cannot give and
-/// why (an open-loop controller has no controller FMU). A scenario whose joints share one
-/// plant is refused.
-pub fn specs_of(
-    scenario: &Scenario,
-    origin: &str,
-    kinds: &[FmuKind],
-) -> Result<(Vec<FmuSpec>, Vec<Skipped>), LabError> {
+/// why (an open-loop controller has no controller FMU). Where the joints share one plant
+/// (`[plant]`), the plant and each closed loop are of every joint (`joint = 0`).
+pub fn specs_of(scenario: &Scenario, kinds: &[FmuKind]) -> (Vec<FmuSpec>, Vec<Skipped>) {
     let mut specs = vec![];
     let mut skipped = vec![];
+    let spec = |kind, joint, controller| FmuSpec {
+        kind,
+        joint,
+        controller,
+        scenario: scenario.clone(),
+    };
+    let mut consider = |s: FmuSpec| match refusal(&s) {
+        None => specs.push(s),
+        Some(why) => skipped.push(Skipped {
+            what: format!(
+                "joints[{}].controllers[{}] ({})",
+                s.joint.max(1) - 1,
+                s.controller - 1,
+                s.kind.name()
+            ),
+            why,
+        }),
+    };
+    if scenario.plant.is_some() {
+        // A plant of every joint: the controllers per joint, the plant and each closed loop
+        // of every joint at once.
+        let controllers = scenario.joints.first().map_or(0, |j| j.controllers.len());
+        for kind in kinds {
+            match kind {
+                FmuKind::Controller => {
+                    for (j, joint) in scenario.joints.iter().enumerate() {
+                        for c in 1..=joint.controllers.len() {
+                            consider(spec(*kind, j + 1, c));
+                        }
+                    }
+                }
+                FmuKind::Plant => consider(spec(*kind, 0, 1)),
+                FmuKind::ClosedLoop => {
+                    for c in 1..=controllers {
+                        consider(spec(*kind, 0, c));
+                    }
+                }
+            }
+        }
+        return (specs, skipped);
+    }
     for (j, joint) in scenario.joints.iter().enumerate() {
         for kind in kinds {
             let controllers = match kind {
@@ -1037,30 +1330,11 @@ pub fn specs_of(
                 _ => 1..=joint.controllers.len(),
             };
             for c in controllers {
-                let spec = FmuSpec {
-                    kind: *kind,
-                    joint: j + 1,
-                    controller: c,
-                    scenario: scenario.clone(),
-                };
-                match refusal(&spec) {
-                    None => specs.push(spec),
-                    Some(why) if scenario.plant.is_some() => {
-                        return Err(LabError::Invalid {
-                            origin: origin.to_string(),
-                            path: "plant".into(),
-                            message: format!("cannot be exported as FMUs: {why}"),
-                        });
-                    }
-                    Some(why) => skipped.push(Skipped {
-                        what: format!("joints[{j}].controllers[{}] ({})", c - 1, kind.name()),
-                        why,
-                    }),
-                }
+                consider(spec(*kind, j + 1, c));
             }
         }
     }
-    Ok((specs, skipped))
+    (specs, skipped)
 }
 
 #[cfg(test)]

@@ -173,15 +173,24 @@ fn a_parameter_set_before_initialization_runs_as_the_scenario_with_it() {
 }
 
 #[test]
-fn what_has_no_fmu_is_refused_and_said_why() {
+fn what_has_no_fmu_is_refused_and_said_why_and_a_shared_plant_is_of_every_joint() {
     let coupled = scenario("paper-coupled", &[]);
-    let e = specs_of(&coupled, "paper-coupled", &FmuKind::ALL).unwrap_err();
-    assert!(e.to_string().contains("share one plant"), "{e}");
+    let (specs, skipped) = specs_of(&coupled, &FmuKind::ALL);
+    assert!(skipped.is_empty(), "{skipped:?}");
+    // Three controllers on each of two joints, one plant, three closed loops of both joints.
+    assert_eq!(specs.len(), 6 + 1 + 3);
+    let one_joint = FmuSpec {
+        kind: FmuKind::Plant,
+        joint: 1,
+        controller: 1,
+        scenario: coupled.clone(),
+    };
+    assert!(refusal(&one_joint).unwrap().contains("share one plant"));
     let open = scenario("open-loop-chirp", &[]);
-    let (specs, skipped) = specs_of(&open, "open-loop-chirp", &[FmuKind::Controller]).unwrap();
+    let (specs, skipped) = specs_of(&open, &[FmuKind::Controller]);
     assert!(specs.is_empty());
     assert!(skipped[0].why.contains("open-loop"), "{skipped:?}");
-    let (specs, _) = specs_of(&open, "open-loop-chirp", &FmuKind::ALL).unwrap();
+    let (specs, _) = specs_of(&open, &FmuKind::ALL);
     assert!(specs.iter().all(|s| s.kind != FmuKind::Controller));
     assert!(!specs.is_empty());
 }
@@ -226,4 +235,64 @@ fn the_model_description_names_every_variable_once_with_its_unit() {
     let b = spec(FmuKind::Plant, 2, 1, &s);
     assert_ne!(a.token(), b.token());
     assert_eq!(FmuSpec::from_toml(&a.to_toml()).unwrap(), a);
+}
+
+#[test]
+fn a_shared_plants_fmus_give_the_rows_of_its_coupled_run() {
+    let s = scenario("paper-coupled", &SHORT);
+    let jobs = crate::build(&s, "test", 0, &[]).unwrap();
+    let results = crate::run_all(&jobs, true, 1);
+    let rows = |joint: usize, c: usize| {
+        results
+            .iter()
+            .filter(|r| r.joint == joint)
+            .nth(c - 1)
+            .unwrap()
+            .trajectory
+            .clone()
+            .unwrap()
+    };
+    // The closed loop of both joints with their RBF-STA.
+    let mut l = Instance::new(spec(FmuKind::ClosedLoop, 0, 3, &s)).unwrap();
+    assert_eq!(
+        l.description().csvs,
+        ["joint1_rbf-sta.csv", "joint2_rbf-sta.csv"]
+    );
+    l.exit_initialization().unwrap();
+    let want = [rows(1, 3), rows(2, 3)];
+    for k in 0..want[0].len() {
+        if k > 0 {
+            l.do_step(l.time(), 1e-3).unwrap();
+        }
+        for (j, w) in want.iter().enumerate() {
+            let theta = l.get(vr(&l, &format!("joint{}.theta", j + 1))).unwrap();
+            let u = l.get(vr(&l, &format!("joint{}.u", j + 1))).unwrap();
+            assert_eq!(
+                theta.to_bits(),
+                w[k].theta.to_bits(),
+                "joint {j} sample {k}"
+            );
+            assert_eq!(u.to_bits(), w[k].u.to_bits(), "joint {j} sample {k}");
+        }
+    }
+    // The plant of both joints, driven by the run's torques, moves as the run did; a3 is a
+    // parameter of it.
+    let mut p = Instance::new(spec(FmuKind::Plant, 0, 1, &s)).unwrap();
+    assert!(p.description().variables.iter().any(|v| v.name == "a3"));
+    p.exit_initialization().unwrap();
+    let want = [rows(1, 1), rows(2, 1)];
+    for k in 0..want[0].len() {
+        for (j, w) in want.iter().enumerate() {
+            let theta = p.get(vr(&p, &format!("joint{}.theta", j + 1))).unwrap();
+            assert_eq!(
+                theta.to_bits(),
+                w[k].theta.to_bits(),
+                "joint {j} sample {k}"
+            );
+            p.set(vr(&p, &format!("joint{}.u", j + 1)), w[k].u).unwrap();
+        }
+        if k + 1 < want[0].len() {
+            p.do_step(p.time(), 1e-3).unwrap();
+        }
+    }
 }

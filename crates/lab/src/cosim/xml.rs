@@ -127,7 +127,7 @@ pub fn model_description(d: &Description, token: &str, model_identifier: &str, f
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         x,
-        r#"<fmiModelDescription fmiVersion="{version}" modelName="{}" {token_attr}="{token}" description="{}" generationTool="supertwist {}" variableNamingConvention="flat"{}>"#,
+        r#"<fmiModelDescription fmiVersion="{version}" modelName="{}" {token_attr}="{token}" description="{}" generationTool="supertwist {}" variableNamingConvention="structured"{}>"#,
         escape(&d.model_name),
         escape(&d.description),
         env!("CARGO_PKG_VERSION"),
