@@ -1155,22 +1155,19 @@ fn describe_shared(spec: &FmuSpec, job: &Job) -> (Description, Vec<Option<Key>>)
                 .map_or_else(|| job.label.clone(), |x| x.label.clone())
         })
         .collect();
-    for j in 1..=joints {
-        match spec.kind {
-            FmuKind::Plant => {
-                for (name, unit, description) in PLANT_INPUTS {
-                    push(
-                        format!("joint{j}.{name}"),
-                        Causality::Input,
-                        Variability::Continuous,
-                        Some(unit),
-                        format!("joint {j}: {description}"),
-                        Some(0.0),
-                        None,
-                    );
-                }
+    if spec.kind == FmuKind::Plant {
+        for j in 1..=joints {
+            for (name, unit, description) in PLANT_INPUTS {
+                push(
+                    format!("joint{j}.{name}"),
+                    Causality::Input,
+                    Variability::Continuous,
+                    Some(unit),
+                    format!("joint {j}: {description}"),
+                    Some(0.0),
+                    None,
+                );
             }
-            _ => {}
         }
     }
     for j in 1..=joints {
