@@ -156,6 +156,59 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
+    /// Serves a scenario's simulated plant over UDP on loopback, for `supertwist control` or
+    /// a controller of your own (docs/protocol.md). Ctrl-C stops it.
+    ServePlant {
+        /// The scenario (TOML), or a built-in name such as `nominal`.
+        file: PathBuf,
+        /// The port to answer on (0: any free one, printed).
+        #[arg(long, default_value_t = 7700)]
+        port: u16,
+        /// The loopback address to answer on.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: std::net::IpAddr,
+        /// Overrides one value by its key path.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Runs one joint's controller as its own process against a plant server or a rig bridge
+    /// (docs/protocol.md), writing the CSV and metrics.json `run` writes.
+    Control {
+        /// The scenario (TOML), or a built-in name such as `nominal`.
+        file: PathBuf,
+        /// The joint (1-based).
+        #[arg(long, default_value_t = 1)]
+        joint: usize,
+        /// The controller of the joint (1-based).
+        #[arg(long, default_value_t = 1)]
+        controller: usize,
+        /// The plant's address (loopback only).
+        #[arg(long, default_value = "127.0.0.1:7700")]
+        plant: std::net::SocketAddr,
+        /// Wake at absolute deadlines every Ts instead of waiting for each answer.
+        #[arg(long)]
+        timed: bool,
+        /// With --timed: run under SCHED_FIFO (refused with a message where the system
+        /// does not allow it).
+        #[arg(long, requires = "timed")]
+        realtime: bool,
+        /// Lock-step: how long one try waits for an answer (ms).
+        #[arg(long, default_value_t = 20)]
+        timeout_ms: u64,
+        /// Lock-step: tries per sample before the plant counts as gone.
+        #[arg(long, default_value_t = 50)]
+        tries: u32,
+        /// Output directory (default: out/<scenario>-control-joint<N>-<controller>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace a result of the same kind in --out made from another scenario (never anything
+        /// else).
+        #[arg(long)]
+        force: bool,
+        /// Overrides one value by its key path.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
     /// Makes the figures and the report of an output directory again, without simulating.
     Report {
         /// A directory written by `paper`, `run` or `study`.
@@ -242,6 +295,41 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Check { file, sets } => check(&file, &sets),
         Command::Verify { out, jobs, quick } => verify(&out, jobs, quick),
         Command::Report { dir } => report(&dir),
+        Command::ServePlant {
+            file,
+            port,
+            bind,
+            sets,
+        } => serve_plant(&file, std::net::SocketAddr::new(bind, port), &sets),
+        Command::Control {
+            file,
+            joint,
+            controller,
+            plant,
+            timed,
+            realtime,
+            timeout_ms,
+            tries,
+            out,
+            force,
+            sets,
+        } => control(
+            &file,
+            (joint, controller),
+            supertwist_lab::rig::ControlOptions {
+                plant,
+                mode: if timed {
+                    supertwist_lab::rig::Mode::Timed { realtime }
+                } else {
+                    supertwist_lab::rig::Mode::LockStep
+                },
+                timeout: std::time::Duration::from_millis(timeout_ms.max(1)),
+                tries,
+            },
+            out,
+            force,
+            &sets,
+        ),
         Command::Fmu {
             file,
             kinds,
@@ -478,6 +566,121 @@ fn fmu(
     }
     for w in &written {
         println!("wrote {}", out.join(&w.file).display());
+    }
+    Ok(())
+}
+
+/// `serve-plant`: a scenario's plant on loopback until Ctrl-C.
+fn serve_plant(file: &Path, addr: std::net::SocketAddr, sets: &[String]) -> anyhow::Result<()> {
+    use supertwist_lab::rig;
+    let src = Source::open(file, sets)?;
+    let mut served = rig::Served::new(&src.spec, &src.shown)?;
+    let socket = rig::bind(addr)?;
+    let at = socket.local_addr()?;
+    println!(
+        "serving the plant of '{}' ({} joint(s), Ts = {} s) on {at}, protocol {}; Ctrl-C stops",
+        src.spec.name,
+        served.joints(),
+        src.spec.ts,
+        rig::protocol::VERSION
+    );
+    use std::io::Write;
+    std::io::stdout().flush()?;
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst));
+    rig::serve(&mut served, &socket, &|| STOP.load(Ordering::SeqCst))?;
+    let s = &served.stats;
+    println!(
+        "served {} session(s), {} steps; dropped {} stale, {} corrupt, {} of another version, {} foreign; {} answered again, {} busy",
+        s.sessions, s.steps, s.stale, s.corrupt, s.other_version, s.foreign, s.duplicates, s.busy
+    );
+    Ok(())
+}
+
+/// `control`: one joint's controller against a plant over the link.
+fn control(
+    file: &Path,
+    (joint, controller): (usize, usize),
+    opts: supertwist_lab::rig::ControlOptions,
+    out: Option<PathBuf>,
+    force: bool,
+    sets: &[String],
+) -> anyhow::Result<()> {
+    use supertwist_lab::rig;
+    let src = Source::open(file, sets)?;
+    let jobs = supertwist_lab::build(&src.spec, &src.shown, 0, &[])?;
+    let job = jobs
+        .iter()
+        .filter(|j| j.joint == joint)
+        .nth(controller.saturating_sub(1))
+        .ok_or_else(|| LabError::Invalid {
+            origin: "--joint/--controller".into(),
+            path: format!("{joint}/{controller}"),
+            message: format!(
+                "the scenario has joints 1 to {}, each with its controllers from 1",
+                src.spec.joints.len()
+            ),
+        })?;
+    rig::loopback(opts.plant, "--plant")?;
+    let out = out.unwrap_or_else(|| {
+        let mut p = default_folder_of(Kind::Control, &src);
+        let name = format!(
+            "{}-joint{joint}-{}",
+            p.file_name().unwrap_or_default().to_string_lossy(),
+            supertwist_lab::results::folder::folder_name(&job.label).to_lowercase()
+        );
+        p.set_file_name(name);
+        p
+    });
+    let dest = Destination::claim(&out, Origin::of(Kind::Control, &src), force)?;
+    let controlled = rig::control(job, &opts)?;
+    let about = serde_json::json!({
+        "mode": match opts.mode {
+            rig::Mode::LockStep => "lock-step",
+            rig::Mode::Timed { .. } => "timed",
+        },
+        "plant": opts.plant.to_string(),
+        "joint": joint,
+        "controller": job.label,
+        "complete": controlled.stopped.is_none(),
+        "stopped": controlled.stopped,
+        "samples": controlled.result.outcome.samples,
+        "link": controlled.link,
+        "timing": controlled.timing.as_ref().map(|t| &t.summary),
+    });
+    folders::control(dest, &src.spec, &controlled, &about)?;
+    print!(
+        "{}",
+        terminal::metrics_table(std::slice::from_ref(&controlled.result))
+    );
+    if let Some(t) = &controlled.timing {
+        let s = &t.summary;
+        println!(
+            "lateness over {} deadlines{}: median {:.0} µs, P90 {:.0} µs, P99 {:.0} µs, P99.9 {:.0} µs, max {:.0} µs; {} missed; round trip median {:.0} µs, P99 {:.0} µs",
+            s.deadlines,
+            if s.realtime { " (SCHED_FIFO)" } else { "" },
+            s.p50_us,
+            s.p90_us,
+            s.p99_us,
+            s.p999_us,
+            s.max_us,
+            s.misses,
+            s.round_trip_p50_us,
+            s.round_trip_p99_us
+        );
+    }
+    println!("wrote {}", out.display());
+    if let Some(why) = controlled.stopped {
+        return Err(LabError::Invalid {
+            origin: "--plant".into(),
+            path: opts.plant.to_string(),
+            message: format!(
+                "{why}: the {} samples so far are in {} (control.json says complete: false)",
+                controlled.result.outcome.samples,
+                out.display()
+            ),
+        }
+        .into());
     }
     Ok(())
 }

@@ -22,6 +22,7 @@ mod error;
 pub mod metrics;
 pub mod parallel;
 pub mod results;
+pub mod rig;
 pub mod run;
 pub mod scenario;
 pub mod seeds;

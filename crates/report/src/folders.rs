@@ -163,6 +163,10 @@ pub fn remake(dir: &Path, threads: usize) -> Result<(), LabError> {
              `supertwist verify` again (about 12 s) to remake it",
         ),
         Kind::Fmu => Some("holds FMUs, which have no report: `supertwist fmu` writes them"),
+        Kind::Control => Some(
+            "holds a controller run against a plant, whose report is its CSV, metrics and \
+             lateness figure as written; run `supertwist control` again to remake it",
+        ),
     };
     if let Some(message) = again {
         return Err(refuse(message.into()));
@@ -214,4 +218,39 @@ fn carry(from: &Path, to: &Path) -> Result<(), LabError> {
         std::fs::copy(from, to).map_err(LabError::io(from))?;
     }
     Ok(())
+}
+
+/// The folder of a controller run against a plant (`supertwist control`): what `run` writes
+/// for its one run (`metrics.json`, `scenario.toml`, the CSV), `control.json` (the mode, the
+/// link, why it stopped if it did) and, for a timed run, `lateness.csv` and the lateness
+/// histogram `figures/lateness.svg`/`.png`.
+pub fn control(
+    dest: Destination,
+    scenario: &Scenario,
+    controlled: &supertwist_lab::rig::Controlled,
+    about: &serde_json::Value,
+) -> Result<(), LabError> {
+    dest.write(|dir| {
+        results::run::write(
+            dir,
+            scenario,
+            std::slice::from_ref(&controlled.result),
+            None,
+        )?;
+        let path = dir.join("control.json");
+        let text = serde_json::to_string_pretty(about).expect("json") + "\n";
+        std::fs::write(&path, text).map_err(LabError::io(&path))?;
+        if let Some(timing) = &controlled.timing {
+            let path = dir.join("lateness.csv");
+            let mut text = String::from("deadline,lateness_us\n");
+            for (i, l) in timing.lateness_us.iter().enumerate() {
+                text += &format!("{i},{l}\n");
+            }
+            std::fs::write(&path, text).map_err(LabError::io(&path))?;
+            let figures = dir.join("figures");
+            std::fs::create_dir_all(&figures).map_err(LabError::io(&figures))?;
+            crate::figure::render(&crate::pages::lateness_figure(timing), &figures)?;
+        }
+        Ok(())
+    })
 }

@@ -201,8 +201,10 @@ impl LivePlant {
     }
 
     /// Step 5: `u` (N·m, the applied torque with any disturbance of the caller's added) held
-    /// over `[t_k, t_k+1)` with the setup's own disturbance acting; then the next sample's
-    /// measurement.
+    /// over `[t_k, t_k+1)` with the setup's own disturbance acting, then the divergence test;
+    /// then the next sample's measurement. The last sample's step is taken and tested, as
+    /// the simulator takes it, and answers [`Stop::Finished`] (or [`Stop::Diverged`]): there
+    /// is no sample after it to measure.
     pub fn step(&mut self, u: f64) -> Result<(), Stop> {
         if let Some(stop) = self.stop {
             return Err(stop);
@@ -211,13 +213,16 @@ impl LivePlant {
         self.stepper
             .advance(&self.setup.plant, &mut self.x, t, u, &self.disturbance);
         self.k += 1;
-        if !self.x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT) {
-            let stop = Stop::Diverged(self.k as f64 * self.setup.ts);
+        let stop = if !self.x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT) {
+            Some(Stop::Diverged(self.k as f64 * self.setup.ts))
+        } else if self.k >= self.setup.samples {
+            Some(Stop::Finished)
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
             self.stop = Some(stop);
             return Err(stop);
-        }
-        if self.k + 1 >= self.setup.samples {
-            self.stop = Some(Stop::Finished);
         }
         self.measure();
         Ok(())
@@ -413,6 +418,7 @@ impl<P: Dynamics> LiveCoupledPlant<P> {
 
     /// The torques `u` (one per joint, N·m, any disturbance of the caller's added) held over
     /// `[t_k, t_k+1)` with each joint's own disturbance acting; then the next measurement.
+    /// The last sample's step answers as [`LivePlant::step`]'s does.
     pub fn step(&mut self, u: &[f64]) -> Result<(), Stop> {
         if let Some(stop) = self.stop {
             return Err(stop);
@@ -425,13 +431,16 @@ impl<P: Dynamics> LiveCoupledPlant<P> {
         };
         plant.advance(&mut self.x, self.k as f64 * ts, u, &self.disturbances[..]);
         self.k += 1;
-        if !plant.within_limit(&self.x) {
-            let stop = Stop::Diverged(self.k as f64 * ts);
+        let stop = if !plant.within_limit(&self.x) {
+            Some(Stop::Diverged(self.k as f64 * ts))
+        } else if self.k >= samples {
+            Some(Stop::Finished)
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
             self.stop = Some(stop);
             return Err(stop);
-        }
-        if self.k + 1 >= samples {
-            self.stop = Some(Stop::Finished);
         }
         self.measure();
         Ok(())

@@ -51,6 +51,8 @@ pub enum Kind {
     Verify,
     /// `fmu`: FMUs and their list.
     Fmu,
+    /// `control`: a controller run against a plant over the link.
+    Control,
 }
 
 impl Kind {
@@ -64,6 +66,7 @@ impl Kind {
             Kind::Compare => "-compare",
             Kind::Verify => "-verify",
             Kind::Fmu => "-fmu",
+            Kind::Control => "-control",
         }
     }
 
@@ -77,6 +80,7 @@ impl Kind {
             Kind::Compare => "a comparison (`compare`)",
             Kind::Verify => "a verification (`verify`)",
             Kind::Fmu => "FMUs (`fmu`)",
+            Kind::Control => "a controller run against a plant (`control`)",
         }
     }
 }

@@ -628,7 +628,7 @@ fn result_of(job: &Job, outcome: Outcome, rec: &mut Recorder) -> RunResult {
 }
 
 /// The result of `job` from its outcome and what was recorded.
-fn result_from(job: &Job, outcome: Outcome, finished: Finished) -> RunResult {
+pub(crate) fn result_from(job: &Job, outcome: Outcome, finished: Finished) -> RunResult {
     let Finished {
         metrics,
         diagnostics,
