@@ -255,3 +255,35 @@ fn a_taken_port_and_a_peer_of_another_version_are_said_so() {
     assert!(stderr(&r).contains("protocol version 9"), "{}", stderr(&r));
     assert_eq!(stderr(&r).lines().count(), 1);
 }
+
+#[test]
+fn the_reference_client_of_the_protocol_page_drives_the_plant_server() {
+    let page = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/protocol.md"),
+    )
+    .unwrap();
+    let code = page
+        .split("## A reference client")
+        .nth(1)
+        .and_then(|s| s.split("```python\n").nth(1))
+        .and_then(|s| s.split("```").next())
+        .expect("the page has its client");
+    let dir = scratch("client");
+    let server = serve(&["nominal"], dir.path());
+    let port = server.1.rsplit(':').next().unwrap();
+    let code = code.replace("7700", port);
+    let out = Command::new("python3")
+        .args(["-c", &code])
+        .output()
+        .expect("python3 runs");
+    assert!(out.status.success(), "{}", stderr(&out));
+    // After one second of the client's law: the time, and the motor near its target.
+    let printed = String::from_utf8_lossy(&out.stdout);
+    let mut words = printed
+        .split([' ', '[', ']', ','])
+        .filter(|w| !w.is_empty());
+    let t: f64 = words.next().unwrap().parse().unwrap();
+    let theta: f64 = words.next().unwrap().parse().unwrap();
+    assert!((t - 1.0).abs() < 1e-12, "{printed}");
+    assert!(theta > 0.1 && theta < 0.6, "{printed}");
+}

@@ -428,6 +428,11 @@ impl Link {
         socket
             .connect(plant)
             .map_err(|e| refused("--plant", e.to_string()))?;
+        // Waits are `readable`'s; a read never blocks.
+        #[cfg(target_os = "linux")]
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| refused("--plant", e.to_string()))?;
         // A session number of this run: the clock's nanoseconds and the process.
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -471,9 +476,9 @@ impl Link {
             if now >= until {
                 return Ok(None);
             }
-            self.socket
-                .set_read_timeout(Some(until - now))
-                .map_err(|e| e.to_string())?;
+            if !readable(&self.socket, until - now).map_err(|e| e.to_string())? {
+                continue;
+            }
             let n = match self.socket.recv(&mut buf) {
                 Ok(n) => n,
                 Err(e)
@@ -485,9 +490,8 @@ impl Link {
                     ) =>
                 {
                     if e.kind() == std::io::ErrorKind::ConnectionRefused {
-                        std::thread::sleep(
-                            Duration::from_millis(1).min(until - Instant::now().min(until)),
-                        );
+                        // Nothing listens there (yet, or any more): the try's time runs on.
+                        std::thread::sleep(Duration::from_millis(1).min(until - now));
                     }
                     continue;
                 }
@@ -544,6 +548,31 @@ impl Link {
             opts.tries.max(1),
             opts.timeout.as_millis()
         ))
+    }
+}
+
+/// Whether `socket` has a datagram within `left`: `ppoll`, whose timeout is a high-resolution
+/// timer, where there is one (a socket's receive timeout rounds to the kernel's tick).
+fn readable(socket: &UdpSocket, left: Duration) -> std::io::Result<bool> {
+    #[cfg(target_os = "linux")]
+    {
+        use nix::poll::{PollFd, PollFlags, ppoll};
+        use std::os::fd::AsFd;
+        let mut fds = [PollFd::new(socket.as_fd(), PollFlags::POLLIN)];
+        match ppoll(
+            &mut fds,
+            Some(nix::sys::time::TimeSpec::from_duration(left)),
+            None,
+        ) {
+            Ok(n) => Ok(n > 0),
+            Err(nix::errno::Errno::EINTR) => Ok(false),
+            Err(e) => Err(std::io::Error::from(e)),
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        socket.set_read_timeout(Some(left.max(Duration::from_micros(1))))?;
+        Ok(true)
     }
 }
 
