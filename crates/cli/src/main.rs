@@ -167,6 +167,10 @@ enum Command {
         /// The loopback address to answer on.
         #[arg(long, default_value = "127.0.0.1")]
         bind: std::net::IpAddr,
+        /// Answer under SCHED_FIFO (refused with a message where the system does not allow
+        /// it): beside a real-time `control --timed --realtime`.
+        #[arg(long)]
+        realtime: bool,
         /// Overrides one value by its key path.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
@@ -299,8 +303,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             file,
             port,
             bind,
+            realtime,
             sets,
-        } => serve_plant(&file, std::net::SocketAddr::new(bind, port), &sets),
+        } => serve_plant(
+            &file,
+            std::net::SocketAddr::new(bind, port),
+            realtime,
+            &sets,
+        ),
         Command::Control {
             file,
             joint,
@@ -571,11 +581,19 @@ fn fmu(
 }
 
 /// `serve-plant`: a scenario's plant on loopback until Ctrl-C.
-fn serve_plant(file: &Path, addr: std::net::SocketAddr, sets: &[String]) -> anyhow::Result<()> {
+fn serve_plant(
+    file: &Path,
+    addr: std::net::SocketAddr,
+    realtime: bool,
+    sets: &[String],
+) -> anyhow::Result<()> {
     use supertwist_lab::rig;
     let src = Source::open(file, sets)?;
     let mut served = rig::Served::new(&src.spec, &src.shown)?;
     let socket = rig::bind(addr)?;
+    if realtime {
+        rig::go_realtime()?;
+    }
     let at = socket.local_addr()?;
     println!(
         "serving the plant of '{}' ({} joint(s), Ts = {} s) on {at}, protocol {}; Ctrl-C stops",

@@ -10,7 +10,7 @@ pub mod protocol;
 mod timed;
 
 pub use protocol::{Answer, AnswerStatus, Refused, Request, RequestKind};
-pub use timed::{Lateness, Timing};
+pub use timed::{Lateness, Timing, go_realtime};
 
 use crate::error::LabError;
 use crate::run::build::Job;

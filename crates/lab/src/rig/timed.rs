@@ -76,8 +76,15 @@ fn summary(lateness: &[f64], round_trip: &[f64], misses: u64, realtime: bool, ts
     }
 }
 
-/// Puts this thread under `SCHED_FIFO`, or says why the system refuses.
-fn go_realtime() -> Result<(), LabError> {
+/// Puts this thread under `SCHED_FIFO`, or says why the system refuses; and locks the
+/// process's memory where the system allows it (no page fault in the loop).
+pub fn go_realtime() -> Result<(), LabError> {
+    #[cfg(target_os = "linux")]
+    {
+        use nix::sys::mman::{MlockAllFlags, mlockall};
+        // Best effort: without the permission the loop runs, only less sheltered.
+        let _ = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE);
+    }
     #[cfg(unix)]
     {
         use thread_priority::{
