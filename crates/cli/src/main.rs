@@ -674,15 +674,22 @@ fn control(
     if let Some(t) = &controlled.timing {
         let s = &t.summary;
         println!(
-            "lateness over {} deadlines{}: median {:.0} µs, P90 {:.0} µs, P99 {:.0} µs, P99.9 {:.0} µs, max {:.0} µs; {} missed; round trip median {:.0} µs, P99 {:.0} µs",
+            "lateness over {} deadlines{}, {} missed (µs):",
             s.deadlines,
             if s.realtime { " (SCHED_FIFO)" } else { "" },
+            s.misses
+        );
+        println!(
+            "{:>9} {:>9} {:>9} {:>9} {:>9}   {:>16} {:>14}",
+            "median", "P90", "P99", "P99.9", "max", "round trip median", "round trip P99"
+        );
+        println!(
+            "{:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0}   {:>16.0} {:>14.0}",
             s.p50_us,
             s.p90_us,
             s.p99_us,
             s.p999_us,
             s.max_us,
-            s.misses,
             s.round_trip_p50_us,
             s.round_trip_p99_us
         );

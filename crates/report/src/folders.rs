@@ -222,8 +222,8 @@ fn carry(from: &Path, to: &Path) -> Result<(), LabError> {
 
 /// The folder of a controller run against a plant (`supertwist control`): what `run` writes
 /// for its one run (`metrics.json`, `scenario.toml`, the CSV), `control.json` (the mode, the
-/// link, why it stopped if it did) and, for a timed run, `lateness.csv` and the lateness
-/// histogram `figures/lateness.svg`/`.png`.
+/// link, why it stopped if it did), `report.md` and `report.html` and, for a timed run,
+/// `lateness.csv` and the lateness histogram `figures/lateness.svg`/`.png`.
 pub fn control(
     dest: Destination,
     scenario: &Scenario,
@@ -247,10 +247,9 @@ pub fn control(
                 text += &format!("{i},{l}\n");
             }
             std::fs::write(&path, text).map_err(LabError::io(&path))?;
-            let figures = dir.join("figures");
-            std::fs::create_dir_all(&figures).map_err(LabError::io(&figures))?;
-            crate::figure::render(&crate::pages::lateness_figure(timing), &figures)?;
         }
+        let text = |key: &str| about[key].as_str().unwrap_or("").to_string();
+        crate::pages::control::write(dir, controlled, &text("mode"), &text("plant"))?;
         Ok(())
     })
 }

@@ -2,6 +2,7 @@
 //! [`crate::figure::Figure`]s built from the engine's results alone.
 
 pub mod compare;
+pub mod control;
 pub mod paper;
 pub mod run;
 pub mod sensitivity;
