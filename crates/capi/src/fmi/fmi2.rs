@@ -4,9 +4,9 @@
 
 use super::{
     Component, Logger, Status, free_state, get_reals, guard, instance_of, path_of_uri, report,
-    restore, save, set_reals, slice, slice_mut,
+    restore, save, set_reals, slice, slice_mut, text,
 };
-use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
+use std::ffi::{CString, c_char, c_int, c_uint, c_void};
 use std::path::Path;
 
 /// `fmi2CallbackLogger`.
@@ -22,19 +22,6 @@ pub struct CallbackFunctions {
     free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
     step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
     component_environment: *mut c_void,
-}
-
-/// The string of a C string argument ("" for null).
-///
-/// # Safety
-///
-/// `s` is null or NUL-terminated and lives for the call.
-unsafe fn text<'a>(s: *const c_char) -> std::borrow::Cow<'a, str> {
-    if s.is_null() {
-        return "".into();
-    }
-    // SAFETY: the caller's promise.
-    unsafe { CStr::from_ptr(s) }.to_string_lossy()
 }
 
 #[unsafe(no_mangle)]
@@ -300,23 +287,6 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> 
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
     unsafe { guard(c, "fmi2FreeFMUstate", |_| free_state(state)) }
-}
-
-/// Not offered (`canSerializeFMUstate="false"`).
-macro_rules! refused {
-    ($($name:ident($($arg:ident: $ty:ty),*) $why:literal;)*) => {$(
-        #[doc = $why]
-        ///
-        /// # Safety
-        ///
-        /// `c` is a live instance.
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
-            $(let _ = $arg;)*
-            // SAFETY: the importer's promise on `c`.
-            unsafe { guard(c, stringify!($name), |_| Err($why.into())) }
-        }
-    )*};
 }
 
 refused! {

@@ -6,27 +6,14 @@
 
 use super::{
     Component, Logger, Status, free_state, get_reals, guard, instance_of, report, restore, save,
-    set_reals, slice, slice_mut,
+    set_reals, slice, slice_mut, text,
 };
-use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::ffi::{CString, c_char, c_int, c_void};
 use std::path::Path;
 use supertwist_lab::cosim::Causality;
 
 /// `fmi3LogMessageCallback`.
 pub type LogMessage = unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char);
-
-/// The string of a C string argument ("" for null).
-///
-/// # Safety
-///
-/// `s` is null or NUL-terminated and lives for the call.
-unsafe fn text<'a>(s: *const c_char) -> std::borrow::Cow<'a, str> {
-    if s.is_null() {
-        return "".into();
-    }
-    // SAFETY: the caller's promise.
-    unsafe { CStr::from_ptr(s) }.to_string_lossy()
-}
 
 #[unsafe(no_mangle)]
 pub extern "C" fn fmi3GetVersion() -> *const c_char {
@@ -466,23 +453,6 @@ pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> 
 pub unsafe extern "C" fn fmi3FreeFMUState(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
     unsafe { guard(c, "fmi3FreeFMUState", |_| free_state(state)) }
-}
-
-/// Functions of what this FMU does not offer, each refused with why.
-macro_rules! refused {
-    ($($name:ident($($arg:ident: $ty:ty),*) $why:literal;)*) => {$(
-        #[doc = $why]
-        ///
-        /// # Safety
-        ///
-        /// `c` is a live instance.
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
-            $(let _ = $arg;)*
-            // SAFETY: the importer's promise on `c`.
-            unsafe { guard(c, stringify!($name), |_| Err($why.into())) }
-        }
-    )*};
 }
 
 refused! {

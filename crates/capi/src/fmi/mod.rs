@@ -6,6 +6,24 @@
 //! resources, and the guard every entry point runs its body in (a null instance is refused,
 //! a panic is caught and reported as `Fatal`, never unwound into the importer).
 
+/// Entry points of what an FMU does not offer: each checks its instance and answers the
+/// error status with why, logged.
+macro_rules! refused {
+    ($($name:ident($($arg:ident: $ty:ty),*) $why:literal;)*) => {$(
+        #[doc = $why]
+        ///
+        /// # Safety
+        ///
+        /// `c` is a live instance.
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
+            $(let _ = $arg;)*
+            // SAFETY: the importer's promise on `c`.
+            unsafe { guard(c, stringify!($name), |_| Err($why.into())) }
+        }
+    )*};
+}
+
 pub mod fmi2;
 pub mod fmi3;
 
@@ -103,6 +121,19 @@ pub(crate) fn report(
         }
         _ => {}
     }
+}
+
+/// The string of a C string argument ("" for null).
+///
+/// # Safety
+///
+/// `s` is null or NUL-terminated and lives for the call.
+pub(crate) unsafe fn text<'a>(s: *const std::ffi::c_char) -> std::borrow::Cow<'a, str> {
+    if s.is_null() {
+        return "".into();
+    }
+    // SAFETY: the caller's promise.
+    unsafe { std::ffi::CStr::from_ptr(s) }.to_string_lossy()
 }
 
 /// The instance of the FMU whose `resources` folder is `dir`, if its `model.toml` is there,
