@@ -51,7 +51,7 @@ def main():
     # Under `-icount shift=0` QEMU counts one nanosecond of virtual time per instruction, and
     # SysTick runs at the MPS2 boards' 25 MHz: a tick is 40 instructions. The calibration
     # loop (a million iterations of nop, subs, bne) checks it: 75 000 ticks.
-    if calibration is not None:
+    if calibration:
         per_tick = 3e6 / calibration
         print(f"calibration: {calibration} ticks for 3 000 000 instructions, {per_tick:g} a tick")
         for name, (n, t) in ticks.items():
