@@ -3,10 +3,10 @@
 //! and refuse any. States can be saved and restored, not serialized.
 
 use super::{
-    Component, Logger, Status, free_state, get_reals, guard, instance_of, path_of_uri, report,
-    restore, save, set_reals, slice, slice_mut, text,
+    Component, Logger, Status, exit_initialization, free_state, get_reals, guard, instantiate,
+    path_of_uri, reset, restore, save, set_reals, slice, slice_mut, start_at, text,
 };
-use std::ffi::{CString, c_char, c_int, c_uint, c_void};
+use std::ffi::{c_char, c_int, c_uint, c_void};
 use std::path::Path;
 
 /// `fmi2CallbackLogger`.
@@ -78,30 +78,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
     // SAFETY: the importer's promise on the strings.
     let (name, guid, location) =
         unsafe { (text(instance_name), text(guid), text(resource_location)) };
-    let fail = |message: String| {
-        let name = CString::new(name.replace('\0', " ")).unwrap_or_default();
-        report(
-            logger,
-            &name,
-            Status::Error,
-            "logStatusError",
-            &format!("fmi2Instantiate: {message}"),
-        );
-        std::ptr::null_mut()
-    };
-    if fmu_type != 1 {
-        return fail("this FMU is for co-simulation only (fmi2CoSimulation)".into());
-    }
-    let made = std::panic::catch_unwind(|| instance_of(Path::new(&path_of_uri(&location)), &guid));
-    match made {
-        Ok(Ok(instance)) => {
-            let c = Component::new(instance, &name, logger, logging_on != 0);
-            c.log(Status::Ok, "logEvents", "instantiated");
-            Box::into_raw(Box::new(c)).cast()
-        }
-        Ok(Err(message)) => fail(message),
-        Err(_) => fail("internal error (a bug: please report it)".into()),
-    }
+    let refusal =
+        (fmu_type != 1).then_some("this FMU is for co-simulation only (fmi2CoSimulation)");
+    instantiate(
+        "fmi2Instantiate",
+        (&name, logger, logging_on != 0),
+        Path::new(&path_of_uri(&location)),
+        &guid,
+        refusal,
+    )
 }
 
 /// # Safety
@@ -128,16 +113,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stop_time: f64,
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi2SetupExperiment", |_| {
-            if start_time != 0.0 {
-                return Err(format!(
-                    "startTime = {start_time}: the model's time starts at 0"
-                ));
-            }
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi2SetupExperiment", |_| start_at(start_time)) }
 }
 
 /// # Safety
@@ -155,13 +131,7 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi2ExitInitializationMode", |c| {
-            c.instance.exit_initialization()?;
-            c.log(Status::Ok, "logEvents", "initialized");
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi2ExitInitializationMode", exit_initialization) }
 }
 
 /// # Safety
@@ -179,13 +149,7 @@ pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi2Reset", |c| {
-            c.instance.reset()?;
-            c.log(Status::Ok, "logEvents", "reset");
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi2Reset", reset) }
 }
 
 /// # Safety

@@ -5,8 +5,8 @@
 //! reason.
 
 use super::{
-    Component, Logger, Status, free_state, get_reals, guard, instance_of, report, restore, save,
-    set_reals, slice, slice_mut, text,
+    Component, Logger, Status, exit_initialization, free_state, get_reals, guard, instantiate,
+    report, reset, restore, save, set_reals, slice, slice_mut, start_at, text,
 };
 use std::ffi::{CString, c_char, c_int, c_void};
 use std::path::Path;
@@ -69,30 +69,14 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             text(resource_path),
         )
     };
-    let fail = |message: String| {
-        let name = CString::new(name.replace('\0', " ")).unwrap_or_default();
-        report(
-            logger,
-            &name,
-            Status::Error,
-            "logStatusError",
-            &format!("fmi3InstantiateCoSimulation: {message}"),
-        );
-        std::ptr::null_mut()
-    };
-    if event_mode_used {
-        return fail("this FMU has no event mode (hasEventMode=\"false\")".into());
-    }
-    let made = std::panic::catch_unwind(|| instance_of(Path::new(&*path), &token));
-    match made {
-        Ok(Ok(instance)) => {
-            let c = Component::new(instance, &name, logger, logging_on);
-            c.log(Status::Ok, "logEvents", "instantiated");
-            Box::into_raw(Box::new(c)).cast()
-        }
-        Ok(Err(message)) => fail(message),
-        Err(_) => fail("internal error (a bug: please report it)".into()),
-    }
+    let refusal = event_mode_used.then_some("this FMU has no event mode (hasEventMode=\"false\")");
+    instantiate(
+        "fmi3InstantiateCoSimulation",
+        (&name, logger, logging_on),
+        Path::new(&*path),
+        &token,
+        refusal,
+    )
 }
 
 /// Not offered: this FMU is for co-simulation only.
@@ -176,16 +160,7 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stop_time: f64,
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi3EnterInitializationMode", |_| {
-            if start_time != 0.0 {
-                return Err(format!(
-                    "startTime = {start_time}: the model's time starts at 0"
-                ));
-            }
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi3EnterInitializationMode", |_| start_at(start_time)) }
 }
 
 /// # Safety
@@ -194,13 +169,7 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi3ExitInitializationMode", |c| {
-            c.instance.exit_initialization()?;
-            c.log(Status::Ok, "logEvents", "initialized");
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi3ExitInitializationMode", exit_initialization) }
 }
 
 /// # Safety
@@ -218,13 +187,7 @@ pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe {
-        guard(c, "fmi3Reset", |c| {
-            c.instance.reset()?;
-            c.log(Status::Ok, "logEvents", "reset");
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { guard(c, "fmi3Reset", reset) }
 }
 
 /// # Safety

@@ -153,6 +153,64 @@ pub(crate) fn instance_of(dir: &Path, token: &str) -> Result<Instance, String> {
     Instance::new(spec)
 }
 
+/// A new instance of the FMU whose resources are at `resources`, as a pointer for the
+/// importer; or null, with why reported through `logger` under `what` (the function's name).
+pub(crate) fn instantiate(
+    what: &str,
+    (name, logger, logging_on): (&str, Logger, bool),
+    resources: &Path,
+    token: &str,
+    refusal: Option<&str>,
+) -> *mut c_void {
+    let fail = |message: &str| {
+        let name = CString::new(name.replace('\0', " ")).unwrap_or_default();
+        report(
+            logger,
+            &name,
+            Status::Error,
+            "logStatusError",
+            &format!("{what}: {message}"),
+        );
+        std::ptr::null_mut()
+    };
+    if let Some(why) = refusal {
+        return fail(why);
+    }
+    match catch_unwind(|| instance_of(resources, token)) {
+        Ok(Ok(instance)) => {
+            let c = Component::new(instance, name, logger, logging_on);
+            c.log(Status::Ok, "logEvents", "instantiated");
+            Box::into_raw(Box::new(c)).cast()
+        }
+        Ok(Err(message)) => fail(&message),
+        Err(_) => fail("internal error (a bug: please report it)"),
+    }
+}
+
+/// Initialization ends: the model is built from its parameters.
+pub(crate) fn exit_initialization(c: &mut Component) -> Result<Status, String> {
+    c.instance.exit_initialization()?;
+    c.log(Status::Ok, "logEvents", "initialized");
+    Ok(Status::Ok)
+}
+
+/// Back to the start values.
+pub(crate) fn reset(c: &mut Component) -> Result<Status, String> {
+    c.instance.reset()?;
+    c.log(Status::Ok, "logEvents", "reset");
+    Ok(Status::Ok)
+}
+
+/// The models' time starts at 0: any other start is refused.
+pub(crate) fn start_at(start_time: f64) -> Result<Status, String> {
+    if start_time != 0.0 {
+        return Err(format!(
+            "startTime = {start_time}: the model's time starts at 0"
+        ));
+    }
+    Ok(Status::Ok)
+}
+
 /// Runs `body` on the instance behind `c`: `Error` for a null instance, the body's error
 /// logged as `Error`, a panic logged and returned as `Fatal`.
 ///
