@@ -542,9 +542,8 @@ impl Link {
             }
         }
         Err(format!(
-            "no answer from the plant at {} for sample {seq} (t = {} s) after {} tries of {} ms",
+            "no answer from the plant at {} for sample {seq} after {} tries of {} ms",
             self.plant,
-            seq as f64,
             opts.tries.max(1),
             opts.timeout.as_millis()
         ))
