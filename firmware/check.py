@@ -40,6 +40,10 @@ def main():
     if set(reported) != {"joint1_sta", "joint2_rbf-sta"}:
         sys.exit(f"expected both runs, got {sorted(reported)}")
     for name, got in reported.items():
+        # The count the firmware gives after its last sample: a run cut short fails here.
+        if ticks.get(name, (None,))[0] != len(got):
+            sys.exit(f"{name}: {len(got)} torques reported, the firmware's own count is "
+                     f"{ticks.get(name, (None,))[0]}: the run did not finish")
         want = logged(folder, name, len(got))
         bad = [k for k, (a, b) in enumerate(zip(got, want)) if a != b]
         if bad:

@@ -39,9 +39,12 @@ pub struct Live {
     record: Record,
     /// Why the next step cannot be taken, if it cannot.
     stop: Option<Stop>,
+    /// Where a step reports its sample (kept: no allocation per sample).
+    latest: Latest,
 }
 
 /// Keeps the record of the sample just taken, of each joint.
+#[derive(Clone, Debug)]
 struct Latest(Vec<Option<Record>>);
 
 impl Watch for Latest {
@@ -101,6 +104,7 @@ impl Live {
             x: [0.0; 4],
             record: no_record(),
             stop: None,
+            latest: Latest(vec![None]),
         };
         live.take(0);
         live
@@ -114,16 +118,15 @@ impl Live {
             plant: &setup.plant,
             stepper: &mut self.stepper,
         };
-        let mut latest = Latest(vec![None]);
         let ok = sample::step(
             &mut plant,
             &mut self.x,
             &mut joints,
             (k, setup.ts),
             &mut [0.0],
-            &mut latest,
+            &mut self.latest,
         );
-        self.record = latest.0[0].expect("a step reports its sample");
+        self.record = self.latest.0[0].expect("a step reports its sample");
         self.stop = stop_after(k, ok, setup.samples, setup.ts);
     }
 
@@ -266,6 +269,8 @@ pub struct LiveCoupled<P> {
     u: Vec<f64>,
     records: Vec<Record>,
     stop: Option<Stop>,
+    /// Where a step reports each joint's sample (kept: no allocation per sample).
+    latest: Latest,
 }
 
 impl<P: Dynamics> LiveCoupled<P> {
@@ -297,6 +302,7 @@ impl<P: Dynamics> LiveCoupled<P> {
             x: vec![0.0; run.plant().states()],
             u: vec![0.0; n],
             records: vec![no_record(); n],
+            latest: Latest(vec![None; n]),
             run,
             joints,
             integrating,
@@ -318,7 +324,6 @@ impl<P: Dynamics> LiveCoupled<P> {
             plant: run.plant(),
             int: &mut self.integrating,
         };
-        let mut latest = Latest(vec![None; joints.len()]);
         let (ts, samples) = (run.joints()[0].setup().ts, run.joints()[0].setup().samples);
         let ok = sample::step(
             &mut plant,
@@ -326,9 +331,9 @@ impl<P: Dynamics> LiveCoupled<P> {
             &mut joints,
             (k, ts),
             &mut self.u,
-            &mut latest,
+            &mut self.latest,
         );
-        for (r, l) in self.records.iter_mut().zip(latest.0) {
+        for (r, l) in self.records.iter_mut().zip(&self.latest.0) {
             *r = l.expect("a step reports every joint's sample");
         }
         self.stop = stop_after(k, ok, samples, ts);

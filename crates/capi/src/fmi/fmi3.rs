@@ -6,9 +6,9 @@
 
 use super::{
     Component, Logger, Status, exit_initialization, free_state, get_reals, guard, instantiate,
-    report, reset, restore, save, set_reals, slice, slice_mut, start_at, text,
+    reset, restore, save, set_reals, slice, slice_mut, start_at, text,
 };
-use std::ffi::{CString, c_char, c_int, c_void};
+use std::ffi::{c_char, c_int, c_void};
 use std::path::Path;
 use supertwist_lab::cosim::Causality;
 
@@ -95,15 +95,9 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     log_message: Option<LogMessage>,
 ) -> *mut c_void {
     // SAFETY: the importer's promise on the string.
-    let name = CString::new(unsafe { text(instance_name) }.replace('\0', " ")).unwrap_or_default();
-    report(
-        Logger::Fmi3(log_message, instance_environment),
-        &name,
-        Status::Error,
-        "logStatusError",
-        "fmi3InstantiateModelExchange: this FMU is for co-simulation only",
-    );
-    std::ptr::null_mut()
+    let name = unsafe { text(instance_name) };
+    let logger = Logger::Fmi3(log_message, instance_environment);
+    only_co_simulation("fmi3InstantiateModelExchange", &name, logger)
 }
 
 /// Not offered: this FMU is for co-simulation only.
@@ -125,15 +119,20 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _unlock_preemption: *const c_void,
 ) -> *mut c_void {
     // SAFETY: the importer's promise on the string.
-    let name = CString::new(unsafe { text(instance_name) }.replace('\0', " ")).unwrap_or_default();
-    report(
-        Logger::Fmi3(log_message, instance_environment),
-        &name,
-        Status::Error,
-        "logStatusError",
-        "fmi3InstantiateScheduledExecution: this FMU is for co-simulation only",
-    );
-    std::ptr::null_mut()
+    let name = unsafe { text(instance_name) };
+    let logger = Logger::Fmi3(log_message, instance_environment);
+    only_co_simulation("fmi3InstantiateScheduledExecution", &name, logger)
+}
+
+/// No instance: this FMU is for co-simulation only (reported through `logger`).
+fn only_co_simulation(what: &str, name: &str, logger: Logger) -> *mut c_void {
+    instantiate(
+        what,
+        (name, logger, false),
+        Path::new(""),
+        "",
+        Some("this FMU is for co-simulation only"),
+    )
 }
 
 /// # Safety

@@ -503,17 +503,13 @@ fn time_of(k: usize, ts: f64) -> f64 {
 impl Instance {
     /// The instance of `spec` at its start values, built and checked.
     pub fn new(spec: FmuSpec) -> Result<Instance, String> {
-        let (description, keys) = describe(&spec)?;
+        let (description, keys, job) = describe(&spec)?;
         let values: Vec<f64> = description
             .variables
             .iter()
             .map(|v| v.start.unwrap_or(0.0))
             .collect();
-        let running = start(
-            &spec,
-            &job(&spec, &spec.scenario)?,
-            &inputs(&description, &values),
-        )?;
+        let running = start(&spec, &job, &inputs(&description, &values))?;
         Ok(Instance {
             spec,
             description,
@@ -912,14 +908,16 @@ pub fn refusal(spec: &FmuSpec) -> Option<String> {
     None
 }
 
-/// The variables of `spec`'s FMU and where its parameters live.
-fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>), String> {
+/// The variables of `spec`'s FMU, where its parameters live, and the job it is built from
+/// at its start values.
+fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>, Job), String> {
     if let Some(why) = refusal(spec) {
         return Err(format!("{ORIGIN}: {why}"));
     }
     let job = job(spec, &spec.scenario)?;
     if spec.joint == 0 {
-        return Ok(describe_shared(spec, &job));
+        let (description, keys) = describe_shared(spec, &job);
+        return Ok((description, keys, job));
     }
     let joint = &spec.scenario.joints[spec.joint - 1];
     let controller = &joint.controllers[spec.controller - 1];
@@ -1095,7 +1093,7 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>), String> {
         label: job.label.clone(),
         csvs: vec![crate::results::run::csv_name(spec.joint, &job.label)],
     };
-    Ok((description, keys))
+    Ok((description, keys, job))
 }
 
 /// The variables of the FMU of every joint of a shared plant: its plant, or its closed loop

@@ -86,11 +86,12 @@ fn controller_and_plant_connected_give_the_rows_of_the_run() {
         ("theta_dot_measured", "theta_dot"),
         ("phi_measured", "phi"),
     ];
+    // The run's CSV holds r only: its derivatives from the reference itself.
+    let jobs = crate::build(&s, "test", 0, &[]).unwrap();
+    let reference = &jobs[0].setup().reference;
     for (k, row) in want.iter().enumerate() {
         c.set(vr(&c, "r"), row.reference).unwrap();
-        // The run's CSV holds r only: its derivatives from the reference itself.
-        let jobs = crate::build(&s, "test", 0, &[]).unwrap();
-        let at = jobs[0].setup().reference.sample(row.t);
+        let at = reference.sample(row.t);
         c.set(vr(&c, "r_dot"), at.r.1).unwrap();
         c.set(vr(&c, "r_ddot"), at.r.2).unwrap();
         for (from, to) in wire {
