@@ -43,7 +43,7 @@ impl InLoop for ModelController {
     }
 }
 
-impl<S: Neurons> InLoop for RbfController<S> {
+impl<S: Neurons<Value = f64>> InLoop for RbfController<S> {
     #[inline(always)]
     fn in_loop(&self, state: &mut Self::State, s: &Sample) -> Output {
         self.update_inline(state, s)

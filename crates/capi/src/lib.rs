@@ -238,11 +238,7 @@ pub unsafe extern "C" fn st_controller_state(
     if state.is_null() {
         return StStatus::Null;
     }
-    let v = match &c.state {
-        LawState::Model(s) => s.v,
-        LawState::Rbf(s) => s.v,
-        LawState::OpenLoop(_) => 0.0,
-    };
+    let v = c.state.integral();
     let s = StState {
         u: c.last.u,
         e: c.last.e,

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use supertwist_lab::results::folder::{Destination, Kind, Origin, default_folder_of};
 use supertwist_lab::workflow::{self, Progress};
-use supertwist_lab::{BUILTINS, LabError, Source, cosim, parse_scenario};
+use supertwist_lab::{BUILTINS, LabError, PrecisionChoice, Source, cosim, parse_scenario};
 use supertwist_report::{folders, terminal};
 
 #[derive(Parser, Debug)]
@@ -264,6 +264,29 @@ struct RunArgs {
     /// Write metrics.json (and the scenario) only: no CSVs, figures, sensitivity or report.
     #[arg(long)]
     metrics_only: bool,
+    /// The number type of every controller: `f64`, `f32` (as a board's single-precision FPU
+    /// computes), or `both`, each controller in f64 and again in f32, side by side in the
+    /// tables, with their differences in the report.
+    #[arg(long, value_enum, value_name = "f64|f32|both")]
+    precision: Option<PrecisionArg>,
+}
+
+/// `--precision`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
+    Both,
+}
+
+impl From<PrecisionArg> for PrecisionChoice {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::F64 => PrecisionChoice::F64,
+            PrecisionArg::F32 => PrecisionChoice::F32,
+            PrecisionArg::Both => PrecisionChoice::Both,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -294,8 +317,20 @@ fn jobs_in_range(s: &str) -> Result<usize, String> {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Paper { scenario, run } => execute(Source::builtin(&scenario, &run.sets)?, run),
-        Command::Run { file, run } => execute(Source::open(&file, &run.sets)?, run),
+        Command::Paper { scenario, run } => {
+            let precision = run.precision.map(PrecisionChoice::from);
+            execute(
+                Source::builtin(&scenario, &run.sets)?.with_precision(precision)?,
+                run,
+            )
+        }
+        Command::Run { file, run } => {
+            let precision = run.precision.map(PrecisionChoice::from);
+            execute(
+                Source::open(&file, &run.sets)?.with_precision(precision)?,
+                run,
+            )
+        }
         Command::Check { file, sets } => check(&file, &sets),
         Command::Verify { out, jobs, quick } => verify(&out, jobs, quick),
         Command::Report { dir } => report(&dir),

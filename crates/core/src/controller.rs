@@ -1,53 +1,69 @@
-use crate::Real;
+use crate::{Float, Real};
 
 /// What the sensors give the controller at one sample: angles in rad, rate in rad/s.
 ///
-/// For a `second-order` plant `theta` is the position `x` and `phi` is unused.
+/// For a `second-order` plant `theta` is the position `x` and `phi` is unused. `T` is the
+/// controller's precision, `f64` or `f32`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Measured {
+pub struct Measured<T = f64> {
     /// Motor-side angle `theta` (rad).
-    pub theta: f64,
+    pub theta: T,
     /// Its rate `theta_dot` (rad/s), measured or estimated.
-    pub theta_dot: f64,
+    pub theta_dot: T,
     /// Link angle `phi` (rad).
-    pub phi: f64,
+    pub phi: T,
 }
 
 /// One sample's input to a controller: the reference with its derivatives and the measurement.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Sample {
+pub struct Sample<T = f64> {
     /// Reference `r` (rad).
-    pub r: f64,
+    pub r: T,
     /// `r_dot` (rad/s).
-    pub r_dot: f64,
+    pub r_dot: T,
     /// `r_ddot` (rad/s²).
-    pub r_ddot: f64,
+    pub r_ddot: T,
     /// What the sensors read.
-    pub y: Measured,
+    pub y: Measured<T>,
 }
 
-impl Sample {
+impl<T: Float> Sample<T> {
     /// A constant reference `r` (zero derivatives).
-    pub fn regulate(r: f64, y: Measured) -> Self {
+    pub fn regulate(r: T, y: Measured<T>) -> Self {
         Sample {
             r,
-            r_dot: 0.0,
-            r_ddot: 0.0,
+            r_dot: T::splat(0.0),
+            r_ddot: T::splat(0.0),
             y,
         }
     }
 
     /// Tracking error `e = r - theta` and its rate `e_dot = r_dot - theta_dot` (paper 2.2).
     #[inline(always)]
-    pub fn errors(&self) -> (f64, f64) {
+    pub fn errors(&self) -> (T, T) {
         (self.r - self.y.theta, self.r_dot - self.y.theta_dot)
     }
-}
 
-impl Sample {
+    /// The same sample in precision `U`, each value rounded to the nearest (what a
+    /// single-precision controller reads from a double-precision simulator).
+    #[inline(always)]
+    pub fn cast<U: Float>(&self) -> Sample<U> {
+        let c = |x: T| U::splat(x.lane(0));
+        Sample {
+            r: c(self.r),
+            r_dot: c(self.r_dot),
+            r_ddot: c(self.r_ddot),
+            y: Measured {
+                theta: c(self.y.theta),
+                theta_dot: c(self.y.theta_dot),
+                phi: c(self.y.phi),
+            },
+        }
+    }
+
     /// The sample's values as the controllers' arithmetic takes them.
     #[inline(always)]
-    pub fn input(&self) -> Input<f64> {
+    pub fn input(&self) -> Input<T> {
         Input {
             r: self.r,
             r_dot: self.r_dot,
@@ -105,47 +121,66 @@ pub struct Step<T> {
     pub silent: T,
 }
 
-impl Step<f64> {
+impl<T: Float> Step<T> {
     /// The [`Output`] of this step.
     #[inline(always)]
-    pub fn output(&self) -> Output {
+    pub fn output(&self) -> Output<T> {
         Output {
             u: self.u,
             e: self.e,
             e_dot: self.e_dot,
             zeta: self.zeta,
             f_hat: self.f_hat,
-            width_projections: self.width_projections as u32,
-            silent: self.silent != 0.0,
+            width_projections: self.width_projections.lane(0) as u32,
+            silent: self.silent.lane(0) != 0.0,
         }
     }
 }
 
 /// What a controller computed at one sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Output {
+pub struct Output<T = f64> {
     /// Commanded torque `u` (N·m), before any actuator limit.
-    pub u: f64,
+    pub u: T,
     /// Tracking error `e` (rad) from the measured signals.
-    pub e: f64,
+    pub e: T,
     /// `e_dot` (rad/s) from the measured signals.
-    pub e_dot: f64,
+    pub e_dot: T,
     /// Sliding variable `zeta = e_dot + k e` (rad/s, paper 2.3).
-    pub zeta: f64,
+    pub zeta: T,
     /// The controller's estimate of `f` (rad/s²): the RBF output `f_hat`, the nominal model
     /// `f_n` for model-based laws, 0 for model-free ones.
-    pub f_hat: f64,
+    pub f_hat: T,
     /// How many widths the projection `b_j >= width_min` clamped in this sample's update.
     pub width_projections: u32,
     /// Every RBF activation was below [`crate::SILENT_ACTIVATION`] (false for non-RBF laws).
     pub silent: bool,
 }
 
+impl<T: Float> Output<T> {
+    /// The same output in precision `U` (exact from `f32` to `f64`).
+    #[inline(always)]
+    pub fn cast<U: Float>(&self) -> Output<U> {
+        let c = |x: T| U::splat(x.lane(0));
+        Output {
+            u: c(self.u),
+            e: c(self.e),
+            e_dot: c(self.e_dot),
+            zeta: c(self.zeta),
+            f_hat: c(self.f_hat),
+            width_projections: self.width_projections,
+            silent: self.silent,
+        }
+    }
+}
+
 /// A sampled controller: configuration is `&self`, the evolving state is `&mut Self::State`.
 ///
 /// `update` is the whole of one sample (docs/spec.md §4 steps 2–4): it computes `u_k` from the
 /// current state, then advances the state (integral term, adaptive laws) by one sample period.
-/// It never fails and never allocates.
+/// It never fails and never allocates. `T` is the precision it computes in: `f64`, or `f32`
+/// for a board's single-precision FPU (see [`crate::ModelController::to_f32`] and
+/// [`crate::RbfController::to_f32`]).
 ///
 /// ```
 /// use supertwist_core::{Controller, Measured, ModelController, NominalModel, Sample, SmcGains};
@@ -157,13 +192,13 @@ pub struct Output {
 /// assert_eq!(out.u, -15.0); // (1/g)(k e_dot + K sign(zeta)), e_dot = 0, zeta = -10
 /// # assert_eq!(out.zeta, -10.0);
 /// ```
-pub trait Controller {
+pub trait Controller<T: Float = f64> {
     /// What evolves from sample to sample.
     type State;
     /// The state at `t = 0`.
     fn initial_state(&self) -> Self::State;
     /// One sample: `u_k` from the current state, then the state advanced to `k + 1`.
-    fn update(&self, state: &mut Self::State, sample: &Sample) -> Output;
+    fn update(&self, state: &mut Self::State, sample: &Sample<T>) -> Output<T>;
     /// The sliding-surface slope `k` (1/s).
     fn slope(&self) -> f64;
 }

@@ -17,6 +17,9 @@ pub enum ConfigError {
     AboveNyquist(&'static str),
     /// An initial width of the network below the adaptive laws' floor `width_min`.
     WidthBelowFloor,
+    /// A value with no `f32` of the same kind: beyond `f32`'s range (about 3.4e38), or
+    /// nonzero and below its smallest normal number (about 1.2e-38).
+    OutOfSingleRange(&'static str),
 }
 
 impl ConfigError {
@@ -27,7 +30,8 @@ impl ConfigError {
             | ConfigError::NotPositive(p)
             | ConfigError::Negative(p)
             | ConfigError::LengthMismatch(p)
-            | ConfigError::AboveNyquist(p) => p,
+            | ConfigError::AboveNyquist(p)
+            | ConfigError::OutOfSingleRange(p) => p,
             ConfigError::NoNeurons => "neurons",
             ConfigError::WidthBelowFloor => "widths",
         }
@@ -50,6 +54,10 @@ impl fmt::Display for ConfigError {
             ConfigError::WidthBelowFloor => {
                 write!(f, "every initial width must be at least width_min")
             }
+            ConfigError::OutOfSingleRange(p) => write!(
+                f,
+                "{p} must be 0 or between 1.2e-38 and 3.4e38 in magnitude to run in f32"
+            ),
         }
     }
 }
@@ -78,5 +86,16 @@ pub(crate) fn non_negative(name: &'static str, x: f64) -> Result<f64, ConfigErro
         Ok(x)
     } else {
         Err(ConfigError::Negative(name))
+    }
+}
+
+/// `x` rounded to `f32` for a single-precision controller, refused where it would become
+/// infinite or lose its magnitude (a nonzero value rounding to 0 or a subnormal).
+pub(crate) fn single(name: &'static str, x: f64) -> Result<f32, ConfigError> {
+    let y = x as f32;
+    if y.is_finite() && (x == 0.0 || y.is_normal()) {
+        Ok(y)
+    } else {
+        Err(ConfigError::OutOfSingleRange(name))
     }
 }

@@ -1,8 +1,9 @@
-use crate::error::{ConfigError, positive};
-use crate::math::{exp, sign, signed_sqrt, sqrt};
-use crate::{Lanes, Real};
+use crate::error::{ConfigError, positive, single};
+use crate::math::{exp, signed_sqrt, sqrt};
+use crate::{Float, Lanes, Real};
 
-/// A velocity estimator fed one (quantized) angle per sample.
+/// A velocity estimator fed one (quantized) angle per sample, computing in `T` (`f64`, or
+/// `f32` after `to_f32`).
 ///
 /// ```
 /// use supertwist_core::{FilteredDifference, VelocityEstimator};
@@ -12,18 +13,18 @@ use crate::{Lanes, Real};
 /// let v: Vec<f64> = (0..2000).map(|k| est.update(&mut s, 2.0 * k as f64 * 1e-3)).collect();
 /// assert!((v[1999] - 2.0).abs() < 1e-9); // a ramp of 2 rad/s, once the filter has settled
 /// ```
-pub trait VelocityEstimator {
+pub trait VelocityEstimator<T: Float = f64> {
     /// What the estimator remembers between samples.
     type State;
     /// The state before the first sample.
     fn initial_state(&self) -> Self::State;
     /// Takes the angle `y_k` (rad) and returns the velocity estimate at `t_k` (rad/s).
-    fn update(&self, state: &mut Self::State, y: f64) -> f64;
+    fn update(&self, state: &mut Self::State, y: T) -> T;
 }
 
 /// First-order low-pass of the backward difference (docs/spec.md §2):
 /// `v_k = a v_{k-1} + (1 - a)(y_k - y_{k-1})/Ts`, `a = exp(-2π f_c Ts)`, `v_0 = 0`; in `f64`,
-/// or in [`Lanes`] for a batch of runs.
+/// in [`Lanes`] for a batch of runs, or in `f32` ([`FilteredDifference::to_f32`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilteredDifference<T = f64> {
     a: T,
@@ -80,17 +81,25 @@ impl FilteredDifference {
             inv_ts: 1.0 / ts,
         })
     }
+
+    /// The same filter in `f32` (`a` and `1/Ts` rounded to the nearest `f32`).
+    pub fn to_f32(&self) -> Result<FilteredDifference<f32>, ConfigError> {
+        Ok(FilteredDifference {
+            a: single("cutoff_hz", self.a)?,
+            inv_ts: single("Ts", self.inv_ts)?,
+        })
+    }
 }
 
-impl VelocityEstimator for FilteredDifference {
-    type State = FilteredDifferenceState;
+impl<T: Float> VelocityEstimator<T> for FilteredDifference<T> {
+    type State = FilteredDifferenceState<T>;
 
     fn initial_state(&self) -> Self::State {
         FilteredDifferenceState::default()
     }
 
     #[inline]
-    fn update(&self, s: &mut Self::State, y: f64) -> f64 {
+    fn update(&self, s: &mut Self::State, y: T) -> T {
         self.step(s, y)
     }
 }
@@ -100,22 +109,23 @@ impl VelocityEstimator for FilteredDifference {
 /// `z0' = -1.5 L^½ |z0 - y|^½ sign(z0 - y) + z1`, `z1' = -1.1 L sign(z0 - y)`,
 ///
 /// `z0 = y_0`, `z1 = 0` at start; the estimate at `t_k` is `z1_k`, and the step to `k + 1` uses
-/// `y_k`. `L` (rad/s²) bounds the signal's second derivative.
+/// `y_k`. `L` (rad/s²) bounds the signal's second derivative. In `f64`, or in `f32`
+/// ([`Levant::to_f32`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Levant {
-    lipschitz: f64,
-    sqrt_l: f64,
-    ts: f64,
+pub struct Levant<T = f64> {
+    lipschitz: T,
+    sqrt_l: T,
+    ts: T,
 }
 
 /// State `(z0, z1)` of a [`Levant`] differentiator.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LevantState {
+pub struct LevantState<T = f64> {
     started: bool,
     /// Estimate of the signal.
-    pub z0: f64,
+    pub z0: T,
     /// Estimate of its derivative.
-    pub z1: f64,
+    pub z1: T,
 }
 
 impl Levant {
@@ -128,28 +138,37 @@ impl Levant {
             ts: positive("Ts", ts)?,
         })
     }
+
+    /// The same differentiator in `f32`.
+    pub fn to_f32(&self) -> Result<Levant<f32>, ConfigError> {
+        Ok(Levant {
+            lipschitz: single("lipschitz", self.lipschitz)?,
+            sqrt_l: single("lipschitz", self.sqrt_l)?,
+            ts: single("Ts", self.ts)?,
+        })
+    }
 }
 
-impl VelocityEstimator for Levant {
-    type State = LevantState;
+impl<T: Float> VelocityEstimator<T> for Levant<T> {
+    type State = LevantState<T>;
 
     fn initial_state(&self) -> Self::State {
         LevantState::default()
     }
 
     #[inline]
-    fn update(&self, s: &mut Self::State, y: f64) -> f64 {
+    fn update(&self, s: &mut Self::State, y: T) -> T {
         if !s.started {
             *s = LevantState {
                 started: true,
                 z0: y,
-                z1: 0.0,
+                z1: T::splat(0.0),
             };
         }
         let estimate = s.z1;
         let d = s.z0 - y;
-        s.z0 += self.ts * (-1.5 * self.sqrt_l * signed_sqrt(d) + s.z1);
-        s.z1 += self.ts * (-1.1 * self.lipschitz * sign(d));
+        s.z0 = s.z0 + self.ts * (T::splat(-1.5) * self.sqrt_l * signed_sqrt(d) + s.z1);
+        s.z1 = s.z1 + self.ts * (T::splat(-1.1) * self.lipschitz * d.sign());
         estimate
     }
 }

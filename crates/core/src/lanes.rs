@@ -1,13 +1,17 @@
-//! One source for one run and for many. The controllers' arithmetic is written once over
-//! [`Real`]: `f64` carries one run, [`Lanes`] carries `N` independent runs side by side, one
-//! per SIMD lane. Every operation of [`Lanes`] is the same correctly rounded IEEE operation
+//! One source for one run and for many, in either precision. The controllers' arithmetic is
+//! written once over [`Real`]: `f64` carries one run, [`Lanes`] carries `N` independent runs
+//! side by side, one per SIMD lane, and `f32` carries one run in single precision, as a board
+//! with a single-precision FPU computes it. Every operation of [`Lanes`] is the same correctly rounded IEEE operation
 //! lane by lane (a fused multiply-add only where the source says `mul_add`, never a
 //! reassociation), so a run gives bit for bit the same numbers in a lane of a batch as on its
 //! own, whatever batch or lane it lands in, and on any processor.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
-/// The number type of a controller's arithmetic: `f64`, or [`Lanes`] of them.
+/// The number type of a controller's arithmetic: `f64`, [`Lanes`] of them, or `f32`.
+///
+/// Constants and lane values cross the trait as `f64` ([`Real::splat`], [`Real::lane`]): for
+/// `f32` a constant is rounded to the nearest `f32` once, where it enters.
 ///
 /// Comparisons return flags, 1.0 where they hold and 0.0 where not, so that branches become
 /// arithmetic that vectorizes.
@@ -61,7 +65,18 @@ pub(crate) mod kernels {
     use super::Real;
 
     pub trait Kernels: Copy {
-        /// `2^n` from `t = n + 1.5·2^52` holding the integer `n` in its low mantissa bits.
+        /// Below this argument the exponential is 0 (see [`crate::EXP_FLOOR`]).
+        const EXP_FLOOR: f64;
+        /// `1.5·2^p`, `p` the mantissa's bits: adding it rounds to an integer held in the
+        /// low mantissa bits.
+        const EXP_SHIFT: f64;
+        /// `ln 2` split in two, the high part with trailing zero bits so that `n LN2_HI` is
+        /// exact for every `n` the exponential meets.
+        const LN2_HI: f64;
+        const LN2_LO: f64;
+        /// `e^r` for `|r| <= ln2/2`, by its Taylor series to the degree this precision needs.
+        fn exp_reduced(r: Self) -> Self;
+        /// `2^n` from `t = n + EXP_SHIFT` holding the integer `n` in its low mantissa bits.
         fn pow2_of_shifted(t: Self) -> Self;
         /// `self` where `x >= floor`, 0 where `x < floor`; `self` finite.
         fn zero_below(self, x: Self, floor: f64) -> Self;
@@ -85,6 +100,21 @@ pub(crate) mod kernels {
         fn sum_of(chunk: Self::Chunk) -> Self;
         /// The product of a chunk's neurons (for flags, 0.0 or 1.0).
         fn product_of(chunk: Self::Chunk) -> Self;
+
+        /// `Σ |x|` over every value (and lane) of the four slices, in any order: the quick
+        /// test of [`crate::Network::is_bounded`].
+        fn abs_total(parts: [&[Self]; 4]) -> f64
+        where
+            Self: Real,
+        {
+            let mut total = 0.0;
+            for x in parts.iter().flat_map(|p| p.iter()) {
+                for i in 0..Self::LANES {
+                    total += x.lane(i).abs();
+                }
+            }
+            total
+        }
     }
 }
 
@@ -156,6 +186,15 @@ impl Real for f64 {
 }
 
 impl kernels::Kernels for f64 {
+    const EXP_FLOOR: f64 = crate::math::EXP_FLOOR;
+    const EXP_SHIFT: f64 = 6_755_399_441_055_744.0;
+    // fdlibm's constants.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    #[inline(always)]
+    fn exp_reduced(r: Self) -> Self {
+        crate::math::taylor_exp_13(r)
+    }
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
         const SHIFT_BITS: i64 = 0x4338_0000_0000_0000; // 1.5 * 2^52
@@ -200,6 +239,150 @@ impl kernels::Kernels for f64 {
     #[inline(always)]
     fn product_of(chunk: Self::Chunk) -> Self {
         chunk.0.iter().product()
+    }
+    /// Four at a time in whole vectors, two operations a value.
+    #[inline(always)]
+    fn abs_total(parts: [&[Self]; 4]) -> f64 {
+        let mut sum = Lanes::<4>::splat(0.0);
+        let mut rest = 0.0;
+        for s in parts {
+            let (whole, tail) = s.as_chunks::<4>();
+            for four in whole {
+                sum = sum + Lanes(*four).abs();
+            }
+            for x in tail {
+                rest += x.abs();
+            }
+        }
+        (sum.0[0] + sum.0[1]) + (sum.0[2] + sum.0[3]) + rest
+    }
+}
+
+/// A controller's number type for one run: `f64` or `f32`, the scalar [`Real`]s. The
+/// controllers' own types ([`crate::Sample`], [`crate::Output`], [`crate::Controller`])
+/// take it as their parameter, `f64` unless said otherwise.
+pub trait Float: Real + PartialOrd + Default + core::fmt::Debug + Send + Sync + 'static {}
+
+impl Float for f64 {}
+impl Float for f32 {}
+
+impl Real for f32 {
+    const LANES: usize = 1;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn lane(&self, _i: usize) -> f64 {
+        f64::from(*self)
+    }
+    #[inline(always)]
+    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+        f(f64::from(self)) as f32
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        crate::math::fmaf(self, a, b)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        crate::math::sqrtf(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        if self > other { self } else { other }
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        if self < other { self } else { other }
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        f32::clamp(self, lo, hi)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        crate::math::roundf(self)
+    }
+    #[inline(always)]
+    fn sign(self) -> Self {
+        if self > 0.0 {
+            1.0
+        } else if self < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn lt_flag(self, other: Self) -> Self {
+        if self < other { 1.0 } else { 0.0 }
+    }
+    #[inline(always)]
+    fn within_flag(self, limit: f64) -> Self {
+        // In f64, where the limit is exact.
+        if f64::from(self).abs() <= limit {
+            1.0
+        } else {
+            0.0
+        }
+    }
+}
+
+impl kernels::Kernels for f32 {
+    /// `e^-64 ≈ 1.6e-28`: an activation that small changes no `f32` result, and the floor
+    /// leaves ten orders of magnitude above the smallest normal `f32` (1.2e-38) for the
+    /// products of an activation, which would otherwise fall to subnormals.
+    const EXP_FLOOR: f64 = -64.0;
+    const EXP_SHIFT: f64 = 12_582_912.0;
+    // fdlibm's `expf` constants (the high part has nine trailing zero bits).
+    const LN2_HI: f64 = f32::from_bits(0x3f31_7200) as f64;
+    const LN2_LO: f64 = f32::from_bits(0x35bf_be8e) as f64;
+    #[inline(always)]
+    fn exp_reduced(r: Self) -> Self {
+        crate::math::taylor_exp_7(r)
+    }
+    #[inline(always)]
+    fn pow2_of_shifted(t: Self) -> Self {
+        const SHIFT_BITS: i32 = 0x4b40_0000; // 1.5 * 2^23
+        let n = (t.to_bits() as i32).wrapping_sub(SHIFT_BITS);
+        f32::from_bits((n.wrapping_add(127) as u32) << 23)
+    }
+    #[inline(always)]
+    fn zero_below(self, x: Self, floor: f64) -> Self {
+        self * if f64::from(x) < floor { 0.0 } else { 1.0 }
+    }
+
+    // A board's single-precision unit has no vectors: one neuron at a time.
+    type Chunk = f32;
+    const CHUNK: usize = 1;
+    #[inline(always)]
+    fn widen(self) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn load(values: &[Self]) -> Self {
+        values[0]
+    }
+    #[inline(always)]
+    fn store(chunk: Self, values: &mut [Self]) {
+        values[0] = chunk;
+    }
+    #[inline(always)]
+    fn add_in_order(self, chunk: Self) -> Self {
+        self + chunk
+    }
+    #[inline(always)]
+    fn sum_of(chunk: Self) -> Self {
+        chunk
+    }
+    #[inline(always)]
+    fn product_of(chunk: Self) -> Self {
+        chunk
     }
 }
 
@@ -346,6 +529,14 @@ impl<const N: usize> Real for Lanes<N> {
 }
 
 impl<const N: usize> kernels::Kernels for Lanes<N> {
+    const EXP_FLOOR: f64 = <f64 as kernels::Kernels>::EXP_FLOOR;
+    const EXP_SHIFT: f64 = <f64 as kernels::Kernels>::EXP_SHIFT;
+    const LN2_HI: f64 = <f64 as kernels::Kernels>::LN2_HI;
+    const LN2_LO: f64 = <f64 as kernels::Kernels>::LN2_LO;
+    #[inline(always)]
+    fn exp_reduced(r: Self) -> Self {
+        crate::math::taylor_exp_13(r)
+    }
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
         t.map(<f64 as kernels::Kernels>::pow2_of_shifted)

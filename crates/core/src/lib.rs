@@ -1,7 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![cfg_attr(not(feature = "std"), no_std)]
 
-#[cfg(all(feature = "alloc", not(feature = "std")))]
+#[cfg(feature = "alloc")]
 extern crate alloc;
 
 mod controller;
@@ -20,7 +20,7 @@ pub use error::ConfigError;
 pub use estimator::{
     FilteredDifference, FilteredDifferenceState, Levant, LevantState, VelocityEstimator,
 };
-pub use lanes::{Lanes, Real};
+pub use lanes::{Float, Lanes, Real};
 pub use math::{EXP_FLOOR, exp_neg, exp_neg_of, sign};
 pub use model::NominalModel;
 pub use model_based::{ModelController, ModelState};

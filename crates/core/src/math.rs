@@ -101,23 +101,29 @@ pub fn exp_neg(x: f64) -> f64 {
     exp_neg_of(x)
 }
 
-/// [`exp_neg`] over any [`Real`]: the same operations in every lane.
+/// [`exp_neg`] over any [`Real`]: the same operations in every lane. In `f32` the floor is
+/// -64 (`e^-64 ≈ 1.6e-28`), the shift `1.5·2^23`, `ln 2` is split as `expf`'s, and the series
+/// stops at degree 7 (remainder below 1e-8): within 2 ulp of `f32`.
 #[inline(always)]
 pub fn exp_neg_of<T: Real>(x: T) -> T {
     const LOG2E: f64 = core::f64::consts::LOG2_E;
-    // ln 2 split so that n * LN2_HI is exact (fdlibm's constants).
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
     let c = T::splat;
-    let xc = x.max(c(EXP_FLOOR));
-    let t = xc.mul_add(c(LOG2E), c(SHIFT));
-    let n = t - c(SHIFT);
+    let xc = x.max(c(T::EXP_FLOOR));
+    let t = xc.mul_add(c(LOG2E), c(T::EXP_SHIFT));
+    let n = t - c(T::EXP_SHIFT);
     // `n LN2_HI` is exact; the fused steps round once each.
-    let r = (-n).mul_add(c(LN2_LO), (-n).mul_add(c(LN2_HI), xc));
-    // 1 + r + r²/2! + … + r^13/13! by Estrin's scheme in fused multiply-adds: four dependent
-    // steps instead of Horner's 13, so the neurons' exponentials overlap in the pipeline.
+    let r = (-n).mul_add(c(T::LN2_LO), (-n).mul_add(c(T::LN2_HI), xc));
+    let p = T::exp_reduced(r);
+    // The floor's 0/1 flag on `2^n`, which is ready long before `p`: one multiplication less
+    // on the chain from the argument to the result, and the same product.
+    p * T::pow2_of_shifted(t).zero_below(x, T::EXP_FLOOR)
+}
+
+/// `1 + r + r²/2! + … + r^13/13!` (remainder below 1e-17 for `|r| <= ln2/2`) by Estrin's
+/// scheme in fused multiply-adds: four dependent steps instead of Horner's 13, so the
+/// neurons' exponentials overlap in the pipeline.
+#[inline(always)]
+pub(crate) fn taylor_exp_13<T: Real>(r: T) -> T {
     const C: [f64; 14] = [
         1.0,
         1.0,
@@ -134,6 +140,7 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
         1.0 / 479_001_600.0,
         1.0 / 6_227_020_800.0,
     ];
+    let c = T::splat;
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
@@ -142,10 +149,148 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     let s1 = q(6).mul_add(r2, q(4));
     let s2 = q(10).mul_add(r2, q(8));
     let s3 = q(12);
-    let p = s3.mul_add(r4, s2).mul_add(r8, s1.mul_add(r4, s0));
-    // The floor's 0/1 flag on `2^n`, which is ready long before `p`: one multiplication less
-    // on the chain from the argument to the result, and the same product.
-    p * T::pow2_of_shifted(t).zero_below(x, EXP_FLOOR)
+    s3.mul_add(r4, s2).mul_add(r8, s1.mul_add(r4, s0))
+}
+
+/// `1 + r + … + r^7/7!` (remainder below 1e-8 for `|r| <= ln2/2`, under `f32`'s half ulp
+/// 6e-8), by Estrin's scheme: three dependent steps.
+#[inline(always)]
+pub(crate) fn taylor_exp_7<T: Real>(r: T) -> T {
+    const C: [f64; 8] = [
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+    ];
+    let c = T::splat;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
+    let s0 = q(2).mul_add(r2, q(0));
+    let s1 = q(6).mul_add(r2, q(4));
+    s1.mul_add(r4, s0)
+}
+
+/// `a b + c` in `f32`, rounded once: the platform's `fmaf` with `std`.
+#[cfg(feature = "std")]
+#[inline(always)]
+pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
+    a.mul_add(b, c)
+}
+
+/// `a b + c` in `f32`, rounded once: the FPU's `vfma.f32` on a Cortex-M with one.
+#[cfg(all(not(feature = "std"), arm_fpu))]
+#[inline(always)]
+pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
+    arm_fpu::fma(a, b, c)
+}
+
+/// `a b + c` in `f32`, rounded once, by the `libm` crate's software `fmaf`.
+#[cfg(all(not(feature = "std"), not(arm_fpu)))]
+#[inline(always)]
+pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
+    libm::fmaf(a, b, c)
+}
+
+#[cfg(feature = "std")]
+#[inline(always)]
+pub(crate) fn sqrtf(x: f32) -> f32 {
+    x.sqrt()
+}
+
+#[cfg(all(not(feature = "std"), arm_fpu))]
+#[inline(always)]
+pub(crate) fn sqrtf(x: f32) -> f32 {
+    arm_fpu::sqrt(x)
+}
+
+#[cfg(all(not(feature = "std"), not(arm_fpu)))]
+#[inline(always)]
+pub(crate) fn sqrtf(x: f32) -> f32 {
+    libm::sqrtf(x)
+}
+
+#[cfg(feature = "std")]
+#[inline(always)]
+fn truncf(x: f32) -> f32 {
+    x.trunc()
+}
+
+#[cfg(not(feature = "std"))]
+#[inline(always)]
+fn truncf(x: f32) -> f32 {
+    libm::truncf(x)
+}
+
+/// [`round`] in `f32`.
+#[inline(always)]
+pub(crate) fn roundf(x: f32) -> f32 {
+    let t = truncf(x);
+    if (x - t).abs() >= 0.5 {
+        t + if x < 0.0 { -1.0 } else { 1.0 }
+    } else {
+        t
+    }
+}
+
+/// The single-precision FPU of a Cortex-M4F, M7 or M33 (targets `thumbv7em-none-eabihf`,
+/// `thumbv8m.main-none-eabihf`). Stable Rust reaches its fused multiply-add and square root
+/// only through `std`, which a board does not have, so they are one instruction each here.
+/// The operands pass through core registers: Rust's assembler operands for the FPU's
+/// registers want the double-precision unit these parts lack. The build script sets
+/// `arm_fpu` for those targets.
+#[cfg(all(not(feature = "std"), arm_fpu))]
+#[allow(unsafe_code)]
+mod arm_fpu {
+    /// `vfma.f32`: `a b + c` rounded once.
+    #[inline(always)]
+    pub(super) fn fma(a: f32, b: f32, c: f32) -> f32 {
+        let r: u32;
+        // SAFETY: four moves and one arithmetic instruction on registers the block names as
+        // clobbered; no memory, no stack, no control flow. It sets the FPU's cumulative
+        // exception flags as any float operation does.
+        unsafe {
+            core::arch::asm!(
+                "vmov s13, {c}",
+                "vmov s14, {a}",
+                "vmov s15, {b}",
+                "vfma.f32 s13, s14, s15",
+                "vmov {r}, s13",
+                a = in(reg) a.to_bits(),
+                b = in(reg) b.to_bits(),
+                c = in(reg) c.to_bits(),
+                r = lateout(reg) r,
+                out("s13") _,
+                out("s14") _,
+                out("s15") _,
+                options(pure, nomem, nostack),
+            );
+        }
+        f32::from_bits(r)
+    }
+
+    /// `vsqrt.f32`, correctly rounded.
+    #[inline(always)]
+    pub(super) fn sqrt(x: f32) -> f32 {
+        let r: u32;
+        // SAFETY: as for `fma`.
+        unsafe {
+            core::arch::asm!(
+                "vmov s15, {x}",
+                "vsqrt.f32 s15, s15",
+                "vmov {r}, s15",
+                x = in(reg) x.to_bits(),
+                r = lateout(reg) r,
+                out("s15") _,
+                options(pure, nomem, nostack),
+            );
+        }
+        f32::from_bits(r)
+    }
 }
 
 #[cfg(all(test, feature = "std"))]
@@ -201,5 +346,26 @@ mod tests {
         assert_eq!(exp_neg(-1e300), 0.0);
         assert_eq!(exp_neg(f64::NEG_INFINITY), 0.0);
         assert_eq!(exp_neg(0.0), 1.0);
+    }
+
+    /// In `f32`: within 2 ulp of the exactly rounded `e^x` over the whole range the
+    /// activations meet, 0 below the floor, and `2^n` built exactly at both ends of it.
+    #[test]
+    fn exp_neg_in_f32_is_within_two_ulp() {
+        let mut worst_ulps = 0.0f64;
+        let mut x = 0.0f64;
+        while x > -64.0 {
+            let xf = x as f32;
+            let want = f64::from(xf).exp();
+            let have = f64::from(exp_neg_of(xf));
+            let ulp = f64::from(f32::EPSILON) * want;
+            worst_ulps = worst_ulps.max((have - want).abs() / ulp);
+            x -= 0.000_731;
+        }
+        assert!(worst_ulps <= 2.0, "worst error {worst_ulps} ulp");
+        assert_eq!(exp_neg_of(0.0f32), 1.0);
+        assert_eq!(exp_neg_of(-64.5f32), 0.0);
+        assert_eq!(exp_neg_of(f32::NEG_INFINITY), 0.0);
+        assert!(exp_neg_of(-63.9f32).is_normal());
     }
 }

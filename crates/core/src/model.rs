@@ -1,11 +1,11 @@
-use crate::error::{ConfigError, finite, positive};
+use crate::error::{ConfigError, finite, positive, single};
 use crate::{Input, Lanes, Measured, Real};
 
 /// The controller's own model of `theta_ddot = f + g u` with nominal parameters (docs/spec.md §1).
 ///
 /// Whatever plant really runs, model-based controllers use this corrected formula with the
 /// nominal values they were given; RBF controllers use only its input gain `g`. The values are
-/// `f64`, or [`Lanes`] of them for a batch of runs.
+/// `f64`, [`Lanes`] of them for a batch of runs, or `f32` ([`NominalModel::to_f32`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum NominalModel<T = f64> {
     /// `f = (-Ks (theta - phi) - Bm theta_dot) / Jm`, `g = 1/Jm` (paper 5.1 corrected).
@@ -73,6 +73,30 @@ impl NominalModel {
     #[inline(always)]
     pub fn g(&self) -> f64 {
         1.0 / self.inertia()
+    }
+
+    /// The same model in `f32`, for a single-precision controller.
+    pub fn to_f32(&self) -> Result<NominalModel<f32>, ConfigError> {
+        Ok(match *self {
+            NominalModel::FlexibleJoint {
+                motor_inertia,
+                motor_damping,
+                stiffness,
+            } => NominalModel::FlexibleJoint {
+                motor_inertia: single("motor_inertia", motor_inertia)?,
+                motor_damping: single("motor_damping", motor_damping)?,
+                stiffness: single("stiffness", stiffness)?,
+            },
+            NominalModel::SecondOrder {
+                mass,
+                damping,
+                stiffness,
+            } => NominalModel::SecondOrder {
+                mass: single("mass", mass)?,
+                damping: single("damping", damping)?,
+                stiffness: single("stiffness", stiffness)?,
+            },
+        })
     }
 
     /// The models of `N` runs in lanes, if they are all of one kind.

@@ -1,7 +1,7 @@
-use crate::error::{ConfigError, positive};
+use crate::error::{ConfigError, positive, single};
 use crate::switching::Robust;
 use crate::{
-    Controller, Input, Lanes, NominalModel, Output, Real, Sample, SmcGains, StaGains, Step,
+    Controller, Float, Input, Lanes, NominalModel, Output, Real, Sample, SmcGains, StaGains, Step,
     Switching,
 };
 
@@ -14,7 +14,8 @@ use crate::{
 /// ([`ModelController::model_free`], `model = "none"`) drops `f_n` and keeps `g_n`.
 ///
 /// `k` is in 1/s; `u` in N·m (N for a translational `second-order` plant). The gains are
-/// `f64`, or [`Lanes`] of them for a batch of runs ([`ModelController::gather`]).
+/// `f64`, [`Lanes`] of them for a batch of runs ([`ModelController::gather`]), or `f32` for a
+/// single-precision controller ([`ModelController::to_f32`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelController<T = f64> {
     k: T,
@@ -26,9 +27,9 @@ pub struct ModelController<T = f64> {
 
 /// State of a [`ModelController`]: the super-twisting integral `v` (rad/s², 0 for `smc`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ModelState {
+pub struct ModelState<T = f64> {
     /// Integral of `lambda2 sign(zeta)`.
-    pub v: f64,
+    pub v: T,
 }
 
 impl ModelController {
@@ -99,11 +100,6 @@ impl ModelController {
         self
     }
 
-    /// Whether `f_n` is compensated.
-    pub fn compensates_model(&self) -> bool {
-        self.compensate
-    }
-
     /// The switching law.
     pub fn switching(&self) -> Switching {
         self.switching.switching()
@@ -112,6 +108,30 @@ impl ModelController {
     /// The nominal model.
     pub fn model(&self) -> NominalModel {
         self.model
+    }
+
+    /// The same controller computing in `f32`, as on a board's single-precision FPU: every
+    /// gain rounded to the nearest `f32` once. Refused, naming the gain, where one has no
+    /// `f32` of its size.
+    ///
+    /// ```
+    /// use supertwist_core::{Controller, Measured, ModelController, NominalModel, Sample, StaGains};
+    ///
+    /// let joint1 = NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap();
+    /// let gains = StaGains { k: 10.0, lambda1: 50.0, lambda2: 300.0 };
+    /// let sta = ModelController::sta(gains, joint1, 1e-3).unwrap().to_f32().unwrap();
+    /// let mut state = sta.initial_state();
+    /// let out = sta.update(&mut state, &Sample::regulate(0.1f32, Measured::default()));
+    /// assert!(out.u > 0.0 && state.v > 0.0);
+    /// ```
+    pub fn to_f32(&self) -> Result<ModelController<f32>, ConfigError> {
+        Ok(ModelController {
+            k: single("k", self.k)?,
+            switching: self.switching.to_f32()?,
+            model: self.model.to_f32()?,
+            compensate: self.compensate,
+            ts: single("Ts", self.ts)?,
+        })
     }
 
     /// The controllers of `N` runs in lanes, if their laws are of one shape (switching family,
@@ -132,6 +152,16 @@ impl ModelController {
 }
 
 impl<T: Real> ModelController<T> {
+    /// Whether `f_n` is compensated.
+    pub fn compensates_model(&self) -> bool {
+        self.compensate
+    }
+
+    /// Whether the switching is super-twisting (`sta`) or first-order (`smc`).
+    pub fn is_super_twisting(&self) -> bool {
+        self.switching.is_super_twisting()
+    }
+
     /// The arithmetic of [`Controller::update`] in number type `T`, the integral `v` advanced
     /// in place.
     #[inline(always)]
@@ -158,20 +188,20 @@ impl<T: Real> ModelController<T> {
     }
 }
 
-impl Controller for ModelController {
-    type State = ModelState;
+impl<T: Float> Controller<T> for ModelController<T> {
+    type State = ModelState<T>;
 
-    fn initial_state(&self) -> ModelState {
+    fn initial_state(&self) -> ModelState<T> {
         ModelState::default()
     }
 
     #[inline(always)]
-    fn update(&self, state: &mut ModelState, s: &Sample) -> Output {
+    fn update(&self, state: &mut ModelState<T>, s: &Sample<T>) -> Output<T> {
         self.step(&mut state.v, &s.input()).output()
     }
 
     fn slope(&self) -> f64 {
-        self.k
+        self.k.lane(0)
     }
 }
 

@@ -1,15 +1,38 @@
-use crate::error::{ConfigError, finite, positive};
+use crate::error::{ConfigError, finite, positive, single};
 use crate::math::exp_neg;
-use crate::{Lanes, Real};
+use crate::{Float, Real};
 
 /// Below this activation a neuron counts as silent (docs/spec.md §5 `dead_fraction`).
 pub const SILENT_ACTIVATION: f64 = 1e-6;
 
 /// Storage for one value per neuron: `[f64; N]` on a board (the neuron count is then a const
-/// generic), `Vec<f64>` where the count is chosen at run time.
-pub trait Neurons: AsRef<[f64]> + AsMut<[f64]> + Clone {}
+/// generic), `Vec<f64>` where the count is chosen at run time; `[f32; N]` or `Vec<f32>` for a
+/// controller that computes in `f32`. The storage's number type is the controller's.
+pub trait Neurons: AsRef<[Self::Value]> + AsMut<[Self::Value]> + Clone {
+    /// `f64` or `f32`.
+    type Value: Float;
+    /// The same storage holding `f32`: `[f32; N]` for `[f64; N]`, `Vec<f32>` for `Vec<f64>`.
+    type Single: Neurons<Value = f32>;
+    /// Each value rounded to the nearest `f32`.
+    fn to_single(&self) -> Self::Single;
+}
 
-impl<T: AsRef<[f64]> + AsMut<[f64]> + Clone> Neurons for T {}
+impl<T: Float, const N: usize> Neurons for [T; N] {
+    type Value = T;
+    type Single = [f32; N];
+    fn to_single(&self) -> [f32; N] {
+        self.map(|x| x.lane(0) as f32)
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<T: Float> Neurons for alloc::vec::Vec<T> {
+    type Value = T;
+    type Single = alloc::vec::Vec<f32>;
+    fn to_single(&self) -> alloc::vec::Vec<f32> {
+        self.iter().map(|x| x.lane(0) as f32).collect()
+    }
+}
 
 /// A Gaussian RBF network with two inputs `x = [e, e_dot]` (paper 3.1, 3.2):
 ///
@@ -17,6 +40,7 @@ impl<T: AsRef<[f64]> + AsMut<[f64]> + Clone> Neurons for T {}
 ///
 /// Inputs are raw: `e` in rad and `e_dot` in rad/s; centers share those units; widths `b_j`
 /// are in the same (mixed) units, so a width of 5 is wide in `e` and moderate in `e_dot`.
+/// The parameters are `f64`, or `f32` ([`Network::to_f32`]) for a single-precision controller.
 ///
 /// ```
 /// use supertwist_core::Network;
@@ -36,7 +60,7 @@ pub struct Network<S> {
     pub centers: [S; 2],
 }
 
-impl<S: Neurons> Network<S> {
+impl<S: Neurons<Value = f64>> Network<S> {
     /// A network from explicit parameters: equal lengths, at least one neuron, finite values,
     /// widths > 0.
     pub fn try_new(weights: S, widths: S, centers: [S; 2]) -> Result<Self, ConfigError> {
@@ -89,14 +113,23 @@ impl<S: Neurons> Network<S> {
         Self::try_new(weights, widths, [grid.clone(), grid])
     }
 
-    /// Number of neurons `J`.
-    pub fn len(&self) -> usize {
-        self.weights.as_ref().len()
-    }
-
-    /// Always false for a validated network.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
+    /// The same network in `f32`, each parameter rounded to the nearest `f32`; refused,
+    /// naming the parameter, where one has no `f32` of its size.
+    pub fn to_f32(&self) -> Result<Network<S::Single>, ConfigError> {
+        let check = |name, values: &S| -> Result<S::Single, ConfigError> {
+            for &x in values.as_ref() {
+                single(name, x)?;
+            }
+            Ok(values.to_single())
+        };
+        Ok(Network {
+            weights: check("weights", &self.weights)?,
+            widths: check("widths", &self.widths)?,
+            centers: [
+                check("centers", &self.centers[0])?,
+                check("centers", &self.centers[1])?,
+            ],
+        })
     }
 
     /// `|x - c_j|²`.
@@ -169,35 +202,35 @@ impl<S: Neurons> Network<S> {
     pub fn weight_norm(&self) -> f64 {
         crate::math::sqrt(self.weights.as_ref().iter().map(|w| w * w).sum())
     }
+}
+
+impl<S: Neurons> Network<S> {
+    /// Number of neurons `J`.
+    pub fn len(&self) -> usize {
+        self.weights.as_ref().len()
+    }
+
+    /// Always false for a validated network.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 
     /// Every parameter finite and within `±limit` (the simulator's divergence test, at
-    /// every sample). First whether the magnitudes add up to `limit` at most, four at a time
-    /// in whole vectors, two operations a value: a rounded sum of non-negative terms is at
+    /// every sample). First whether the magnitudes add up to `limit` at most, in whole
+    /// vectors where the number type has them: a rounded sum of non-negative terms is at
     /// least each of them, and a NaN makes it NaN. Only a network that this does not clear
     /// is tested value by value.
     #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
         let parts = [
-            &self.weights,
-            &self.widths,
-            &self.centers[0],
-            &self.centers[1],
+            self.weights.as_ref(),
+            self.widths.as_ref(),
+            self.centers[0].as_ref(),
+            self.centers[1].as_ref(),
         ];
-        let mut sum = Lanes::<4>::splat(0.0);
-        let mut rest = 0.0;
-        for s in parts {
-            let (whole, tail) = s.as_ref().as_chunks::<4>();
-            for four in whole {
-                sum = sum + Lanes(*four).abs();
-            }
-            for x in tail {
-                rest += x.abs();
-            }
-        }
-        let total = (sum.0[0] + sum.0[1]) + (sum.0[2] + sum.0[3]) + rest;
-        total <= limit
+        <S::Value as crate::lanes::kernels::Kernels>::abs_total(parts) <= limit
             || parts
                 .iter()
-                .all(|s| s.as_ref().iter().all(|x| x.abs() <= limit))
+                .all(|s| s.iter().all(|x| x.lane(0).abs() <= limit))
     }
 }

@@ -1,9 +1,9 @@
-use crate::error::{ConfigError, non_negative, positive};
+use crate::error::{ConfigError, non_negative, positive, single};
 use crate::math::exp_neg_of;
 use crate::switching::Robust;
 use crate::{
-    Controller, Input, Lanes, Network, Neurons, NominalModel, Output, Real, SILENT_ACTIVATION,
-    Sample, SmcGains, StaGains, Step, Switching,
+    Controller, Float, Input, Lanes, Network, Neurons, NominalModel, Output, Real,
+    SILENT_ACTIVATION, Sample, SmcGains, StaGains, Step, Switching,
 };
 
 /// The adaptive laws of the RBF controllers (paper 4.13–4.15), each switchable, plus the
@@ -78,10 +78,11 @@ impl AdaptiveLaws {
 /// values, then the width projection and center clamp). `k` in 1/s; `u` in N·m.
 ///
 /// `S` is the per-neuron storage: `[f64; N]` for a fixed neuron count, `Vec<f64>` (feature
-/// `alloc`) for one chosen at run time.
+/// `alloc`) for one chosen at run time. Its number type is the controller's: `[f32; N]` or
+/// `Vec<f32>` make a controller that computes in `f32` ([`RbfController::to_f32`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct RbfController<S> {
-    law: RbfLaw,
+pub struct RbfController<S: Neurons> {
+    law: RbfLaw<S::Value>,
     laws: AdaptiveLaws,
     initial: Network<S>,
 }
@@ -106,9 +107,9 @@ pub struct RbfLaw<T = f64> {
 
 /// What an RBF controller carries from sample to sample.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RbfState<S> {
+pub struct RbfState<S: Neurons> {
     /// Super-twisting integral `v` (0 for first-order switching).
-    pub v: f64,
+    pub v: S::Value,
     /// The network as adapted so far.
     pub net: Network<S>,
 }
@@ -117,11 +118,11 @@ impl<S: Neurons> RbfState<S> {
     /// Every value finite and within `±limit`.
     #[inline(always)]
     pub fn is_bounded(&self, limit: f64) -> bool {
-        self.v.abs() <= limit && self.net.is_bounded(limit)
+        self.v.lane(0).abs() <= limit && self.net.is_bounded(limit)
     }
 }
 
-impl<S: Neurons> RbfController<S> {
+impl<S: Neurons<Value = f64>> RbfController<S> {
     /// `rbf-sta`, the paper's method (4.1): super-twisting on an RBF estimate of `f`, the
     /// network adapted by `laws` from `initial`; `model` gives only `g_n = 1/Jm`; sample time
     /// `ts` (s).
@@ -231,8 +232,42 @@ impl<S: Neurons> RbfController<S> {
         })
     }
 
+    /// The same controller computing in `f32`, as on a board's single-precision FPU: gains,
+    /// learning rates and the initial network rounded to the nearest `f32` once. Refused,
+    /// naming the value, where one has no `f32` of its size.
+    ///
+    /// ```
+    /// use supertwist_core::{AdaptiveLaws, Controller, Measured, Network, NominalModel,
+    ///                       RbfController, Sample, StaGains};
+    ///
+    /// let net = Network::try_grid([0.05; 9], 5.0, 0.4).unwrap();
+    /// let model = NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap();
+    /// let gains = StaGains { k: 10.0, lambda1: 1.0, lambda2: 110.0 };
+    /// let laws = AdaptiveLaws::paper(0.01, 0.001, 0.001);
+    /// let ctrl = RbfController::rbf_sta(gains, laws, net, model, 1e-3).unwrap();
+    /// let single: RbfController<[f32; 9]> = ctrl.to_f32().unwrap();
+    /// let mut state = single.initial_state();
+    /// let out = single.update(&mut state, &Sample::regulate(0.35f32, Measured::default()));
+    /// let wide = ctrl.update(&mut ctrl.initial_state(), &Sample::regulate(0.35, Measured::default()));
+    /// assert!((f64::from(out.u) - wide.u).abs() < 1e-5 * wide.u.abs());
+    /// ```
+    pub fn to_f32(&self) -> Result<RbfController<S::Single>, ConfigError> {
+        Ok(RbfController {
+            law: self.law.to_f32()?,
+            laws: self.laws,
+            initial: self.initial.to_f32()?,
+        })
+    }
+
+    /// The switching law.
+    pub fn switching(&self) -> Switching {
+        self.law.switching.switching()
+    }
+}
+
+impl<S: Neurons> RbfController<S> {
     /// The update's arithmetic and gains.
-    pub fn law(&self) -> &RbfLaw {
+    pub fn law(&self) -> &RbfLaw<S::Value> {
         &self.law
     }
 
@@ -246,16 +281,16 @@ impl<S: Neurons> RbfController<S> {
         &self.laws
     }
 
-    /// The switching law.
-    pub fn switching(&self) -> Switching {
-        self.law.switching.switching()
+    /// Whether the switching is super-twisting (`rbf-sta`) or first-order (`rbf-smc`).
+    pub fn is_super_twisting(&self) -> bool {
+        self.law.switching.is_super_twisting()
     }
 
     /// [`Controller::update`] compiled where it is called, for a loop that is itself compiled
     /// for the processor's best instructions (as the simulator's is): `update` would choose
     /// them again at every sample, and not be inlined into the loop.
     #[inline(always)]
-    pub fn update_inline(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
+    pub fn update_inline(&self, state: &mut RbfState<S>, s: &Sample<S::Value>) -> Output<S::Value> {
         let net = &mut state.net;
         let [c0, c1] = &mut net.centers;
         let params = [
@@ -269,6 +304,26 @@ impl<S: Neurons> RbfController<S> {
 }
 
 impl RbfLaw {
+    /// The same law in `f32`.
+    pub fn to_f32(&self) -> Result<RbfLaw<f32>, ConfigError> {
+        // A learning rate's `Ts/eta` may be 0 (the law off), never a subnormal.
+        Ok(RbfLaw {
+            k: single("k", self.k)?,
+            switching: self.switching.to_f32()?,
+            inertia: single("inertia", self.inertia)?,
+            ts: single("Ts", self.ts)?,
+            gain_w: single("eta_w", self.gain_w)?,
+            gain_b: single("eta_b", self.gain_b)?,
+            gain_c: single("eta_c", self.gain_c)?,
+            leak: single("sigma", self.leak)?,
+            width_min: single("width_min", self.width_min)?,
+            center_bound: self
+                .center_bound
+                .map(|b| single("center_bound", b))
+                .transpose()?,
+        })
+    }
+
     /// The laws of `N` runs in lanes, if they are of one shape (switching family, center
     /// clamp on or off).
     pub fn gather<const N: usize>(laws: [&Self; N]) -> Option<RbfLaw<Lanes<N>>> {
@@ -392,37 +447,39 @@ impl<T: Real> RbfLaw<T> {
     }
 }
 
-impl RbfLaw {
+impl<T: Float> RbfLaw<T> {
     /// [`RbfLaw::step`] neuron by neuron, as the paper's laws read: the activation (4.4) and
     /// `f_hat` (4.5), the control (4.1), then (4.13)–(4.15) by forward Euler with the leakage,
     /// the width floor and the center clamp. This is the form to read; `step` computes the
     /// same operations in vector chunks and is the one to run. A test holds the two equal
-    /// bit for bit for networks of 1 to 13 neurons, projections and clamps included.
+    /// bit for bit for networks of 1 to 13 neurons, projections and clamps included, in `f64`
+    /// and in `f32`.
     pub fn step_by_neuron(
         &self,
-        v: &mut f64,
-        [w, b, c0, c1]: [&mut [f64]; 4],
-        s: &Input<f64>,
-    ) -> Step<f64> {
+        v: &mut T,
+        [w, b, c0, c1]: [&mut [T]; 4],
+        s: &Input<T>,
+    ) -> Step<T> {
+        let c = T::splat;
         let (e, e_dot) = s.errors();
         let zeta = e_dot + self.k * e;
-        let (mut f_hat, mut projections, mut silent) = (0.0, 0.0, 1.0);
+        let (mut f_hat, mut projections, mut silent) = (c(0.0), c(0.0), c(1.0));
         for j in 0..w.len() {
             // phi_j = exp(-|x - c_j|² / (2 b_j²)), x = [e, e_dot].
             let (d0, d1) = (e - c0[j], e_dot - c1[j]);
             let d2 = d1.mul_add(d1, d0 * d0);
-            let inv_b = 1.0 / b[j];
-            let phi = exp_neg_of(d2 * (-0.5 * (inv_b * inv_b)));
-            f_hat += w[j] * phi;
+            let inv_b = c(1.0) / b[j];
+            let phi = exp_neg_of(d2 * (c(-0.5) * (inv_b * inv_b)));
+            f_hat = f_hat + w[j] * phi;
             // Silent while every activation is below the threshold (a NaN is not).
-            silent *= phi.lt_flag(SILENT_ACTIVATION);
+            silent = silent * phi.lt_flag(c(SILENT_ACTIVATION));
             // Each parameter moves against zeta times its gradient of f_hat, scaled by Ts/eta:
             // d f_hat/d w_j = phi_j, d f_hat/d b_j = w_j phi_j |x - c_j|² / b_j³,
             // d f_hat/d c_ij = w_j phi_j (x_i - c_ij) / b_j².
             let w_b2 = w[j] * (inv_b * inv_b);
             let b_new = (-(self.gain_b * zeta * w_b2 * d2 * inv_b)).mul_add(phi, b[j]);
             if b_new < self.width_min {
-                projections += 1.0;
+                projections = projections + c(1.0);
             }
             let mut c_new = [
                 (-(self.gain_c * zeta * w_b2 * d0)).mul_add(phi, c0[j]),
@@ -588,12 +645,12 @@ impl<C: Real> ChunkLaws<C> {
     }
 }
 
-impl<S: Neurons> Controller for RbfController<S> {
+impl<S: Neurons> Controller<S::Value> for RbfController<S> {
     type State = RbfState<S>;
 
     fn initial_state(&self) -> RbfState<S> {
         RbfState {
-            v: 0.0,
+            v: S::Value::splat(0.0),
             net: self.initial.clone(),
         }
     }
@@ -605,7 +662,7 @@ impl<S: Neurons> Controller for RbfController<S> {
     /// that is dispatched itself, as the simulator's, calls
     /// [`RbfController::update_inline`] instead.
     #[inline(always)]
-    fn update(&self, state: &mut RbfState<S>, s: &Sample) -> Output {
+    fn update(&self, state: &mut RbfState<S>, s: &Sample<S::Value>) -> Output<S::Value> {
         #[cfg(feature = "std")]
         {
             pulp::Arch::new().dispatch(Update {
@@ -621,24 +678,24 @@ impl<S: Neurons> Controller for RbfController<S> {
     }
 
     fn slope(&self) -> f64 {
-        self.law.k
+        self.law.k.lane(0)
     }
 }
 
 /// [`RbfController::update_inline`] as an operation for [`pulp::Arch::dispatch`] (a closure
 /// would not be inlined into the code compiled for each instruction set).
 #[cfg(feature = "std")]
-struct Update<'a, S> {
+struct Update<'a, S: Neurons> {
     ctrl: &'a RbfController<S>,
     state: &'a mut RbfState<S>,
-    s: &'a Sample,
+    s: &'a Sample<S::Value>,
 }
 
 #[cfg(feature = "std")]
 impl<S: Neurons> pulp::WithSimd for Update<'_, S> {
-    type Output = Output;
+    type Output = Output<S::Value>;
     #[inline(always)]
-    fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Output {
+    fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Output<S::Value> {
         self.ctrl.update_inline(self.state, self.s)
     }
 }

@@ -1,4 +1,4 @@
-use crate::error::{ConfigError, non_negative};
+use crate::error::{ConfigError, non_negative, single};
 use crate::math::signed_sqrt;
 use crate::{Lanes, Real};
 
@@ -101,6 +101,28 @@ impl Robust<f64> {
         }
     }
 
+    /// The same law in `f32`.
+    pub(crate) fn to_f32(self) -> Result<Robust<f32>, ConfigError> {
+        Ok(match self {
+            Robust::SuperTwisting { lambda1, lambda2 } => Robust::SuperTwisting {
+                lambda1: single("lambda1", lambda1)?,
+                lambda2: single("lambda2", lambda2)?,
+            },
+            Robust::FirstOrder { gain } => Robust::FirstOrder {
+                gain: single("K", gain)?,
+            },
+            Robust::Mixed {
+                lambda1,
+                lambda2,
+                gain,
+            } => Robust::Mixed {
+                lambda1: single("lambda1", lambda1)?,
+                lambda2: single("lambda2", lambda2)?,
+                gain: single("K", gain)?,
+            },
+        })
+    }
+
     /// The laws of `N` runs in lanes: of their family if they share one, else
     /// [`Robust::Mixed`].
     pub(crate) fn gather<const N: usize>(laws: [&Self; N]) -> Option<Robust<Lanes<N>>> {
@@ -136,6 +158,11 @@ impl Robust<f64> {
 }
 
 impl<T: Real> Robust<T> {
+    /// Whether the law is super-twisting (a mixed batch's is not).
+    pub(crate) fn is_super_twisting(&self) -> bool {
+        matches!(self, Robust::SuperTwisting { .. })
+    }
+
     /// `u_swi` (rad/s²) from `zeta` and the integral state `v`.
     #[inline(always)]
     pub(crate) fn term(&self, zeta: T, v: T) -> T {

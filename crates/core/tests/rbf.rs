@@ -3,7 +3,8 @@
 
 use proptest::prelude::*;
 use supertwist_core::{
-    AdaptiveLaws, Controller, Measured, Network, NominalModel, RbfController, Sample, Switching,
+    AdaptiveLaws, Controller, Float, Measured, Network, NominalModel, RbfController, Sample,
+    Switching,
 };
 
 fn network(w: [f64; 4], b: [f64; 4], c0: [f64; 4], c1: [f64; 4]) -> Network<[f64; 4]> {
@@ -218,7 +219,7 @@ fn runtime_sized_network_matches_const_generic_one() {
 /// The update goes through the neurons in vector-wide chunks and the one to three after them
 /// one by one; for every network size it gives bit for bit the numbers of the readable
 /// neuron-by-neuron form, `RbfLaw::step_by_neuron`, projections, clamps and silent samples
-/// included.
+/// included, in `f64` and in `f32`.
 #[test]
 fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
     let ts = 1e-3;
@@ -245,45 +246,55 @@ fn chunked_update_is_the_neuron_by_neuron_one_for_every_size() {
             ts,
         )
         .unwrap();
-        let mut state = ctrl.initial_state();
-        let mut v = state.v;
-        let (mut projections, mut silent_samples) = (0, 0);
-        for step in 0..200 {
-            let t = step as f64 * 0.01;
-            let x = [0.5 * (3.0 * t).sin(), 4.0 * (2.0 * t).cos()];
-            let sample = sample_at(x);
-            let out = ctrl.update(&mut state, &sample);
-            let [c0, c1] = &mut net.centers;
-            let params = [
-                &mut net.weights[..],
-                &mut net.widths[..],
-                &mut c0[..],
-                &mut c1[..],
-            ];
-            let by_neuron = ctrl.law().step_by_neuron(&mut v, params, &sample.input());
-            assert_eq!(
-                (out.u.to_bits(), out.f_hat.to_bits()),
-                (by_neuron.u.to_bits(), by_neuron.f_hat.to_bits()),
-                "{n} neurons, step {step}"
-            );
-            let p = by_neuron.width_projections as u32;
-            let silent = by_neuron.silent == 1.0;
-            assert_eq!(out.width_projections, p, "{n} neurons, step {step}");
-            assert_eq!(out.silent, silent, "{n} neurons, step {step}");
-            assert_eq!(
-                (state.v.to_bits(), &state.net),
-                (v.to_bits(), &net),
-                "{n} neurons, step {step}"
-            );
-            silent_samples += u32::from(silent);
-            projections += p;
-        }
-        assert!(projections > 0, "{n} neurons: the floor never acted");
-        assert!(
-            (1..200).contains(&silent_samples),
-            "{n} neurons: {silent_samples} silent samples"
-        );
+        chunked_against_by_neuron(&ctrl, net.clone(), n);
+        chunked_against_by_neuron(&ctrl.to_f32().unwrap(), net.to_f32().unwrap(), n);
     }
+}
+
+fn chunked_against_by_neuron<T: Float>(
+    ctrl: &RbfController<Vec<T>>,
+    mut net: Network<Vec<T>>,
+    n: usize,
+) {
+    let mut state = ctrl.initial_state();
+    let mut v = state.v;
+    let (mut projections, mut silent_samples) = (0, 0);
+    let bits = |x: T| x.lane(0).to_bits();
+    for step in 0..200 {
+        let t = step as f64 * 0.01;
+        let x = [0.5 * (3.0 * t).sin(), 4.0 * (2.0 * t).cos()];
+        let sample = sample_at(x).cast::<T>();
+        let out = ctrl.update(&mut state, &sample);
+        let [c0, c1] = &mut net.centers;
+        let params = [
+            &mut net.weights[..],
+            &mut net.widths[..],
+            &mut c0[..],
+            &mut c1[..],
+        ];
+        let by_neuron = ctrl.law().step_by_neuron(&mut v, params, &sample.input());
+        let at = format!(
+            "{n} neurons in {}, step {step}",
+            core::any::type_name::<T>()
+        );
+        assert_eq!(
+            (bits(out.u), bits(out.f_hat)),
+            (bits(by_neuron.u), bits(by_neuron.f_hat)),
+            "{at}"
+        );
+        let p = by_neuron.width_projections.lane(0) as u32;
+        let silent = by_neuron.silent.lane(0) == 1.0;
+        assert_eq!(out.width_projections, p, "{at}");
+        assert_eq!(out.silent, silent, "{at}");
+        assert_eq!((bits(state.v), &state.net), (bits(v), &net), "{at}");
+        silent_samples += u32::from(silent);
+        projections += p;
+    }
+    assert!(projections > 0, "{n} neurons: the floor never acted");
+    assert!(
+        (1..200).contains(&silent_samples),
+        "{n} neurons: {silent_samples} silent samples"
+    );
 }
 
 /// The divergence test looks at every parameter, whatever the network's size and wherever

@@ -39,7 +39,7 @@ pub use run::build::{Draw, Job, build};
 pub use run::{Diagnostics, Row, RunResult, run_all, run_job};
 pub use scenario::Scenario;
 pub use scenario::builtin::{BUILTINS, Builtin, builtin};
-pub use scenario::load::{apply_overrides, parse_scenario};
+pub use scenario::load::{PrecisionChoice, apply_overrides, parse_scenario};
 pub use scenario::source::Source;
 /// The simulator the lab runs (and, as `sim::core`, the controllers): what a program that
 /// brings its own plant ([`sim::Dynamics`]) needs beside this crate.

@@ -580,11 +580,7 @@ impl Controller {
     /// The super-twisting integral `v` (0 for first-order laws).
     #[getter]
     fn v(&self) -> f64 {
-        match &self.state {
-            LawState::Model(s) => s.v,
-            LawState::Rbf(s) => s.v,
-            LawState::OpenLoop(_) => 0.0,
-        }
+        self.state.integral()
     }
 
     /// The network's weights, widths and centers (`None` without a network).

@@ -125,7 +125,8 @@ impl<'a> Batch<'a> {
                 };
                 (Laws::Rbf(law), [column(0), column(1), column(2), column(3)])
             }
-            Law::OpenLoop { .. } => return Ok(None),
+            // Lanes are f64; an f32 law runs on its own.
+            Law::OpenLoop { .. } | Law::ModelF32(_) | Law::RbfF32(_) => return Ok(None),
         };
         Ok(Some(Batch {
             laws,
@@ -156,7 +157,9 @@ impl<'a> Batch<'a> {
                     }
                 }
             }
-            LawState::OpenLoop(_) => {}
+            LawState::OpenLoop(_) | LawState::ModelF32(_) | LawState::RbfF32(_) => {
+                unreachable!("f32 laws never run in lanes")
+            }
         }
     }
 }

@@ -1,15 +1,25 @@
 use crate::signal::Signal;
+use std::borrow::Cow;
 use supertwist_core::{
-    Controller, ModelController, ModelState, Output, RbfController, RbfState, Sample,
+    Controller, ModelController, ModelState, Network, Output, RbfController, RbfState, Sample,
 };
 
-/// Any controller of supertwist-core, with the neuron count chosen at run time.
+/// Any controller of supertwist-core, with the neuron count chosen at run time, computing in
+/// `f64` or in `f32`.
+///
+/// An `f32` law is what a board with a single-precision FPU runs: each sample's reference and
+/// measurements reach it rounded to the nearest `f32`, it computes in `f32`, and its outputs
+/// go back to the simulator exactly (every `f32` is an `f64`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Law {
     /// `sta` or `smc` (model-based or model-free).
     Model(ModelController),
     /// `rbf-sta` or `rbf-smc`.
     Rbf(RbfController<Vec<f64>>),
+    /// `sta` or `smc` in `f32`.
+    ModelF32(ModelController<f32>),
+    /// `rbf-sta` or `rbf-smc` in `f32`.
+    RbfF32(RbfController<Vec<f32>>),
     /// `open-loop`: a given torque signal; `slope` is the `k` of the logged `zeta`.
     OpenLoop {
         /// The torque.
@@ -26,6 +36,10 @@ pub enum LawState {
     Model(ModelState),
     /// Of an RBF law.
     Rbf(RbfState<Vec<f64>>),
+    /// Of a model-based law in `f32`.
+    ModelF32(ModelState<f32>),
+    /// Of an RBF law in `f32`.
+    RbfF32(RbfState<Vec<f32>>),
     /// Of an open-loop signal: where its sample look-up stands.
     OpenLoop(usize),
 }
@@ -34,10 +48,12 @@ impl Law {
     /// `"sta"`, `"smc"`, `"rbf-sta"` or `"rbf-smc"`.
     pub fn kind(&self) -> &'static str {
         match self {
-            Law::Model(c) if c.switching().is_super_twisting() => "sta",
-            Law::Model(_) => "smc",
-            Law::Rbf(c) if c.switching().is_super_twisting() => "rbf-sta",
-            Law::Rbf(_) => "rbf-smc",
+            Law::Model(c) if c.is_super_twisting() => "sta",
+            Law::ModelF32(c) if c.is_super_twisting() => "sta",
+            Law::Model(_) | Law::ModelF32(_) => "smc",
+            Law::Rbf(c) if c.is_super_twisting() => "rbf-sta",
+            Law::RbfF32(c) if c.is_super_twisting() => "rbf-sta",
+            Law::Rbf(_) | Law::RbfF32(_) => "rbf-smc",
             Law::OpenLoop { .. } => "open-loop",
         }
     }
@@ -47,7 +63,23 @@ impl Law {
         match self {
             Law::Model(c) => LawState::Model(c.initial_state()),
             Law::Rbf(c) => LawState::Rbf(c.initial_state()),
+            Law::ModelF32(c) => LawState::ModelF32(c.initial_state()),
+            Law::RbfF32(c) => LawState::RbfF32(c.initial_state()),
             Law::OpenLoop { .. } => LawState::OpenLoop(0),
+        }
+    }
+
+    /// Whether the law computes in `f32`.
+    pub fn is_single(&self) -> bool {
+        matches!(self, Law::ModelF32(_) | Law::RbfF32(_))
+    }
+
+    /// Neurons of the network (0 without one).
+    pub fn neurons(&self) -> usize {
+        match self {
+            Law::Rbf(c) => c.initial_network().len(),
+            Law::RbfF32(c) => c.initial_network().len(),
+            Law::Model(_) | Law::ModelF32(_) | Law::OpenLoop { .. } => 0,
         }
     }
 
@@ -59,6 +91,8 @@ impl Law {
         match (self, state) {
             (Law::Model(c), LawState::Model(st)) => c.update(st, s),
             (Law::Rbf(c), LawState::Rbf(st)) => c.update_inline(st, s),
+            (Law::ModelF32(c), LawState::ModelF32(st)) => c.update(st, &s.cast()).cast(),
+            (Law::RbfF32(c), LawState::RbfF32(st)) => c.update_inline(st, &s.cast()).cast(),
             (Law::OpenLoop { signal, slope }, LawState::OpenLoop(cursor)) => {
                 let (e, e_dot) = s.errors();
                 Output {
@@ -79,6 +113,7 @@ impl Law {
     pub fn update_dispatched(&self, state: &mut LawState, s: &Sample, t: f64) -> Output {
         match (self, state) {
             (Law::Rbf(c), LawState::Rbf(st)) => Controller::update(c, st, s),
+            (Law::RbfF32(c), LawState::RbfF32(st)) => Controller::update(c, st, &s.cast()).cast(),
             (law, state) => law.update(state, s, t),
         }
     }
@@ -88,6 +123,8 @@ impl Law {
         match self {
             Law::Model(c) => c.slope(),
             Law::Rbf(c) => c.slope(),
+            Law::ModelF32(c) => c.slope(),
+            Law::RbfF32(c) => c.slope(),
             Law::OpenLoop { slope, .. } => *slope,
         }
     }
@@ -100,15 +137,34 @@ impl LawState {
         match self {
             LawState::Model(s) => s.v.abs() <= limit,
             LawState::Rbf(s) => s.is_bounded(limit),
+            LawState::ModelF32(s) => f64::from(s.v).abs() <= limit,
+            LawState::RbfF32(s) => s.is_bounded(limit),
             LawState::OpenLoop(_) => true,
         }
     }
 
-    /// The network, for RBF laws.
-    pub fn network(&self) -> Option<&supertwist_core::Network<Vec<f64>>> {
+    /// The super-twisting integral `v` (0 for first-order and open-loop laws).
+    pub fn integral(&self) -> f64 {
         match self {
-            LawState::Rbf(s) => Some(&s.net),
-            LawState::Model(_) | LawState::OpenLoop(_) => None,
+            LawState::Model(s) => s.v,
+            LawState::Rbf(s) => s.v,
+            LawState::ModelF32(s) => f64::from(s.v),
+            LawState::RbfF32(s) => f64::from(s.v),
+            LawState::OpenLoop(_) => 0.0,
+        }
+    }
+
+    /// The network, for RBF laws: borrowed in `f64`, widened (exactly) from `f32`.
+    pub fn network(&self) -> Option<Cow<'_, Network<Vec<f64>>>> {
+        let widen = |v: &Vec<f32>| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+        match self {
+            LawState::Rbf(s) => Some(Cow::Borrowed(&s.net)),
+            LawState::RbfF32(s) => Some(Cow::Owned(Network {
+                weights: widen(&s.net.weights),
+                widths: widen(&s.net.widths),
+                centers: [widen(&s.net.centers[0]), widen(&s.net.centers[1])],
+            })),
+            LawState::Model(_) | LawState::ModelF32(_) | LawState::OpenLoop(_) => None,
         }
     }
 }

@@ -662,11 +662,7 @@ impl Instance {
         Ok(match &mut self.running {
             Running::Controller(c) => {
                 let (out, state, _, u) = c.next();
-                let v = match state {
-                    LawState::Model(s) => s.v,
-                    LawState::Rbf(s) => s.v,
-                    LawState::OpenLoop(_) => 0.0,
-                };
+                let v = state.integral();
                 [*u, out.u, out.e, out.e_dot, out.zeta, out.f_hat, v][n]
             }
             Running::Plant { plant, .. } => {

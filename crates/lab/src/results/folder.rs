@@ -92,7 +92,7 @@ pub struct Origin {
     pub kind: Kind,
     /// The scenario file as given, or `builtin:NAME`; empty where no scenario is read.
     pub source: String,
-    /// The `--set` overrides, in order.
+    /// The `--set` overrides, in order, then `--precision NAME` if one was given.
     pub sets: Vec<String>,
 }
 
@@ -117,8 +117,12 @@ impl Origin {
         } else {
             format!("'{}'", self.source)
         };
-        if !self.sets.is_empty() {
-            s += &format!(" with --set {}", self.sets.join(" --set "));
+        for set in &self.sets {
+            if set.starts_with("--") {
+                s += &format!(" with {set}");
+            } else {
+                s += &format!(" with --set {set}");
+            }
         }
         s
     }

@@ -318,14 +318,16 @@ impl Observer for Recorder {
     fn observe_init(&mut self, setup: &Setup, law: &Law) {
         self.ts = setup.ts;
         self.slope = law.slope();
-        self.rbf = matches!(law, Law::Rbf(_));
+        self.rbf = law.neurons() > 0;
         self.log.reserve(setup.samples);
         if let Some(rows) = &mut self.rows {
             rows.reserve_exact(setup.samples);
         }
-        if let (Some(log), Law::Rbf(c)) = (&mut self.network, law) {
+        if let Some(log) = &mut self.network
+            && law.neurons() > 0
+        {
             // Snapshots: every 10th sample, and every sample of 50 ms after each jump.
-            let n = c.initial_network().len();
+            let n = law.neurons();
             let end = setup.samples as f64 * setup.ts;
             let segments = setup.reference.segment(end) as usize + 1;
             let per_jump = (0.05 / setup.ts).ceil() as usize + 1;
@@ -355,8 +357,9 @@ impl Observer for Recorder {
             }
             self.projections += p;
             self.silent += r.out.silent as u64;
-            if let (Some(log), Some(net)) = (&mut self.network, state.network())
+            if let Some(log) = &mut self.network
                 && (r.k.is_multiple_of(10) || r.since_segment < 0.05)
+                && let Some(net) = state.network()
             {
                 log.data.push(r.t + self.ts); // the state after this sample's update
                 log.data.extend_from_slice(&net.weights);
@@ -449,7 +452,7 @@ impl LaneObserver for LaneRecorder {
     fn observe_init(&mut self, lane: usize, setup: &Setup, law: &Law) {
         self.ts = setup.ts;
         self.slope.0[lane] = law.slope();
-        self.rbf = matches!(law, Law::Rbf(_));
+        self.rbf = law.neurons() > 0;
         self.log.reserve(setup.samples);
     }
 
@@ -721,9 +724,9 @@ fn bytes_per_sample(job: &Job, keep_trajectories: bool) -> u64 {
     if !keep_trajectories {
         return log;
     }
-    let network = match &job.law() {
-        Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 8 / 10 + 1,
-        _ => 0,
+    let network = match job.law().neurons() as u64 {
+        0 => 0,
+        n => (1 + 4 * n) * 8 / 10 + 1,
     };
     log + std::mem::size_of::<Row>() as u64 + network
 }
@@ -800,9 +803,9 @@ pub fn check_memory(
 pub fn output_estimate(jobs: &[Job]) -> u64 {
     jobs.iter()
         .map(|j| {
-            let network = match &j.law() {
-                Law::Rbf(c) => (1 + 4 * c.initial_network().len() as u64) * 2,
-                _ => 0,
+            let network = match j.law().neurons() as u64 {
+                0 => 0,
+                n => (1 + 4 * n) * 2,
             };
             j.setup().samples as u64 * (300 + network)
         })

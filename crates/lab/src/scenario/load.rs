@@ -109,6 +109,77 @@ pub fn apply_overrides(text: &str, origin: &str, sets: &[String]) -> Result<Stri
     Ok(out)
 }
 
+/// `--precision`: the number type every controller of a scenario computes in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PrecisionChoice {
+    /// Every controller in `f64` (a `precision` key in the file is dropped).
+    F64,
+    /// Every controller in `f32`.
+    F32,
+    /// Each `f64` controller as given and again in `f32`, after the joint's own controllers
+    /// and in their order, labelled "… (f32)".
+    Both,
+}
+
+impl PrecisionChoice {
+    /// `f64`, `f32` or `both`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PrecisionChoice::F64 => "f64",
+            PrecisionChoice::F32 => "f32",
+            PrecisionChoice::Both => "both",
+        }
+    }
+}
+
+/// The scenario `text` with its closed-loop controllers in `choice`'s precision (open-loop
+/// signals have no arithmetic and stay as they are).
+pub fn apply_precision(
+    text: &str,
+    origin: &str,
+    choice: PrecisionChoice,
+) -> Result<String, LabError> {
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| LabError::Parse {
+        origin: origin.to_string(),
+        message: one_line(&e, text),
+    })?;
+    let closed_loop = |c: &toml::Value| c.get("kind").and_then(|k| k.as_str()) != Some("open-loop");
+    let single = |c: &toml::Value| c.get("precision").and_then(|p| p.as_str()) == Some("f32");
+    let joints = doc.get_mut("joints").and_then(|j| j.as_array_mut());
+    for joint in joints.into_iter().flatten() {
+        let Some(ctrls) = joint.get_mut("controllers").and_then(|c| c.as_array_mut()) else {
+            continue;
+        };
+        let mut copies = Vec::new();
+        for c in ctrls.iter_mut().filter(|c| closed_loop(c)) {
+            let was_single = single(c);
+            let Some(table) = c.as_table_mut() else {
+                continue;
+            };
+            match choice {
+                PrecisionChoice::F64 => {
+                    table.remove("precision");
+                }
+                PrecisionChoice::F32 => {
+                    table.insert("precision".into(), "f32".into());
+                }
+                PrecisionChoice::Both if !was_single => {
+                    let mut copy = table.clone();
+                    copy.insert("precision".into(), "f32".into());
+                    if let Some(label) = copy.get("label").and_then(|l| l.as_str()) {
+                        let label = format!("{label} (f32)");
+                        copy.insert("label".into(), label.into());
+                    }
+                    copies.push(toml::Value::Table(copy));
+                }
+                PrecisionChoice::Both => {}
+            }
+        }
+        ctrls.extend(copies);
+    }
+    Ok(toml::to_string(&doc).expect("a TOML table always serializes"))
+}
+
 /// Stands for an integer `toml::Value` cannot hold (above i64::MAX, up to u64::MAX), which the
 /// file format itself allows, until the text is written.
 const BIG: &str = "supertwist-u64:";

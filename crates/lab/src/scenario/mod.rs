@@ -518,6 +518,22 @@ pub struct ControllerSpec {
     /// The torque signal: open-loop.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input: Option<InputSpec>,
+    /// The number type the controller computes in: `f64` (the default) or `f32`, as a board
+    /// with a single-precision FPU computes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub precision: Option<Precision>,
+}
+
+/// A controller's number type.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+pub enum Precision {
+    /// IEEE binary64.
+    #[default]
+    #[serde(rename = "f64")]
+    F64,
+    /// IEEE binary32: the controller reads each sample rounded to `f32` and computes in it.
+    #[serde(rename = "f32")]
+    F32,
 }
 
 /// Controller kinds. Their names (`rbf-sta`) are what scenario files, `metrics.json` and the
@@ -761,14 +777,21 @@ impl ControllerSpec {
             return l.clone();
         }
         let free = self.model == Some(ModelSpec::None);
-        match self.kind {
-            ControllerKind::Sta if free => "STA (model-free)",
-            ControllerKind::Sta => "STA",
-            ControllerKind::Smc if free => "SMC (model-free)",
-            ControllerKind::Smc => "SMC",
-            ControllerKind::RbfSta => "RBF-STA",
-            ControllerKind::RbfSmc => "RBF-SMC",
-            ControllerKind::OpenLoop => "open loop",
+        let single = self.precision == Some(Precision::F32);
+        match (self.kind, free, single) {
+            (ControllerKind::Sta, true, true) => "STA (model-free, f32)",
+            (ControllerKind::Sta, true, false) => "STA (model-free)",
+            (ControllerKind::Sta, false, true) => "STA (f32)",
+            (ControllerKind::Sta, false, false) => "STA",
+            (ControllerKind::Smc, true, true) => "SMC (model-free, f32)",
+            (ControllerKind::Smc, true, false) => "SMC (model-free)",
+            (ControllerKind::Smc, false, true) => "SMC (f32)",
+            (ControllerKind::Smc, false, false) => "SMC",
+            (ControllerKind::RbfSta, _, true) => "RBF-STA (f32)",
+            (ControllerKind::RbfSta, _, false) => "RBF-STA",
+            (ControllerKind::RbfSmc, _, true) => "RBF-SMC (f32)",
+            (ControllerKind::RbfSmc, _, false) => "RBF-SMC",
+            (ControllerKind::OpenLoop, ..) => "open loop",
         }
         .to_string()
     }

@@ -3,7 +3,7 @@
 
 use super::Scenario;
 use super::builtin::BUILTINS;
-use super::load::{apply_overrides, parse_scenario};
+use super::load::{PrecisionChoice, apply_overrides, apply_precision, parse_scenario};
 use crate::LabError;
 use std::path::Path;
 
@@ -20,7 +20,8 @@ pub struct Source {
     /// What made a result, for its folder's stamp: the file's absolute path, or
     /// `builtin:NAME`.
     pub key: String,
-    /// The overrides.
+    /// The overrides: each `--set`, then `--precision NAME` where one was given (what a
+    /// result's stamp and default folder tell apart).
     pub sets: Vec<String>,
     /// The scenario.
     pub spec: Scenario,
@@ -56,6 +57,26 @@ impl Source {
         let text = read_scenario(file)?;
         let key = std::fs::canonicalize(file).map_or(origin.clone(), |p| p.display().to_string());
         Self::from_text(text, origin, key, sets)
+    }
+
+    /// The same scenario with every controller in `choice`'s precision (`--precision`):
+    /// the text rewritten, so that the `scenario.toml` a result keeps says what ran.
+    pub fn with_precision(self, choice: Option<PrecisionChoice>) -> Result<Self, LabError> {
+        let Some(choice) = choice else {
+            return Ok(self);
+        };
+        let shown = format!("{} (with --precision {})", self.shown, choice.name());
+        let text = apply_precision(&self.text, &self.shown, choice)?;
+        let spec = parse_scenario(&text, &shown)?;
+        let mut sets = self.sets;
+        sets.push(format!("--precision {}", choice.name()));
+        Ok(Source {
+            text,
+            shown,
+            sets,
+            spec,
+            ..self
+        })
     }
 
     /// A scenario from its TOML `text`, named `origin` in errors and `key` in stamps.

@@ -992,6 +992,7 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
         b.extend(paper_tables(data, figs));
     }
     b.extend(diagnostics(data));
+    b.extend(precision_blocks(data));
     if paper {
         b.extend(reading(data));
     }
@@ -1023,6 +1024,75 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
             .into(),
     ]));
     b
+}
+
+/// The label `--precision both` gives a controller's `f32` twin.
+const SINGLE_SUFFIX: &str = " (f32)";
+
+/// Each controller run in `f64` and again in `f32` (`--precision both`): how much the
+/// single-precision arithmetic moved its metrics.
+fn precision_blocks(data: &OutputData) -> Vec<Block> {
+    let metrics = [
+        Metric::Ise,
+        Metric::Iae,
+        Metric::SteadyStateErrorDeg,
+        Metric::ControlEffort,
+        Metric::MaxAbsU,
+        Metric::ChatteringAmplitude,
+    ];
+    let mut rows = vec![];
+    for single in &data.runs {
+        let Some(label) = single.label.strip_suffix(SINGLE_SUFFIX) else {
+            continue;
+        };
+        let Some(double) = data
+            .runs
+            .iter()
+            .find(|r| r.joint == single.joint && r.label == label)
+        else {
+            continue;
+        };
+        let mut row = vec![single.joint.to_string(), label.to_string()];
+        match (&double.metrics, &single.metrics) {
+            (Some(d), Some(s)) => row.extend(metrics.iter().map(|m| {
+                let (a, b) = (d.value(*m), s.value(*m));
+                if a == b {
+                    "0".to_string()
+                } else if a == 0.0 {
+                    format!("{} (f64: 0)", format_value(b))
+                } else {
+                    format!("{:+.2} %", 100.0 * (b - a) / a.abs())
+                }
+            })),
+            _ => {
+                let at = |r: &RunData| {
+                    r.diverged_time.map_or("completed".to_string(), |t| {
+                        format!("diverged at t = {t} s")
+                    })
+                };
+                row.push(format!("f64 {}, f32 {}", at(double), at(single)));
+                row.extend(metrics.iter().skip(1).map(|_| String::new()));
+            }
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return vec![];
+    }
+    let mut header = vec!["joint".to_string(), "controller".to_string()];
+    header.extend(metrics.iter().map(|m| format!("Δ {}", m.name())));
+    vec![
+        Block::Heading(2, "f32 against f64".into()),
+        Block::Para(
+            "Each controller ran twice, in f64 and in f32 (`--precision both`): the f32 one reads every sample rounded to f32 \
+             and computes in f32, as on a board with a single-precision FPU. Each cell is the f32 run's metric relative to the \
+             f64 run's. A closed loop with a switching law amplifies any perturbation, f32's rounding (one part in 2^24) as \
+             much as any other of that size: where the differences are large, compare them with those of a run whose gains \
+             or initial weights are perturbed by as little (`--set`) before blaming the precision."
+                .into(),
+        ),
+        Block::Table(header, rows),
+    ]
 }
 
 /// The title, what to know first, the scenario and the metrics of every run.
