@@ -1,6 +1,8 @@
-//! The replayed measurements: from the CSVs of a `supertwist run paper` folder named by
-//! `SUPERTWIST_REPLAY` (as CI makes it), the first `SAMPLES` samples of joint 1's STA and
-//! joint 2's RBF-STA, as little-endian f64 `[r, theta, theta_dot, phi]` per sample.
+//! The replayed measurements: from the CSVs of a `supertwist paper --precision both` folder
+//! named by `SUPERTWIST_REPLAY` (as CI makes it), the first `SAMPLES` samples of joint 1's STA
+//! and joint 2's RBF-STA, as little-endian `[r, theta, theta_dot, phi]` per sample: f64 for the
+//! f64 controllers' runs, and for their f32 twins' runs each value rounded to f32, as the
+//! host's f32 controller read it.
 
 use std::path::PathBuf;
 
@@ -14,9 +16,14 @@ fn main() {
     println!("cargo:rerun-if-changed=memory.x");
     let dir = PathBuf::from(
         std::env::var("SUPERTWIST_REPLAY")
-            .expect("SUPERTWIST_REPLAY names a `supertwist run paper` folder"),
+            .expect("SUPERTWIST_REPLAY names a `supertwist paper --precision both` folder"),
     );
-    for name in ["joint1_sta", "joint2_rbf-sta"] {
+    for (name, single) in [
+        ("joint1_sta", false),
+        ("joint2_rbf-sta", false),
+        ("joint1_sta-f32", true),
+        ("joint2_rbf-sta-f32", true),
+    ] {
         let csv = dir.join(format!("{name}.csv"));
         println!("cargo:rerun-if-changed={}", csv.display());
         let text =
@@ -35,7 +42,11 @@ fn main() {
             let fields: Vec<&str> = line.split(',').collect();
             for c in cols {
                 let v: f64 = fields[c].parse().unwrap();
-                bytes.extend_from_slice(&v.to_le_bytes());
+                if single {
+                    bytes.extend_from_slice(&(v as f32).to_le_bytes());
+                } else {
+                    bytes.extend_from_slice(&v.to_le_bytes());
+                }
             }
         }
         std::fs::write(out.join(format!("{name}.bin")), bytes).unwrap();

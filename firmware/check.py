@@ -1,17 +1,22 @@
 """Compares the torques the firmware reported (its semihosting output, on stdin or in a file)
-with those of the run it replayed, bit for bit.
+with those of the runs it replayed, bit for bit, in f64 and in f32.
 
     python3 firmware/check.py RUN_FOLDER [OUTPUT]
 
-RUN_FOLDER is the `supertwist run paper` folder the firmware was built from
-(SUPERTWIST_REPLAY). Exit status 0 if every reported torque has the logged torque's bits.
-Run under `-icount shift=0`, it also prints the instructions per controller update.
+RUN_FOLDER is the `supertwist paper --precision both` folder the firmware was built from
+(SUPERTWIST_REPLAY). Exit status 0 if every reported torque has the logged torque's bits (an
+f32 controller's torque is logged as the f64 of its f32, exactly). Run under `-icount
+shift=0`, it also prints the instructions per controller update, and each controller's stack
+per update and its size.
 """
 
 import csv
 import struct
 import sys
 from pathlib import Path
+
+
+RUNS = ("joint1_sta", "joint2_rbf-sta", "joint1_sta-f32", "joint2_rbf-sta-f32")
 
 
 def logged(folder, name, n):
@@ -26,6 +31,7 @@ def main():
     out = open(sys.argv[2]) if len(sys.argv) > 2 else sys.stdin
     reported = {}
     ticks = {}
+    memory = {}
     calibration = None
     for line in out:
         parts = line.split()
@@ -35,10 +41,12 @@ def main():
             calibration = int(parts[2])
         elif parts[:1] == ["ticks"]:
             ticks[parts[1]] = (int(parts[2]), int(parts[3]))
-        elif len(parts) == 3 and parts[0] in ("joint1_sta", "joint2_rbf-sta"):
+        elif parts[:1] == ["memory"]:
+            memory[parts[1]] = tuple(int(x) for x in parts[2:5])
+        elif len(parts) == 3 and parts[0] in RUNS:
             reported.setdefault(parts[0], []).append(int(parts[2], 16))
-    if set(reported) != {"joint1_sta", "joint2_rbf-sta"}:
-        sys.exit(f"expected both runs, got {sorted(reported)}")
+    if set(reported) != set(RUNS):
+        sys.exit(f"expected the runs {sorted(RUNS)}, got {sorted(reported)}")
     for name, got in reported.items():
         # The count the firmware gives after its last sample: a run cut short fails here.
         if ticks.get(name, (None,))[0] != len(got):
@@ -60,6 +68,9 @@ def main():
         print(f"calibration: {calibration} ticks for 3 000 000 instructions, {per_tick:g} a tick")
         for name, (n, t) in ticks.items():
             print(f"{name}: {t * per_tick / n:.0f} instructions per update (mean of {n})")
+    for name, (stack, config, state) in memory.items():
+        print(f"{name}: {stack} bytes of stack per update; the controller {config} bytes, "
+              f"its state {state}")
 
 
 main()

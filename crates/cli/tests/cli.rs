@@ -1133,3 +1133,68 @@ fn fmu_refuses_what_it_cannot_export_by_name_and_writes_nothing() {
         assert!(coupled.join("fmi2").join(f).is_file(), "{f}");
     }
 }
+
+/// `--precision both` runs each controller again in f32, in the default folder
+/// `out/NAME-precision-both`, keeps the rewritten scenario, and the report sets the twins side
+/// by side; the scenario run again from that `scenario.toml` gives the same numbers.
+#[test]
+fn precision_both_runs_every_controller_twice_and_says_so() {
+    let dir = scratch("precision");
+    let o = supertwist(&["run", "nominal", "--precision", "both"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.join("out/nominal-precision-both");
+    let m = metrics(&out);
+    let labels: Vec<&str> = m["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels.len(), 12, "{labels:?}");
+    for label in ["STA (f32)", "RBF-SMC (f32)", "RBF-STA (f32)"] {
+        assert_eq!(
+            labels.iter().filter(|l| **l == label).count(),
+            2,
+            "{labels:?}"
+        );
+    }
+    assert!(out.join("joint2_rbf-sta-f32.csv").is_file());
+    assert!(out.join("joint2_rbf-sta-f32_network.csv").is_file());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("## f32 against f64"),
+        "no comparison in the report"
+    );
+    let kept = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert_eq!(kept.matches("precision = \"f32\"").count(), 6);
+    // The kept scenario is what ran.
+    let again = dir.join("again");
+    let o = supertwist(
+        &[
+            "run",
+            out.join("scenario.toml").to_str().unwrap(),
+            "--metrics-only",
+            "--out",
+            again.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (m["runs"].clone(), metrics(&again)["runs"].clone());
+    for (x, y) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+        assert_eq!(x["ise"], y["ise"], "{}", x["label"]);
+    }
+    // An open-loop signal cannot be run in f32: one line, exit status 2.
+    let o = supertwist(
+        &[
+            "run",
+            "open-loop-chirp",
+            "--set",
+            "joints[0].controllers[0].precision=\"f32\"",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("joints[0].controllers[0].precision"));
+}

@@ -735,12 +735,19 @@ pub fn default_folder_of(kind: Kind, src: &crate::scenario::source::Source) -> P
 
 /// The default folder of a result: `out/<name><suffix>`, and with overrides
 /// `out/<name><suffix>-set-<8 hex digits of them>`, so that a run with `--set` never lands on
-/// the result of the scenario as written.
+/// the result of the scenario as written; `-precision-<name>` after it with `--precision`.
 pub fn default_folder(name: &str, suffix: &str, sets: &[String]) -> PathBuf {
     let mut folder = format!("{}{suffix}", folder_name(name));
+    let (precision, sets): (Vec<&String>, Vec<&String>) =
+        sets.iter().partition(|s| s.starts_with("--precision "));
     if !sets.is_empty() {
-        let h = fnv1a64(sets.join("\n").as_bytes());
+        let joined: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let h = fnv1a64(joined.join("\n").as_bytes());
         folder += &format!("-set-{:08x}", h >> 32);
+    }
+    // `--precision both` gives `out/paper-precision-both`.
+    for p in precision {
+        folder += &format!("-precision-{}", folder_name(&p["--precision ".len()..]));
     }
     PathBuf::from("out").join(folder)
 }
@@ -763,6 +770,10 @@ mod tests {
             !default_folder("..", "", &[])
                 .components()
                 .any(|c| c == Component::ParentDir)
+        );
+        assert_eq!(
+            default_folder("paper", "", &["--precision both".into()]),
+            PathBuf::from("out/paper-precision-both")
         );
         assert_ne!(
             default_folder("paper", "", &[]),
