@@ -119,6 +119,86 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     p * T::pow2_of_shifted(t).zero_below(x, T::EXP_FLOOR)
 }
 
+/// Beyond this `|x|` [`sin_cos_of`] hands the lane to the platform's `sin` and `cos`: the
+/// three-part reduction by `π/2` below stays within an ulp for `|n| < 2^20`.
+const SIN_COS_REDUCED: f64 = 1.0e5;
+
+/// `(sin x, cos x)` over any [`Real`], within 2 ulp, branch-free for `|x| <= 1e5` so that a
+/// plant's lanes vectorize: `x = n π/2 + r` with `|r| <= π/4` (`π/2` in three parts, fdlibm's,
+/// each product `n P_i` taken off in one fused step), fdlibm's minimax kernels on `r`, and the
+/// quadrant `n mod 4` chosen by exact 0/±1 factors. The same bits on every processor, where
+/// the platform's `sin` and `cos` differ between C libraries. A lane beyond `1e5` (or not
+/// finite) takes the platform's functions.
+///
+/// ```
+/// use supertwist_core::sin_cos_of;
+/// let (s, c) = sin_cos_of(1.0f64);
+/// assert!((s - 1.0f64.sin()).abs() < 3e-16 && (c - 1.0f64.cos()).abs() < 3e-16);
+/// ```
+#[inline(always)]
+pub fn sin_cos_of<T: Real>(x: T) -> (T, T) {
+    let mut reduced = true;
+    for i in 0..T::LANES {
+        reduced &= x.lane(i).abs() <= SIN_COS_REDUCED;
+    }
+    if !reduced {
+        return (x.map_lanes(f64::sin), x.map_lanes(f64::cos));
+    }
+    const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
+    // fdlibm's pio2_1, pio2_2 (33 significant bits each: `n P` is exact) and pio2_2t.
+    const P1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);
+    const P2: f64 = f64::from_bits(0x3dd0_b461_1a60_0000);
+    const P3: f64 = f64::from_bits(0x3ba3_198a_2e03_7073);
+    // 1.5·2^52: adding it rounds to an integer.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let c = T::splat;
+    let n = x.mul_add(c(TWO_OVER_PI), c(SHIFT)) - c(SHIFT);
+    let r = (-n).mul_add(c(P3), (-n).mul_add(c(P2), (-n).mul_add(c(P1), x)));
+    let z = r * r;
+    // fdlibm's __kernel_sin and __kernel_cos (the latter's compensated 1 - z/2).
+    const S: [f64; 6] = [
+        f64::from_bits(0xbfc5_5555_5555_5549),
+        f64::from_bits(0x3f81_1111_1110_f8a6),
+        f64::from_bits(0xbf2a_01a0_19c1_61d5),
+        f64::from_bits(0x3ec7_1de3_57b1_fe7d),
+        f64::from_bits(0xbe5a_e5e6_8a2b_9ceb),
+        f64::from_bits(0x3de5_d93a_5acf_d57c),
+    ];
+    const C: [f64; 6] = [
+        f64::from_bits(0x3fa5_5555_5555_554c),
+        f64::from_bits(0xbf56_c16c_16c1_5177),
+        f64::from_bits(0x3efa_01a0_19cb_1590),
+        f64::from_bits(0xbe92_7e4f_809c_52ad),
+        f64::from_bits(0x3e21_ee9e_bdb4_b1c4),
+        f64::from_bits(0xbda8_fae9_be88_38d4),
+    ];
+    let ps = c(S[5])
+        .mul_add(z, c(S[4]))
+        .mul_add(z, c(S[3]))
+        .mul_add(z, c(S[2]))
+        .mul_add(z, c(S[1]));
+    let sin_r = (z * r).mul_add(ps.mul_add(z, c(S[0])), r);
+    let pc = c(C[5])
+        .mul_add(z, c(C[4]))
+        .mul_add(z, c(C[3]))
+        .mul_add(z, c(C[2]))
+        .mul_add(z, c(C[1]))
+        .mul_add(z, c(C[0]));
+    let hz = c(0.5) * z;
+    let w = c(1.0) - hz;
+    let cos_r = w + (((c(1.0) - w) - hz) + z * (z * pc));
+    // The quadrant: m = n - 4 round(n/4) in {-2, -1, 0, 1, 2}; odd quadrants swap sin and
+    // cos (with m's sign), |m| = 2 negates both. Every factor is 0 or ±1: exact.
+    let m = n - c(4.0) * (n * c(0.25)).round();
+    let a = m.abs();
+    let odd = a.lt_flag(c(1.5)) - a.lt_flag(c(0.5));
+    let even = c(1.0) - odd;
+    let sign = c(1.0) - c(2.0) * (c(1.0) - a.lt_flag(c(1.5)));
+    let sin = even * sign * sin_r + odd * m * cos_r;
+    let cos = even * sign * cos_r - odd * m * sin_r;
+    (sin, cos)
+}
+
 /// `1 + r + r²/2! + … + r^13/13!` (remainder below 1e-17 for `|r| <= ln2/2`) by Estrin's
 /// scheme in fused multiply-adds: four dependent steps instead of Horner's 13, so the
 /// neurons' exponentials overlap in the pipeline.
@@ -367,5 +447,47 @@ mod tests {
         assert_eq!(exp_neg_of(-64.5f32), 0.0);
         assert_eq!(exp_neg_of(f32::NEG_INFINITY), 0.0);
         assert!(exp_neg_of(-63.9f32).is_normal());
+    }
+
+    /// Within 2 ulp of the platform's (correctly rounded, in glibc) `sin` and `cos` over the
+    /// angles a plant meets and far beyond, every quadrant, and lane by lane in [`Lanes`].
+    #[test]
+    fn sin_cos_is_within_two_ulp_of_the_platform() {
+        let ulps = |have: f64, want: f64| {
+            // An ulp of the result, or of 2^-30 near a zero (where the reduction's absolute
+            // error, some 1e-32 n, is what is left).
+            let scale = want.abs().max(2f64.powi(-30));
+            (have - want).abs() / (scale * f64::EPSILON)
+        };
+        let mut worst = 0.0f64;
+        let mut x = -200.0;
+        while x < 200.0 {
+            let (s, c) = sin_cos_of(x);
+            worst = worst.max(ulps(s, x.sin())).max(ulps(c, x.cos()));
+            x += 0.000_913_7;
+        }
+        for k in -64..=64 {
+            // Near the quadrant boundaries and the zeros.
+            for d in [-1e-9, 0.0, 1e-9] {
+                let x = k as f64 * core::f64::consts::FRAC_PI_4 + d;
+                let (s, c) = sin_cos_of(x);
+                worst = worst.max(ulps(s, x.sin())).max(ulps(c, x.cos()));
+            }
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+        assert_eq!(sin_cos_of(0.0f64), (0.0, 1.0));
+        let (s, c) = sin_cos_of(1e7f64);
+        assert_eq!((s, c), (1e7f64.sin(), 1e7f64.cos()));
+        let (s, _) = sin_cos_of(f64::NAN);
+        assert!(s.is_nan());
+        let x = crate::Lanes([0.3, -2.0, 5.5, 1e3]);
+        let (s, c) = sin_cos_of(x);
+        for i in 0..4 {
+            assert_eq!(
+                (s.0[i], c.0[i]),
+                sin_cos_of(x.0[i]),
+                "lane {i} is the scalar result"
+            );
+        }
     }
 }

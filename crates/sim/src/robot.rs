@@ -240,7 +240,7 @@ impl Dynamics for TwoLink {
                 / c(p.motor_inertia[i])
         };
         // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
-        let (sin, cos) = (q[1].map_lanes(f64::sin), q[1].map_lanes(f64::cos));
+        let (sin, cos) = supertwist_core::sin_cos_of(q[1]);
         let h = c(p.coupling * p.a3) * sin;
         let c_qdot = [
             h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
