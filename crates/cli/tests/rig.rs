@@ -143,12 +143,18 @@ fn a_timed_run_of_ten_seconds_at_one_kilohertz_writes_its_lateness() {
     let timing = &t["timing"];
     let deadlines = timing["deadlines"].as_u64().unwrap();
     let misses = timing["misses"].as_u64().unwrap();
-    // Loose: a shared machine. Every sample taken, a deadline per sample and its retries.
+    // No bound on lateness or misses: on a shared machine they measure the machine (their
+    // figures are in docs/performance.md, from runs made to measure them). What holds
+    // whatever the load: every sample taken, a deadline per sample and per retry, the
+    // statistics ordered.
     assert_eq!(t["samples"], 10_000);
     assert_eq!(deadlines, 10_000 + misses);
-    assert!(misses < 1000, "{misses} missed");
-    assert!(timing["p50_us"].as_f64().unwrap() < 5000.0, "{timing}");
-    assert!(timing["max_us"].as_f64().unwrap() >= timing["p99_us"].as_f64().unwrap());
+    let at = |k: &str| timing[k].as_f64().unwrap();
+    assert!(
+        0.0 <= at("p50_us") && at("p50_us") <= at("p99_us"),
+        "{timing}"
+    );
+    assert!(at("p99_us") <= at("max_us"), "{timing}");
     for f in [
         "lateness.csv",
         "figures/lateness.svg",

@@ -215,7 +215,7 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 
 /// `supertwist.run`: see the package.
 #[pyfunction]
-#[pyo3(signature = (scenario, toml, sets, trajectories, sensitivity, threads, progress, out, force))]
+#[pyo3(signature = (scenario, toml, sets, trajectories, sensitivity, threads, progress, out, force, precision))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -228,9 +228,24 @@ fn run<'py>(
     progress: bool,
     out: Option<std::path::PathBuf>,
     force: bool,
+    precision: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use supertwist_lab::PrecisionChoice;
     use supertwist_lab::results::folder::{Destination, Kind, Origin};
-    let src = source(scenario, toml, sets)?;
+    let precision = match precision {
+        None => None,
+        Some("f64") => Some(PrecisionChoice::F64),
+        Some("f32") => Some(PrecisionChoice::F32),
+        Some("both") => Some(PrecisionChoice::Both),
+        Some(other) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "precision must be \"f64\", \"f32\" or \"both\", got {other:?}"
+            )));
+        }
+    };
+    let src = source(scenario, toml, sets)?
+        .with_precision(precision)
+        .map_err(to_py)?;
     let plan = workflow::plan_run(
         &src,
         RunOptions {

@@ -55,6 +55,20 @@ def test_a_dict_with_a_files_keys_runs_as_the_file(repo):
     assert by_path.metrics() == by_name.metrics()
 
 
+def test_precision_both_gives_the_command_lines_f32_twins(cli, tmp_path):
+    subprocess.run([cli, "run", "nominal", "--precision", "both", "--metrics-only", "--out",
+                    str(tmp_path / "p")], check=True, stdout=subprocess.DEVNULL)
+    theirs = json.loads((tmp_path / "p" / "metrics.json").read_text())["runs"]
+    ours = supertwist.run("nominal", trajectories=False, precision="both", progress=False)
+    assert len(ours) == len(theirs) == 12
+    assert sum(r.label.endswith(" (f32)") for r in ours) == 6
+    for r, t in zip(ours, theirs):
+        assert r.label == t["label"]
+        assert r.metrics == {k: t[k] for k in r.metrics}, (r.joint, r.label)
+    with pytest.raises(ValueError, match="precision"):
+        supertwist.run("nominal", precision="f16")
+
+
 def test_set_overrides_by_key_path_as_the_command_line():
     base = supertwist.run("nominal", trajectories=False, progress=False)
     changed = supertwist.run("nominal", {"joints[0].controllers[0].lambda2": 90.0}, trajectories=False, progress=False)

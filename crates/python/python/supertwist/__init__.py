@@ -227,6 +227,7 @@ def run(
     progress: Optional[bool] = None,
     out: Optional[Union[str, "os.PathLike[str]"]] = None,
     force: bool = False,
+    precision: Optional[str] = None,
 ) -> Result:
     """Runs a scenario: every controller on every joint, as ``supertwist run`` does.
 
@@ -241,11 +242,15 @@ def run(
     the metrics are kept (faster: runs of one shape share SIMD lanes). ``sensitivity`` adds the
     report's sweeps (a paper-shaped scenario only). ``threads=0`` uses every core; the numbers
     do not depend on it. A progress bar is shown on a terminal unless ``progress=False``;
-    ``Ctrl-C`` stops the call with ``KeyboardInterrupt``.
+    ``Ctrl-C`` stops the call with ``KeyboardInterrupt``. ``precision`` is ``--precision``:
+    ``"f32"`` runs every controller in f32, ``"both"`` each in f64 and again in f32 (labelled
+    "… (f32)"), ``"f64"`` forces f64 (docs/precision.md).
     """
     text, is_toml = _scenario(scenario)
     folder = None if out is None else os.fspath(out)
-    raw = _native.run(text, is_toml, _sets(set), trajectories, sensitivity, threads, _progress(progress), folder, force)
+    raw = _native.run(
+        text, is_toml, _sets(set), trajectories, sensitivity, threads, _progress(progress), folder, force, precision
+    )
     return Result(raw)
 
 

@@ -18,6 +18,7 @@ def run(
     progress: bool,
     out: Optional[str],
     force: bool,
+    precision: Optional[str],
 ) -> Dict[str, Any]: ...
 def study(
     scenario: str,
