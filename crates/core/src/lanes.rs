@@ -129,61 +129,81 @@ pub const NEURON_CHUNK: usize = 4;
 #[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
 pub const NEURON_CHUNK: usize = 1;
 
-impl Real for f64 {
-    const LANES: usize = 1;
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn lane(&self, _i: usize) -> f64 {
-        *self
-    }
-    #[inline(always)]
-    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-        f(self)
-    }
-    #[inline(always)]
-    fn mul_add(self, a: Self, b: Self) -> Self {
-        crate::math::fma(self, a, b)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        f64::abs(self)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        crate::math::sqrt(self)
-    }
-    #[inline(always)]
-    fn max(self, other: Self) -> Self {
-        if self > other { self } else { other }
-    }
-    #[inline(always)]
-    fn min(self, other: Self) -> Self {
-        if self < other { self } else { other }
-    }
-    #[inline(always)]
-    fn clamp(self, lo: Self, hi: Self) -> Self {
-        f64::clamp(self, lo, hi)
-    }
-    #[inline(always)]
-    fn round(self) -> Self {
-        crate::math::round(self)
-    }
-    #[inline(always)]
-    fn sign(self) -> Self {
-        crate::math::sign(self)
-    }
-    #[inline(always)]
-    fn lt_flag(self, other: Self) -> Self {
-        if self < other { 1.0 } else { 0.0 }
-    }
-    #[inline(always)]
-    fn within_flag(self, limit: f64) -> Self {
-        if self.abs() <= limit { 1.0 } else { 0.0 }
-    }
+/// [`Real`] for a scalar float `$t`, one run: constants and lane values cross as `f64`
+/// (exactly, or rounded once to `f32`), and `$fma`, `$sqrt` and `$round` are the type's
+/// correctly rounded fused multiply-add, square root and rounding.
+macro_rules! scalar_real {
+    ($t:ty, $fma:path, $sqrt:path, $round:path) => {
+        impl Real for $t {
+            const LANES: usize = 1;
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                x as $t
+            }
+            #[inline(always)]
+            fn lane(&self, _i: usize) -> f64 {
+                f64::from(*self)
+            }
+            #[inline(always)]
+            fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
+                f(f64::from(self)) as $t
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                $fma(self, a, b)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                $sqrt(self)
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                if self > other { self } else { other }
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                if self < other { self } else { other }
+            }
+            #[inline(always)]
+            fn clamp(self, lo: Self, hi: Self) -> Self {
+                <$t>::clamp(self, lo, hi)
+            }
+            #[inline(always)]
+            fn round(self) -> Self {
+                $round(self)
+            }
+            #[inline(always)]
+            fn sign(self) -> Self {
+                if self > 0.0 {
+                    1.0
+                } else if self < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            #[inline(always)]
+            fn lt_flag(self, other: Self) -> Self {
+                if self < other { 1.0 } else { 0.0 }
+            }
+            #[inline(always)]
+            fn within_flag(self, limit: f64) -> Self {
+                // In f64, where the limit is exact.
+                if f64::from(self).abs() <= limit {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    };
 }
+
+scalar_real!(f64, crate::math::fma, crate::math::sqrt, crate::math::round);
 
 impl kernels::Kernels for f64 {
     const EXP_FLOOR: f64 = crate::math::EXP_FLOOR;
@@ -266,72 +286,12 @@ pub trait Float: Real + PartialOrd + Default + core::fmt::Debug + Send + Sync + 
 impl Float for f64 {}
 impl Float for f32 {}
 
-impl Real for f32 {
-    const LANES: usize = 1;
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        x as f32
-    }
-    #[inline(always)]
-    fn lane(&self, _i: usize) -> f64 {
-        f64::from(*self)
-    }
-    #[inline(always)]
-    fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self {
-        f(f64::from(self)) as f32
-    }
-    #[inline(always)]
-    fn mul_add(self, a: Self, b: Self) -> Self {
-        crate::math::fmaf(self, a, b)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        f32::abs(self)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        crate::math::sqrtf(self)
-    }
-    #[inline(always)]
-    fn max(self, other: Self) -> Self {
-        if self > other { self } else { other }
-    }
-    #[inline(always)]
-    fn min(self, other: Self) -> Self {
-        if self < other { self } else { other }
-    }
-    #[inline(always)]
-    fn clamp(self, lo: Self, hi: Self) -> Self {
-        f32::clamp(self, lo, hi)
-    }
-    #[inline(always)]
-    fn round(self) -> Self {
-        crate::math::roundf(self)
-    }
-    #[inline(always)]
-    fn sign(self) -> Self {
-        if self > 0.0 {
-            1.0
-        } else if self < 0.0 {
-            -1.0
-        } else {
-            0.0
-        }
-    }
-    #[inline(always)]
-    fn lt_flag(self, other: Self) -> Self {
-        if self < other { 1.0 } else { 0.0 }
-    }
-    #[inline(always)]
-    fn within_flag(self, limit: f64) -> Self {
-        // In f64, where the limit is exact.
-        if f64::from(self).abs() <= limit {
-            1.0
-        } else {
-            0.0
-        }
-    }
-}
+scalar_real!(
+    f32,
+    crate::math::fmaf,
+    crate::math::sqrtf,
+    crate::math::roundf
+);
 
 impl kernels::Kernels for f32 {
     /// `e^-64 ≈ 1.6e-28`: an activation that small changes no `f32` result, and the floor

@@ -44,29 +44,36 @@ pub(crate) fn sqrt(x: f64) -> f64 {
     libm::sqrt(x)
 }
 
-#[cfg(feature = "std")]
-#[inline(always)]
-fn trunc(x: f64) -> f64 {
-    x.trunc()
+/// `$round`, round half away from zero for `$t`, as [`f64::round`], but from `$trunc` and a
+/// compare, which vectorize (x86 has no instruction for this rounding mode); `x - trunc(x)` is
+/// exact. `$trunc` is the platform's with `std`, `libm`'s without.
+macro_rules! rounding {
+    ($round:ident, $trunc:ident, $t:ty) => {
+        #[cfg(feature = "std")]
+        #[inline(always)]
+        fn $trunc(x: $t) -> $t {
+            x.trunc()
+        }
+
+        #[cfg(not(feature = "std"))]
+        #[inline(always)]
+        fn $trunc(x: $t) -> $t {
+            libm::$trunc(x)
+        }
+
+        #[inline(always)]
+        pub(crate) fn $round(x: $t) -> $t {
+            let t = $trunc(x);
+            if (x - t).abs() >= 0.5 {
+                t + if x < 0.0 { -1.0 } else { 1.0 }
+            } else {
+                t
+            }
+        }
+    };
 }
 
-#[cfg(not(feature = "std"))]
-#[inline(always)]
-fn trunc(x: f64) -> f64 {
-    libm::trunc(x)
-}
-
-/// Round half away from zero, as [`f64::round`], but from `trunc` and a compare, which
-/// vectorize (x86 has no instruction for this rounding mode). `x - trunc(x)` is exact.
-#[inline(always)]
-pub(crate) fn round(x: f64) -> f64 {
-    let t = trunc(x);
-    if (x - t).abs() >= 0.5 {
-        t + if x < 0.0 { -1.0 } else { 1.0 }
-    } else {
-        t
-    }
-}
+rounding!(round, trunc, f64);
 
 #[cfg(feature = "std")]
 #[inline(always)]
@@ -119,6 +126,26 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     p * T::pow2_of_shifted(t).zero_below(x, T::EXP_FLOOR)
 }
 
+#[cfg(feature = "std")]
+fn sin(x: f64) -> f64 {
+    x.sin()
+}
+
+#[cfg(feature = "std")]
+fn cos(x: f64) -> f64 {
+    x.cos()
+}
+
+#[cfg(not(feature = "std"))]
+fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+
+#[cfg(not(feature = "std"))]
+fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+
 /// Beyond this `|x|` [`sin_cos_of`] hands the lane to the platform's `sin` and `cos`: the
 /// three-part reduction by `π/2` below stays within an ulp for `|n| < 2^20`.
 const SIN_COS_REDUCED: f64 = 1.0e5;
@@ -142,7 +169,7 @@ pub fn sin_cos_of<T: Real>(x: T) -> (T, T) {
         reduced &= x.lane(i).abs() <= SIN_COS_REDUCED;
     }
     if !reduced {
-        return (x.map_lanes(f64::sin), x.map_lanes(f64::cos));
+        return (x.map_lanes(sin), x.map_lanes(cos));
     }
     const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
     // fdlibm's pio2_1, pio2_2 (33 significant bits each: `n P` is exact) and pio2_2t.
@@ -294,28 +321,7 @@ pub(crate) fn sqrtf(x: f32) -> f32 {
     libm::sqrtf(x)
 }
 
-#[cfg(feature = "std")]
-#[inline(always)]
-fn truncf(x: f32) -> f32 {
-    x.trunc()
-}
-
-#[cfg(not(feature = "std"))]
-#[inline(always)]
-fn truncf(x: f32) -> f32 {
-    libm::truncf(x)
-}
-
-/// [`round`] in `f32`.
-#[inline(always)]
-pub(crate) fn roundf(x: f32) -> f32 {
-    let t = truncf(x);
-    if (x - t).abs() >= 0.5 {
-        t + if x < 0.0 { -1.0 } else { 1.0 }
-    } else {
-        t
-    }
-}
+rounding!(roundf, truncf, f32);
 
 /// The single-precision FPU of a Cortex-M4F, M7 or M33 (targets `thumbv7em-none-eabihf`,
 /// `thumbv8m.main-none-eabihf`). Stable Rust reaches its fused multiply-add and square root

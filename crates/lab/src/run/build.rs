@@ -801,43 +801,16 @@ fn law(
     random: &[f64],
     base: Option<&Path>,
 ) -> Result<Law, LabError> {
+    let ts = scenario.ts;
     let core = |e: ConfigError| ctx.core(cp, e);
+    let table = cp.trim_end_matches('.');
+    let kind = c.kind.name();
     let k = ctx.number(
         &format!("{cp}k"),
         c.slope(),
         c.slope() > 0.0,
         "a finite number > 0 (1/s)",
     )?;
-    let law = built_law(ctx, cp, c, model, scenario, random, base, k)?;
-    match (c.precision.unwrap_or_default(), law) {
-        (Precision::F64, law) => Ok(law),
-        (Precision::F32, Law::Model(c)) => Ok(Law::ModelF32(c.to_f32().map_err(core)?)),
-        (Precision::F32, Law::Rbf(c)) => Ok(Law::RbfF32(c.to_f32().map_err(core)?)),
-        (Precision::F32, _) => Err(ctx.invalid(
-            format!("{cp}precision"),
-            "an open-loop signal has no arithmetic to run in f32: precision is for sta, smc, \
-             rbf-sta and rbf-smc"
-                .to_string(),
-        )),
-    }
-}
-
-/// [`law`] in `f64`, as the controller table gives it.
-#[allow(clippy::too_many_arguments)]
-fn built_law(
-    ctx: &Ctx,
-    cp: &str,
-    c: &ControllerSpec,
-    model: NominalModel,
-    scenario: &Scenario,
-    random: &[f64],
-    base: Option<&Path>,
-    k: f64,
-) -> Result<Law, LabError> {
-    let ts = scenario.ts;
-    let core = |e: ConfigError| ctx.core(cp, e);
-    let table = cp.trim_end_matches('.');
-    let kind = c.kind.name();
     let gains = |lambda: bool, gain: bool| -> Vec<(&str, bool)> {
         let mut v = vec![];
         if !lambda {
@@ -857,7 +830,7 @@ fn built_law(
     let first_order = || -> Result<Switching, LabError> {
         Switching::first_order(ctx.required(table, "K", c.gain, kind)?).map_err(core)
     };
-    match c.kind {
+    let law = match c.kind {
         ControllerKind::Sta | ControllerKind::Smc => {
             let sta = c.kind == ControllerKind::Sta;
             let mut extra = gains(sta, !sta);
@@ -907,6 +880,18 @@ fn built_law(
                 slope: k,
             })
         }
+    }?;
+    // An f32 controller is the f64 one, checked, with every value rounded once.
+    match (c.precision.unwrap_or_default(), law) {
+        (Precision::F64, law) => Ok(law),
+        (Precision::F32, Law::Model(c)) => Ok(Law::ModelF32(c.to_f32().map_err(core)?)),
+        (Precision::F32, Law::Rbf(c)) => Ok(Law::RbfF32(c.to_f32().map_err(core)?)),
+        (Precision::F32, _) => Err(ctx.invalid(
+            format!("{cp}precision"),
+            "an open-loop signal has no arithmetic to run in f32: precision is for sta, smc, \
+             rbf-sta and rbf-smc"
+                .to_string(),
+        )),
     }
 }
 
