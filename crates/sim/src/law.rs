@@ -143,6 +143,37 @@ impl LawState {
         }
     }
 
+    /// Makes this state equal to `other`, in its own storage where the two are of one kind
+    /// and size: a caller that keeps a spare state (an FMU computing an update before it is
+    /// committed) then allocates nothing per sample.
+    pub fn copy_from(&mut self, other: &LawState) {
+        fn network<T: Copy>(to: &mut Network<Vec<T>>, from: &Network<Vec<T>>) -> bool {
+            if to.weights.len() != from.weights.len() {
+                return false;
+            }
+            to.weights.copy_from_slice(&from.weights);
+            to.widths.copy_from_slice(&from.widths);
+            for (t, f) in to.centers.iter_mut().zip(&from.centers) {
+                t.copy_from_slice(f);
+            }
+            true
+        }
+        let reused = match (&mut *self, other) {
+            (LawState::Rbf(to), LawState::Rbf(from)) => {
+                to.v = from.v;
+                network(&mut to.net, &from.net)
+            }
+            (LawState::RbfF32(to), LawState::RbfF32(from)) => {
+                to.v = from.v;
+                network(&mut to.net, &from.net)
+            }
+            _ => false,
+        };
+        if !reused {
+            *self = other.clone();
+        }
+    }
+
     /// The super-twisting integral `v` (0 for first-order and open-loop laws).
     pub fn integral(&self) -> f64 {
         match self {
@@ -166,5 +197,51 @@ impl LawState {
             })),
             LawState::Model(_) | LawState::ModelF32(_) | LawState::OpenLoop(_) => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use supertwist_core::{AdaptiveLaws, NominalModel, StaGains};
+
+    /// `copy_from` gives what a clone gives, within one kind of state (storage kept) and
+    /// across kinds.
+    #[test]
+    fn copy_from_is_a_clone() {
+        let rbf = RbfController::rbf_sta(
+            StaGains {
+                k: 10.0,
+                lambda1: 1.0,
+                lambda2: 110.0,
+            },
+            AdaptiveLaws::paper(0.01, 0.001, 0.001),
+            Network::try_grid(vec![0.05; 9], 5.0, 0.4).unwrap(),
+            NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+            1e-3,
+        )
+        .unwrap();
+        let single = Law::RbfF32(rbf.to_f32().unwrap());
+        let law = Law::Rbf(rbf);
+        let mut moved = law.initial_state();
+        let s = Sample::regulate(0.3, Default::default());
+        for _ in 0..5 {
+            law.update(&mut moved, &s, 0.0);
+        }
+        let mut spare = law.initial_state();
+        let before = spare.network().unwrap().weights.as_ptr();
+        spare.copy_from(&moved);
+        assert_eq!(spare, moved);
+        assert_eq!(
+            spare.network().unwrap().weights.as_ptr(),
+            before,
+            "storage kept"
+        );
+        let mut other = single.initial_state();
+        other.copy_from(&moved);
+        assert_eq!(other, moved);
+        let mut back = law.initial_state();
+        back.copy_from(&single.initial_state());
+        assert_eq!(back, single.initial_state());
     }
 }

@@ -83,6 +83,17 @@ impl Actuator {
         self.limit = limit;
     }
 
+    /// Makes this actuator equal to `other`, in its own storage where the delays match (no
+    /// allocation).
+    pub fn copy_from(&mut self, other: &Actuator) {
+        self.limit = other.limit;
+        if self.pending.len() == other.pending.len() {
+            self.pending.copy_from_slice(&other.pending);
+        } else {
+            self.pending.clone_from(&other.pending);
+        }
+    }
+
     /// Back to `t = 0`: nothing pending.
     pub fn reset(&mut self) {
         self.pending.fill(0.0);

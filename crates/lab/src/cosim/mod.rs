@@ -450,18 +450,42 @@ struct Controller {
     ts: f64,
     k: usize,
     inputs: [f64; 6],
-    /// Sample `k`'s update from the current inputs, once computed: its output, the state
-    /// and actuator after it, and the applied torque.
-    next: Option<(Output, LawState, Actuator, f64)>,
+    /// Sample `k`'s update from the current inputs: its output, the state and actuator
+    /// after it, and the applied torque; current while `fresh`. The state and actuator are
+    /// kept from sample to sample (and swapped with the committed ones at each step), so
+    /// that an update allocates nothing.
+    next: Next,
+}
+
+#[derive(Clone, Debug)]
+struct Next {
+    fresh: bool,
+    out: Output,
+    state: LawState,
+    actuator: Actuator,
+    u: f64,
+}
+
+impl Next {
+    fn new(state: &LawState, actuator: &Actuator) -> Self {
+        Next {
+            fresh: false,
+            out: Output::default(),
+            state: state.clone(),
+            actuator: actuator.clone(),
+            u: 0.0,
+        }
+    }
 }
 
 impl Controller {
-    fn next(&mut self) -> &(Output, LawState, Actuator, f64) {
-        if self.next.is_none() {
+    fn next(&mut self) -> &Next {
+        if !self.next.fresh {
             let [r, r_dot, r_ddot, theta, theta_dot, phi] = self.inputs;
-            let mut state = self.state.clone();
-            let out = self.law.update_dispatched(
-                &mut state,
+            let next = &mut self.next;
+            next.state.copy_from(&self.state);
+            next.out = self.law.update_dispatched(
+                &mut next.state,
                 &Sample {
                     r,
                     r_dot,
@@ -474,11 +498,11 @@ impl Controller {
                 },
                 self.k as f64 * self.ts,
             );
-            let mut actuator = self.actuator.clone();
-            let u = actuator.apply(self.k, out.u);
-            self.next = Some((out, state, actuator, u));
+            next.actuator.copy_from(&self.actuator);
+            next.u = next.actuator.apply(self.k, next.out.u);
+            next.fresh = true;
         }
-        self.next.as_ref().expect("just computed")
+        &self.next
     }
 }
 
@@ -621,7 +645,7 @@ impl Instance {
             Running::Controller(c) => {
                 c.law = job.law().clone();
                 c.actuator = retuned(&c.actuator, job.setup().torque_limit);
-                c.next = None;
+                c.next.fresh = false;
                 Ok(())
             }
             _ => Err("tunable only in a controller FMU".into()),
@@ -639,7 +663,7 @@ impl Instance {
         match &mut self.running {
             Running::Controller(c) => {
                 c.inputs[n] = value;
-                c.next = None;
+                c.next.fresh = false;
             }
             Running::Plant { inputs, .. } => inputs[n] = value,
             Running::SharedPlant { inputs, .. } => inputs[n] = value,
@@ -661,7 +685,7 @@ impl Instance {
             .count();
         Ok(match &mut self.running {
             Running::Controller(c) => {
-                let (out, state, _, u) = c.next();
+                let Next { out, state, u, .. } = c.next();
                 let v = state.integral();
                 [*u, out.u, out.e, out.e_dot, out.zeta, out.f_hat, v][n]
             }
@@ -768,14 +792,18 @@ impl Instance {
                         "doStep of {h} s: a controller steps one sample of Ts = {ts} s at a time"
                     ));
                 }
-                let (out, state, actuator, u) = c.next().clone();
-                if !state.is_bounded(DIVERGENCE_LIMIT) || !u.is_finite() || !out.u.is_finite() {
+                let next = c.next();
+                if !next.state.is_bounded(DIVERGENCE_LIMIT)
+                    || !next.u.is_finite()
+                    || !next.out.u.is_finite()
+                {
                     return Err(stopped(Stop::Diverged(time_of(c.k + 1, ts))));
                 }
-                c.state = state;
-                c.actuator = actuator;
+                let c = &mut **c;
+                std::mem::swap(&mut c.state, &mut c.next.state);
+                std::mem::swap(&mut c.actuator, &mut c.next.actuator);
                 c.k += 1;
-                c.next = None;
+                c.next.fresh = false;
             }
             Running::Plant { plant, inputs } => {
                 for _ in 0..n {
@@ -834,15 +862,19 @@ fn start(spec: &FmuSpec, job: &Job, inputs: &[f64]) -> Result<Running, String> {
         });
     }
     Ok(match spec.kind {
-        FmuKind::Controller => Running::Controller(Box::new(Controller {
-            law: job.law().clone(),
-            state: job.law().initial_state(),
-            actuator: Actuator::new(job.setup().torque_limit, job.setup().delay_samples),
-            ts: job.setup().ts,
-            k: 0,
-            inputs: inputs.try_into().expect("a controller has six inputs"),
-            next: None,
-        })),
+        FmuKind::Controller => {
+            let state = job.law().initial_state();
+            let actuator = Actuator::new(job.setup().torque_limit, job.setup().delay_samples);
+            Running::Controller(Box::new(Controller {
+                law: job.law().clone(),
+                next: Next::new(&state, &actuator),
+                state,
+                actuator,
+                ts: job.setup().ts,
+                k: 0,
+                inputs: inputs.try_into().expect("a controller has six inputs"),
+            }))
+        }
         FmuKind::Plant => Running::Plant {
             plant: Box::new(
                 LivePlant::start(job.setup().clone()).map_err(|e| format!("{ORIGIN}: {e}"))?,
