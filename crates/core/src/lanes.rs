@@ -129,6 +129,39 @@ pub const NEURON_CHUNK: usize = 4;
 #[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
 pub const NEURON_CHUNK: usize = 1;
 
+/// The chunk items of [`kernels::Kernels`] for a type whose network loop takes one neuron
+/// at a time (a chunk is the value itself): `f32`, and [`Lanes`] (one neuron of every run).
+macro_rules! chunk_of_one {
+    () => {
+        type Chunk = Self;
+        const CHUNK: usize = 1;
+        #[inline(always)]
+        fn widen(self) -> Self {
+            self
+        }
+        #[inline(always)]
+        fn load(values: &[Self]) -> Self {
+            values[0]
+        }
+        #[inline(always)]
+        fn store(chunk: Self, values: &mut [Self]) {
+            values[0] = chunk;
+        }
+        #[inline(always)]
+        fn add_in_order(self, chunk: Self) -> Self {
+            self + chunk
+        }
+        #[inline(always)]
+        fn sum_of(chunk: Self) -> Self {
+            chunk
+        }
+        #[inline(always)]
+        fn product_of(chunk: Self) -> Self {
+            chunk
+        }
+    };
+}
+
 /// [`Real`] for a scalar float `$t`, one run: constants and lane values cross as `f64`
 /// (exactly, or rounded once to `f32`), and `$fma`, `$sqrt` and `$round` are the type's
 /// correctly rounded fused multiply-add, square root and rounding.
@@ -318,32 +351,7 @@ impl kernels::Kernels for f32 {
     }
 
     // A board's single-precision unit has no vectors: one neuron at a time.
-    type Chunk = f32;
-    const CHUNK: usize = 1;
-    #[inline(always)]
-    fn widen(self) -> Self {
-        self
-    }
-    #[inline(always)]
-    fn load(values: &[Self]) -> Self {
-        values[0]
-    }
-    #[inline(always)]
-    fn store(chunk: Self, values: &mut [Self]) {
-        values[0] = chunk;
-    }
-    #[inline(always)]
-    fn add_in_order(self, chunk: Self) -> Self {
-        self + chunk
-    }
-    #[inline(always)]
-    fn sum_of(chunk: Self) -> Self {
-        chunk
-    }
-    #[inline(always)]
-    fn product_of(chunk: Self) -> Self {
-        chunk
-    }
+    chunk_of_one!();
 }
 
 /// `N` independent `f64` values, one per run of a batch, operated on lane by lane.
@@ -506,32 +514,7 @@ impl<const N: usize> kernels::Kernels for Lanes<N> {
         self.zip(x, |a, x| a.zero_below(x, floor))
     }
 
-    type Chunk = Self;
-    const CHUNK: usize = 1;
-    #[inline(always)]
-    fn widen(self) -> Self {
-        self
-    }
-    #[inline(always)]
-    fn load(values: &[Self]) -> Self {
-        values[0]
-    }
-    #[inline(always)]
-    fn store(chunk: Self, values: &mut [Self]) {
-        values[0] = chunk;
-    }
-    #[inline(always)]
-    fn add_in_order(self, chunk: Self) -> Self {
-        self + chunk
-    }
-    #[inline(always)]
-    fn sum_of(chunk: Self) -> Self {
-        chunk
-    }
-    #[inline(always)]
-    fn product_of(chunk: Self) -> Self {
-        chunk
-    }
+    chunk_of_one!();
 }
 
 #[cfg(all(test, feature = "std"))]

@@ -226,27 +226,30 @@ pub fn sin_cos_of<T: Real>(x: T) -> (T, T) {
     (sin, cos)
 }
 
+/// `1/n!` for `n = 0 … 13`: the Taylor coefficients of `e^r`.
+const INVERSE_FACTORIALS: [f64; 14] = [
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+
 /// `1 + r + r²/2! + … + r^13/13!` (remainder below 1e-17 for `|r| <= ln2/2`) by Estrin's
 /// scheme in fused multiply-adds: four dependent steps instead of Horner's 13, so the
 /// neurons' exponentials overlap in the pipeline.
 #[inline(always)]
 pub(crate) fn taylor_exp_13<T: Real>(r: T) -> T {
-    const C: [f64; 14] = [
-        1.0,
-        1.0,
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5_040.0,
-        1.0 / 40_320.0,
-        1.0 / 362_880.0,
-        1.0 / 3_628_800.0,
-        1.0 / 39_916_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 6_227_020_800.0,
-    ];
+    const C: [f64; 14] = INVERSE_FACTORIALS;
     let c = T::splat;
     let r2 = r * r;
     let r4 = r2 * r2;
@@ -263,16 +266,7 @@ pub(crate) fn taylor_exp_13<T: Real>(r: T) -> T {
 /// 6e-8), by Estrin's scheme: three dependent steps.
 #[inline(always)]
 pub(crate) fn taylor_exp_7<T: Real>(r: T) -> T {
-    const C: [f64; 8] = [
-        1.0,
-        1.0,
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5_040.0,
-    ];
+    const C: &[f64] = INVERSE_FACTORIALS.split_at(8).0;
     let c = T::splat;
     let r2 = r * r;
     let r4 = r2 * r2;
