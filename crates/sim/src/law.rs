@@ -69,11 +69,6 @@ impl Law {
         }
     }
 
-    /// Whether the law computes in `f32`.
-    pub fn is_single(&self) -> bool {
-        matches!(self, Law::ModelF32(_) | Law::RbfF32(_))
-    }
-
     /// Neurons of the network (0 without one).
     pub fn neurons(&self) -> usize {
         match self {
@@ -185,6 +180,30 @@ impl LawState {
         }
     }
 
+    /// Appends the network's weights, widths and both centers' values (in that order, each
+    /// neuron by neuron, widened exactly from `f32`) to `out`, without allocating beyond
+    /// `out`'s own growth; `false` for a law without a network. What a per-sample log calls,
+    /// where [`LawState::network`] would build an `f32` network's copy each time.
+    pub fn extend_with_network(&self, out: &mut Vec<f64>) -> bool {
+        match self {
+            LawState::Rbf(s) => {
+                let [c0, c1] = &s.net.centers;
+                for part in [&s.net.weights, &s.net.widths, c0, c1] {
+                    out.extend_from_slice(part);
+                }
+                true
+            }
+            LawState::RbfF32(s) => {
+                let [c0, c1] = &s.net.centers;
+                for part in [&s.net.weights, &s.net.widths, c0, c1] {
+                    out.extend(part.iter().map(|&x| f64::from(x)));
+                }
+                true
+            }
+            LawState::Model(_) | LawState::ModelF32(_) | LawState::OpenLoop(_) => false,
+        }
+    }
+
     /// The network, for RBF laws: borrowed in `f64`, widened (exactly) from `f32`.
     pub fn network(&self) -> Option<Cow<'_, Network<Vec<f64>>>> {
         let widen = |v: &Vec<f32>| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
@@ -243,5 +262,52 @@ mod tests {
         let mut back = law.initial_state();
         back.copy_from(&single.initial_state());
         assert_eq!(back, single.initial_state());
+    }
+
+    /// What a log appends is the network's values in order, widened exactly from f32, and
+    /// nothing for a law without one.
+    #[test]
+    fn extend_with_network_appends_the_networks_values() {
+        let rbf = RbfController::rbf_sta(
+            StaGains {
+                k: 10.0,
+                lambda1: 1.0,
+                lambda2: 110.0,
+            },
+            AdaptiveLaws::paper(0.01, 0.001, 0.001),
+            Network::try_grid(vec![0.05, 0.1, -0.02], 5.0, 0.4).unwrap(),
+            NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+            1e-3,
+        )
+        .unwrap();
+        for law in [Law::RbfF32(rbf.to_f32().unwrap()), Law::Rbf(rbf)] {
+            let mut state = law.initial_state();
+            law.update(&mut state, &Sample::regulate(0.3, Default::default()), 0.0);
+            let mut out = vec![7.0];
+            assert!(state.extend_with_network(&mut out));
+            let net = state.network().unwrap();
+            let want: Vec<f64> = [7.0]
+                .into_iter()
+                .chain(net.weights.iter().copied())
+                .chain(net.widths.iter().copied())
+                .chain(net.centers.concat())
+                .collect();
+            assert_eq!(out, want, "{}", law.kind());
+        }
+        let sta = Law::Model(
+            ModelController::sta(
+                StaGains {
+                    k: 10.0,
+                    lambda1: 50.0,
+                    lambda2: 300.0,
+                },
+                NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
+                1e-3,
+            )
+            .unwrap(),
+        );
+        let mut out = vec![];
+        assert!(!sta.initial_state().extend_with_network(&mut out));
+        assert!(out.is_empty());
     }
 }

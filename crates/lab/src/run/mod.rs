@@ -359,13 +359,10 @@ impl Observer for Recorder {
             self.silent += r.out.silent as u64;
             if let Some(log) = &mut self.network
                 && (r.k.is_multiple_of(10) || r.since_segment < 0.05)
-                && let Some(net) = state.network()
             {
                 log.data.push(r.t + self.ts); // the state after this sample's update
-                log.data.extend_from_slice(&net.weights);
-                log.data.extend_from_slice(&net.widths);
-                log.data.extend_from_slice(&net.centers[0]);
-                log.data.extend_from_slice(&net.centers[1]);
+                let logged = state.extend_with_network(&mut log.data);
+                debug_assert!(logged, "an RBF law's state has its network");
             }
         }
         if let Some(rows) = &mut self.rows {
