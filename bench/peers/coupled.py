@@ -6,6 +6,7 @@ and timed in the same run. Run through ./run.sh."""
 
 import json
 import math
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -32,6 +33,7 @@ CONTROLLERS = [
     ((2, 1.0, 110.0, 0.0, 0.01, 0.001, 0.001), (2, 10.0, 110.0, 0.0, 0.001, 0.01, 0.01)),
 ]
 NAMES = ["sta", "rbf-smc", "rbf-sta"]
+ROUNDS = 11
 
 
 def arrays():
@@ -174,37 +176,45 @@ def main(supertwist):
     logs = [np.empty((2, N)) for _ in range(3)]
     gains = np.array(CONTROLLERS[0])
     loop(true, nominal, tones, gains, W0, CENTERS, *logs)  # JIT warm-up
-    times = []
     peer = {}
-    for _ in range(5):
+
+    def numba_once():
         t0 = time.perf_counter()
         for c, g in enumerate(CONTROLLERS):
             logs = [np.empty((2, N)) for _ in range(3)]
             loop(true, nominal, tones, np.array(g), W0, CENTERS, *logs)
             for j in range(2):
                 peer[(j + 1, NAMES[c])] = (logs[0][j], logs[1][j], logs[2][j])
-        times.append(time.perf_counter() - t0)
-    t_numba = sorted(times)[2]
-    peer = {k: metrics(*v) for k, v in peer.items()}
-    ours_times = []
+        return time.perf_counter() - t0
+
+    # The two taken in turn, ROUNDS times each, so that both see the same load from other
+    # work on the machine; the median and the best of each.
+    times, ours_times = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(7):
+        for _ in range(ROUNDS):
+            times.append(numba_once())
             t0 = time.perf_counter()
             subprocess.run([supertwist, "paper", "--scenario", "paper-coupled", "--metrics-only", "--out",
                             f"{tmp}/o", "--force"], check=True, stdout=subprocess.DEVNULL)
             ours_times.append(time.perf_counter() - t0)
         ours = json.load(open(f"{tmp}/o/metrics.json"))["runs"]
+    peer = {k: metrics(*v) for k, v in peer.items()}
     mine = {(r["joint"], r["controller"]): r for r in ours}
     print("paper-coupled: metric agreement with supertwist (largest relative difference over the six runs):")
     for key in ["ise", "mse", "control_effort", "chattering_amplitude", "steady_state_error_deg", "sliding_sup"]:
         worst = max(abs(peer[k][key] - mine[k][key]) / max(abs(mine[k][key]), 1e-300) for k in peer)
         print(f"  numba  {key:24} {worst:.2e}")
-    t_ours = sorted(ours_times)[3]
-    print("\ntimes for paper-coupled (3 coupled runs of both joints, 20 s at 1 kHz, 10 RK4 substeps):")
-    print(f"  supertwist process   {t_ours * 1000:9.1f} ms")
-    print(f"  numba simulation     {t_numba * 1000:9.1f} ms   {t_numba / t_ours:6.1f}x supertwist's whole process")
-    json.dump({"supertwist process": t_ours, "numba simulation": t_numba}, open("times-coupled.json", "w"), indent=1)
-
+    t_ours, t_numba = statistics.median(ours_times), statistics.median(times)
+    best_ours, best_numba = min(ours_times), min(times)
+    print(f"\ntimes for paper-coupled (3 coupled runs of both joints, 20 s at 1 kHz, 10 RK4 substeps),"
+          f" {ROUNDS} rounds, taken in turn:")
+    print(f"  supertwist process   median {t_ours * 1000:7.1f} ms   best {best_ours * 1000:7.1f} ms")
+    print(f"  numba simulation     median {t_numba * 1000:7.1f} ms   best {best_numba * 1000:7.1f} ms")
+    print(f"  ratio                median {t_numba / t_ours:7.1f}x     best {best_numba / best_ours:7.1f}x"
+          " (numba's loop against supertwist's whole process)")
+    json.dump({"supertwist process": t_ours, "numba simulation": t_numba,
+               "supertwist process, best": best_ours, "numba simulation, best": best_numba},
+              open("times-coupled.json", "w"), indent=1)
 
 if __name__ == "__main__":
     main(sys.argv[1])

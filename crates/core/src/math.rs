@@ -61,14 +61,13 @@ macro_rules! rounding {
             libm::$trunc(x)
         }
 
+        /// Branch-free: `t + (0 or 1 with x's sign)`, where adding a zero of `x`'s sign leaves
+        /// `t` (of that sign too) as it is, bit for bit.
         #[inline(always)]
         pub(crate) fn $round(x: $t) -> $t {
             let t = $trunc(x);
-            if (x - t).abs() >= 0.5 {
-                t + if x < 0.0 { -1.0 } else { 1.0 }
-            } else {
-                t
-            }
+            let up: $t = if (x - t).abs() >= 0.5 { 1.0 } else { 0.0 };
+            t + up.copysign(x)
         }
     };
 }
@@ -168,9 +167,23 @@ pub fn sin_cos_of<T: Real>(x: T) -> (T, T) {
     for i in 0..T::LANES {
         reduced &= x.lane(i).abs() <= SIN_COS_REDUCED;
     }
-    if !reduced {
-        return (x.map_lanes(sin), x.map_lanes(cos));
+    if reduced {
+        return sin_cos_reduced(x);
     }
+    // Lane by lane, so that a lane's value never depends on another's (a run in a batch gives
+    // its numbers alone): the kernels where the reduction holds (on 0 elsewhere, so that
+    // they stay finite), the platform's functions elsewhere (-0 where the kernels hold,
+    // which adds nothing to any value, -0 included).
+    let holds = |v: f64| v.abs() <= SIN_COS_REDUCED;
+    let (ks, kc) = sin_cos_reduced(x.map_lanes(|v| if holds(v) { v } else { 0.0 }));
+    let kept = x.map_lanes(|v| if holds(v) { 1.0 } else { 0.0 });
+    let other = |f: fn(f64) -> f64| x.map_lanes(move |v| if holds(v) { -0.0 } else { f(v) });
+    (kept * ks + other(sin), kept * kc + other(cos))
+}
+
+/// [`sin_cos_of`] by the reduction and the kernels, for `|x| <=` [`SIN_COS_REDUCED`].
+#[inline(always)]
+fn sin_cos_reduced<T: Real>(x: T) -> (T, T) {
     const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
     // fdlibm's pio2_1, pio2_2 (33 significant bits each: `n P` is exact) and pio2_2t.
     const P1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);

@@ -11,7 +11,9 @@ use crate::disturbance::{Disturbance, DisturbanceSignal};
 use crate::error::SimError;
 use crate::integrator::{Affine, IntegratorKind};
 use crate::law::{Law, LawState};
+use crate::reference::Reference;
 use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+use crate::sample::{self, Advance, Disturbances, Joint, Sampled, Watch};
 use crate::sensor::{Sensor, SensorState, VelocityModel, quantize};
 use supertwist_core::{
     FilteredDifference, FilteredDifferenceState, Input, Lanes, Measured, ModelController, Output,
@@ -140,28 +142,6 @@ impl<'a> Batch<'a> {
             disturbances: setups.iter().map(|s| s.disturbance.signal(s.ts)).collect(),
         }))
     }
-
-    /// Writes lane `i`'s controller state into `state`.
-    fn store(&self, i: usize, state: &mut LawState) {
-        match state {
-            LawState::Model(s) => s.v = self.v.lane(i),
-            LawState::Rbf(s) => {
-                s.v = self.v.lane(i);
-                let [c0, c1] = &mut s.net.centers;
-                for (to, from) in [&mut s.net.weights, &mut s.net.widths, c0, c1]
-                    .into_iter()
-                    .zip(&self.net)
-                {
-                    for (t, f) in to.iter_mut().zip(from) {
-                        *t = f.lane(i);
-                    }
-                }
-            }
-            LawState::OpenLoop(_) | LawState::ModelF32(_) | LawState::RbfF32(_) => {
-                unreachable!("f32 laws never run in lanes")
-            }
-        }
-    }
 }
 
 /// Whether two runs can share a batch of lanes ([`simulate_lanes`]): one shape, whatever
@@ -209,7 +189,7 @@ pub fn share_lanes((a, law_a): (&Setup, &Law), (b, law_b): (&Setup, &Law)) -> bo
         && sensors
 }
 
-fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
+pub(crate) fn same_disturbance_kind(a: &Disturbance, b: &Disturbance) -> bool {
     match (a, b) {
         (Disturbance::None, Disturbance::None) => true,
         (Disturbance::Random { .. }, Disturbance::Random { .. }) => true,
@@ -435,55 +415,140 @@ impl<B: LaneObserver> pulp::WithSimd for RunBatch<'_, '_, B> {
     }
 }
 
-/// The loop of [`simulate`] over the lanes: the same steps in the same order, with each lane
-/// leaving the batch (observed final, then never again) at its own divergence.
+/// The one loop of [`crate::sample`] over the lanes: the same steps in the same order as
+/// [`simulate`], each lane leaving the batch (watched final, then never again) at its own
+/// divergence.
 #[inline(always)]
 fn run_batch<'r, B: LaneObserver>(
-    mut b: Batch<'r>,
-    runs: &[(&'r Setup, &Law)],
+    batch: Batch<'r>,
+    runs: &[(&'r Setup, &'r Law)],
     real: usize,
     observer: &mut B,
 ) -> Vec<Outcome> {
     let setup = runs[0].0;
-    let (ts, samples, reference) = (setup.ts, setup.samples, &setup.reference);
-    let mut states: Vec<LawState> = runs.iter().map(|(_, l)| l.initial_state()).collect();
-    let mut outcomes: Vec<Outcome> = vec![
+    let play = Play::of(&setup.disturbance, runs.iter().map(|(s, _)| &s.disturbance));
+    let states: Vec<LawState> = runs.iter().map(|(_, l)| l.initial_state()).collect();
+    let mut watch = LaneWatch {
+        keep_states: observer.needs_state(),
+        states: states.clone(),
+        observer,
+    };
+    let mut plant = BatchPlant {
+        setup,
+        held: batch.disturbances[0].is_held(),
+        affine: &batch.affine,
+    };
+    let mut joint = [BatchJoint {
+        laws: &batch.laws,
+        sensors: batch.sensors,
+        limit: batch.limit,
+        v: batch.v,
+        net: batch.net,
+        disturbances: batch.disturbances,
+        play,
+        k: 0,
+        runs,
+        states,
+    }];
+    let mut outcomes = vec![
         Outcome {
-            samples,
+            samples: 0,
             diverged: None,
         };
         real
     ];
-    let mut active = [false; LANES];
-    for i in 0..real {
-        active[i] = true;
-        observer.observe_init(i, runs[i].0, runs[i].1);
+    sample::run(
+        &mut plant,
+        [L::splat(0.0); 4],
+        &mut joint,
+        (setup.samples, setup.ts),
+        &mut watch,
+        &mut outcomes,
+    );
+    outcomes
+}
+
+/// The plant of a batch: each lane's affine map of a whole sample.
+struct BatchPlant<'a> {
+    setup: &'a Setup,
+    /// Whether the disturbance is held over a sample (else its tones enter the map).
+    held: bool,
+    affine: &'a Affine<L>,
+}
+
+impl Advance<L> for BatchPlant<'_> {
+    type State = [L; 4];
+
+    #[inline(always)]
+    fn outputs(&self, x: &[L; 4], _joint: usize) -> [L; 4] {
+        self.setup.plant.outputs(x)
     }
-    let keep_states = observer.needs_state();
-    let held = b.disturbances[0].is_held();
-    let play = Play::of(&setup.disturbance, runs.iter().map(|(s, _)| &s.disturbance));
-    let mut x = [L::splat(0.0); 4];
-    for k in 0..samples {
-        let t = k as f64 * ts;
-        match play {
-            Play::Tones => b.disturbances[0].begin_sample(k),
+
+    #[inline(always)]
+    fn advance<D: Disturbances<L> + ?Sized>(&mut self, x: &mut [L; 4], _t: f64, u: &[L], d: &D) {
+        let tau = if self.held { u[0] + d.held(0) } else { u[0] };
+        let (tones, phases) = d.signal(0).tones();
+        self.affine.advance(x, tau, tones, phases);
+    }
+
+    #[inline(always)]
+    fn within_limit(&self, x: &[L; 4]) -> L {
+        sample::within_limit(x)
+    }
+}
+
+/// The one joint of a batch, every lane's controller, sensor and disturbance in lanes.
+struct BatchJoint<'a, 'r> {
+    laws: &'a Laws,
+    sensors: Sensors,
+    limit: Option<L>,
+    /// Super-twisting integral `v` of each lane.
+    v: L,
+    /// Weights, widths and both centers of the RBF networks, neuron by neuron.
+    net: [Vec<L>; 4],
+    /// Each lane's own disturbance (its random generator lives there).
+    disturbances: Vec<DisturbanceSignal<'r>>,
+    play: Play<'r>,
+    /// The sample being taken.
+    k: usize,
+    runs: &'a [(&'r Setup, &'r Law)],
+    /// Each lane's controller state, written from the lanes when read.
+    states: Vec<LawState>,
+}
+
+impl Joint<L> for BatchJoint<'_, '_> {
+    #[inline(always)]
+    fn reference(&self) -> &Reference {
+        &self.runs[0].0.reference
+    }
+
+    #[inline(always)]
+    fn begin_disturbance(&mut self, k: usize) {
+        self.k = k;
+        match self.play {
+            Play::Tones => self.disturbances[0].begin_sample(k),
             Play::Drawn => {
-                for d in b.disturbances.iter_mut() {
+                for d in self.disturbances.iter_mut() {
                     d.begin_sample(k);
                 }
             }
             Play::Zero | Play::Read(_) => {}
         }
-        let outputs = setup.plant.outputs(&x);
-        let y = match &mut b.sensors {
+    }
+
+    #[inline(always)]
+    fn measure(&mut self, outputs: &[L; 4]) -> [L; 3] {
+        match &mut self.sensors {
             Sensors::Ideal => [outputs[0], outputs[1], outputs[2]],
             Sensors::Filtered(q, f, s) => {
                 let theta = quantize(outputs[0], *q);
                 [theta, f.step(s, theta), quantize(outputs[2], *q)]
             }
-        };
-        let at = reference.sample(t);
-        let (r, r_dot, r_ddot) = at.r;
+        }
+    }
+
+    #[inline(always)]
+    fn control(&mut self, (r, r_dot, r_ddot): (f64, f64, f64), y: &[L; 3], _t: f64) -> Step<L> {
         let input = Input {
             r: L::splat(r),
             r_dot: L::splat(r_dot),
@@ -492,115 +557,149 @@ fn run_batch<'r, B: LaneObserver>(
             theta_dot: y[1],
             phi: y[2],
         };
-        let step: Step<L> = match &b.laws {
-            Laws::Model(c) => c.step(&mut b.v, &input),
+        match self.laws {
+            Laws::Model(c) => c.step(&mut self.v, &input),
             Laws::Rbf(law) => {
-                let [w, wb, c0, c1] = &mut b.net;
-                law.step(&mut b.v, [w, wb, c0, c1], &input)
+                let [w, wb, c0, c1] = &mut self.net;
+                law.step(&mut self.v, [w, wb, c0, c1], &input)
             }
-        };
-        let u = match b.limit {
-            Some(limit) => step.u.clamp(-limit, limit),
-            None => step.u,
-        };
-        let d = match &play {
-            Play::Zero => L::splat(0.0),
-            Play::Tones => L::splat(b.disturbances[0].at_sample()),
-            Play::Drawn => L::from_fn(|i| b.disturbances[i].at_sample()),
-            Play::Read(values) => L::from_fn(|i| values[i][k]),
-        };
-        if keep_states {
-            for i in 0..real {
-                b.store(i, &mut states[i]);
-            }
-        }
-        observer.observe_samples(
-            &LaneRecord {
-                k,
-                t,
-                reference: (r, r_dot, r_ddot),
-                segment: at.segment,
-                since_segment: at.since_segment,
-                x: outputs,
-                y,
-                out: step,
-                u,
-                disturbance: d,
-                active: &active,
-            },
-            &states,
-        );
-        let tau = if held { u + d } else { u };
-        let (tones, phases) = b.disturbances[0].tones();
-        b.affine.advance(&mut x, tau, tones, phases);
-        // The divergence test of `simulate`, per lane: first whether the magnitudes add up to
-        // the limit at most (rounded sums of non-negative terms are at least each term, and a
-        // NaN or an infinite torque makes the sum NaN), which clears a lane in two operations
-        // a value; only a lane it does not clear takes the test value by value.
-        let quick = bounded_sum(u, b.v, &x, &b.net).within_flag(DIVERGENCE_LIMIT);
-        let mut exact = None;
-        let mut left = false;
-        for i in 0..real {
-            if active[i]
-                && quick.lane(i) == 0.0
-                && exact
-                    .get_or_insert_with(|| within_limits(u, b.v, &x, &b.net))
-                    .lane(i)
-                    == 0.0
-            {
-                active[i] = false;
-                outcomes[i] = Outcome {
-                    samples: k + 1,
-                    diverged: Some((k + 1) as f64 * ts),
-                };
-                b.store(i, &mut states[i]);
-                observer.observe_final(i, &outcomes[i], &states[i]);
-            }
-            left |= active[i];
-        }
-        if !left {
-            break;
         }
     }
-    for i in 0..real {
-        if active[i] {
-            b.store(i, &mut states[i]);
-            observer.observe_final(i, &outcomes[i], &states[i]);
-        }
-    }
-    outcomes
-}
 
-/// `Σ |value|` over the plant state, the controller's state and the network, plus `0·u`
-/// (NaN where `u` is not finite), in four chains.
-#[inline(always)]
-fn bounded_sum(u: L, v: L, x: &[L; 4], net: &[Vec<L>; 4]) -> L {
-    let mut sums = [
-        u * L::splat(0.0) + v.abs() + x[3].abs(),
-        x[0].abs(),
-        x[1].abs(),
-        x[2].abs(),
-    ];
-    for part in net {
-        let (whole, rest) = part.as_chunks::<4>();
-        for four in whole {
-            for (s, p) in sums.iter_mut().zip(four) {
+    #[inline(always)]
+    fn actuate(&mut self, _k: usize, u: L) -> L {
+        match self.limit {
+            Some(limit) => u.clamp(-limit, limit),
+            None => u,
+        }
+    }
+
+    #[inline(always)]
+    fn disturbance_at_sample(&self) -> L {
+        match &self.play {
+            Play::Zero => L::splat(0.0),
+            Play::Tones => L::splat(self.disturbances[0].at_sample()),
+            Play::Drawn => L::from_fn(|i| self.disturbances[i].at_sample()),
+            Play::Read(values) => L::from_fn(|i| values[i][self.k]),
+        }
+    }
+
+    #[inline(always)]
+    fn signal(&self) -> &DisturbanceSignal<'_> {
+        &self.disturbances[0]
+    }
+
+    #[inline(always)]
+    fn bounded(&self, u: L) -> L {
+        // `0·u` is NaN where `u` is not finite; the magnitudes' sum clears a lane in two
+        // operations a value, the values one by one only where it does not.
+        let mut sums = [
+            u * L::splat(0.0) + self.v.abs(),
+            L::splat(0.0),
+            L::splat(0.0),
+            L::splat(0.0),
+        ];
+        for part in &self.net {
+            let (whole, rest) = part.as_chunks::<4>();
+            for four in whole {
+                for (s, p) in sums.iter_mut().zip(four) {
+                    *s = *s + p.abs();
+                }
+            }
+            for (s, p) in sums.iter_mut().zip(rest) {
                 *s = *s + p.abs();
             }
         }
-        for (s, p) in sums.iter_mut().zip(rest) {
-            *s = *s + p.abs();
+        let quick = ((sums[0] + sums[1]) + (sums[2] + sums[3])).within_flag(DIVERGENCE_LIMIT);
+        if (0..LANES).all(|i| quick.lane(i) != 0.0) {
+            return quick;
         }
+        let mut ok = u.within_flag(f64::MAX) * self.v.within_flag(DIVERGENCE_LIMIT);
+        for value in self.net.iter().flatten() {
+            ok = ok * value.within_flag(DIVERGENCE_LIMIT);
+        }
+        ok
     }
-    (sums[0] + sums[1]) + (sums[2] + sums[3])
+
+    #[inline(always)]
+    fn state(&mut self, lane: usize) -> &LawState {
+        let mut state = core::mem::replace(&mut self.states[lane], LawState::OpenLoop(0));
+        self.store(lane, &mut state);
+        self.states[lane] = state;
+        &self.states[lane]
+    }
+
+    fn run(&self, lane: usize) -> (&Setup, &Law) {
+        self.runs[lane]
+    }
 }
 
-/// 1.0 in the lanes where `u` is finite and every other value within [`DIVERGENCE_LIMIT`],
-/// else 0.0.
-fn within_limits(u: L, v: L, x: &[L; 4], net: &[Vec<L>; 4]) -> L {
-    let mut ok = u.within_flag(f64::MAX) * v.within_flag(DIVERGENCE_LIMIT);
-    for value in x.iter().chain(net.iter().flatten()) {
-        ok = ok * value.within_flag(DIVERGENCE_LIMIT);
+impl BatchJoint<'_, '_> {
+    /// Writes lane `i`'s controller state into `state`.
+    fn store(&self, i: usize, state: &mut LawState) {
+        match state {
+            LawState::Model(s) => s.v = self.v.lane(i),
+            LawState::Rbf(s) => {
+                s.v = self.v.lane(i);
+                let [c0, c1] = &mut s.net.centers;
+                for (to, from) in [&mut s.net.weights, &mut s.net.widths, c0, c1]
+                    .into_iter()
+                    .zip(&self.net)
+                {
+                    for (t, f) in to.iter_mut().zip(from) {
+                        *t = f.lane(i);
+                    }
+                }
+            }
+            LawState::OpenLoop(_) | LawState::ModelF32(_) | LawState::RbfF32(_) => {
+                unreachable!("f32 laws never run in lanes")
+            }
+        }
     }
-    ok
+}
+
+/// A batch's [`LaneObserver`], watching the one loop: each sample as a [`LaneRecord`].
+struct LaneWatch<'o, B> {
+    observer: &'o mut B,
+    /// Whether the observer reads the controller states.
+    keep_states: bool,
+    /// The lanes' controller states as the observer reads them.
+    states: Vec<LawState>,
+}
+
+impl<B: LaneObserver> Watch<L> for LaneWatch<'_, B> {
+    fn init(&mut self, _joint: usize, lane: usize, setup: &Setup, law: &Law) {
+        self.observer.observe_init(lane, setup, law);
+    }
+
+    #[inline(always)]
+    fn sample<J: Joint<L>>(&mut self, _: usize, r: &Sampled<L>, part: &mut J, active: &[bool]) {
+        if self.keep_states {
+            for (lane, state) in self.states.iter_mut().enumerate().take(active.len()) {
+                state.copy_from(part.state(lane));
+            }
+        }
+        let mut lanes = [false; LANES];
+        lanes[..active.len()].copy_from_slice(active);
+        self.observer.observe_samples(
+            &LaneRecord {
+                k: r.k,
+                t: r.t,
+                reference: r.reference,
+                segment: r.segment,
+                since_segment: r.since_segment,
+                x: r.x,
+                y: r.y,
+                out: r.out,
+                u: r.u,
+                disturbance: r.disturbance,
+                active: &lanes,
+            },
+            &self.states,
+        );
+    }
+
+    fn finish(&mut self, _joint: usize, lane: usize, outcome: &Outcome, state: &LawState) {
+        self.observer.observe_final(lane, outcome, state);
+    }
 }

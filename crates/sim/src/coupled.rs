@@ -1,13 +1,20 @@
 //! A coupled run: one plant of several joints ([`Dynamics`]), a controller per joint, all
 //! acting at the same samples.
 
+use crate::LANES;
 use crate::disturbance::Disturbance;
+use crate::disturbance::DisturbanceSignal;
 use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::{Dopri, Integrator, IntegratorKind, dopri5};
-use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome};
-use crate::sample::{self, Advance, Disturbances, Each, JointLoop, JointState};
+use crate::law::{Law, LawState};
+use crate::run::Setup;
+use crate::run::{Checked, Observer, Outcome};
+use crate::sample::{
+    self, Advance, Disturbances, Each, Joint, JointLoop, JointState, Sampled, Watch, Width,
+};
 use nalgebra::DMatrix;
+use supertwist_core::{Measured, Real, Step};
 
 /// A plant of several joints with a checked run per joint: each joint's sensor, reference,
 /// disturbance, torque limit, delay and controller are those of its [`Checked`] run; its
@@ -102,6 +109,277 @@ impl<P: Dynamics> Coupled<P> {
     }
 }
 
+impl<P: Dynamics + PartialEq> Coupled<P> {
+    /// Whether `self` and `other` can run side by side in SIMD lanes
+    /// ([`Coupled::simulate_lanes`]): one plant, one integrator (RK4 or `exact`), one sample
+    /// time and length, and for each joint one reference and one kind of disturbance (one
+    /// set of tones for a multisine). Their controllers, sensors, torque limits, delays and
+    /// disturbance values are each their own.
+    pub fn share_lanes(&self, other: &Self) -> bool {
+        let (a, b) = (self.joints[0].setup(), other.joints[0].setup());
+        self.plant == other.plant
+            && self.integrator == other.integrator
+            && matches!(
+                self.integrator.kind,
+                IntegratorKind::Rk4 | IntegratorKind::Exact
+            )
+            && a.ts == b.ts
+            && a.samples == b.samples
+            && self.joints.iter().zip(&other.joints).all(|(x, y)| {
+                let (x, y) = (x.setup(), y.setup());
+                x.reference == y.reference
+                    && crate::batch::same_disturbance_kind(&x.disturbance, &y.disturbance)
+            })
+    }
+
+    /// Runs 2 to [`crate::LANES`] coupled runs that share lanes ([`Coupled::share_lanes`])
+    /// side by side: the plant's integration in SIMD lanes, one run a lane, and each lane's
+    /// controllers as [`Coupled::simulate`] runs them. Lane `i` reports its joint `j` to
+    /// `observers[i][j]`. Each lane's numbers are those of [`Coupled::simulate`] on its run,
+    /// operation for operation; `None` if the runs do not share lanes.
+    pub fn simulate_lanes(
+        runs: &[&Self],
+        observers: &mut [&mut [&mut dyn Observer]],
+    ) -> Option<Vec<Outcome>> {
+        assert!(
+            (2..=LANES).contains(&runs.len()),
+            "2 to {LANES} runs side by side"
+        );
+        assert_eq!(observers.len(), runs.len(), "one set of observers per run");
+        for (run, o) in runs.iter().zip(observers.iter()) {
+            assert_eq!(o.len(), run.joints.len(), "one observer per joint");
+        }
+        if !runs.iter().all(|r| runs[0].share_lanes(r)) {
+            return None;
+        }
+        Some(pulp::Arch::new().dispatch(SimulateLanes { runs, observers }))
+    }
+}
+
+/// [`Coupled::simulate_lanes`] as an operation for [`pulp::Arch::dispatch`].
+struct SimulateLanes<'a, 's, 'o, 'p, P> {
+    runs: &'a [&'a Coupled<P>],
+    observers: &'s mut [&'o mut [&'p mut dyn Observer]],
+}
+
+impl<P: Dynamics> pulp::WithSimd for SimulateLanes<'_, '_, '_, '_, P> {
+    type Output = Vec<Outcome>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
+        let runs = self.runs;
+        let mut live: Vec<Vec<JointState>> = runs
+            .iter()
+            .map(|run| {
+                run.joints
+                    .iter()
+                    .map(|c| {
+                        JointState::start(
+                            c.setup(),
+                            c.law(),
+                            c.setup().disturbance.signal(c.setup().ts),
+                        )
+                        .expect("a checked run passes the checks the loop makes")
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut by_lane: Vec<_> = runs
+            .iter()
+            .zip(&mut live)
+            .map(|(run, live)| {
+                run.joints
+                    .iter()
+                    .zip(live)
+                    .map(|(c, live)| Some(JointLoop::new(c.setup(), c.law(), live)))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        // Joint by joint, each a lane per run.
+        let mut joints: Vec<PerLane> = (0..runs[0].joints.len())
+            .map(|j| PerLane {
+                lanes: by_lane
+                    .iter_mut()
+                    .map(|lane| lane[j].take().expect("each joint once"))
+                    .collect(),
+            })
+            .collect();
+        let run = runs[0];
+        let disturbances: Vec<&Disturbance> =
+            run.joints.iter().map(|c| &c.setup().disturbance).collect();
+        let mut watch = EachLane(self.observers);
+        match run.plant.states() {
+            4 => lanes_with::<P, [L; 4]>(run, &disturbances, &mut joints, &mut watch, runs.len()),
+            8 => lanes_with::<P, [L; 8]>(run, &disturbances, &mut joints, &mut watch, runs.len()),
+            _ => lanes_with::<P, Vec<L>>(run, &disturbances, &mut joints, &mut watch, runs.len()),
+        }
+    }
+}
+
+type L = crate::LaneValues;
+
+/// The loop of coupled runs side by side, the plant's state in `X`; `run` stands for all
+/// (they share its plant, integrator and disturbance kinds).
+#[inline(always)]
+fn lanes_with<P: Dynamics, X: Buf<L>>(
+    run: &Coupled<P>,
+    disturbances: &[&Disturbance],
+    joints: &mut [PerLane],
+    watch: &mut EachLane,
+    real: usize,
+) -> Vec<Outcome> {
+    let first = run.joints[0].setup();
+    let mut integrating: Integrating<L, X> =
+        Integrating::start(&run.plant, run.integrator, first.ts, disturbances);
+    let mut plant = Moving {
+        plant: &run.plant,
+        int: &mut integrating,
+    };
+    let mut outcomes = vec![
+        Outcome {
+            samples: 0,
+            diverged: None,
+        };
+        real
+    ];
+    sample::run(
+        &mut plant,
+        X::zeros(run.plant.states()),
+        joints,
+        (first.samples, first.ts),
+        watch,
+        &mut outcomes,
+    );
+    outcomes
+}
+
+/// One joint of runs side by side: each lane's sensor, controller, actuator and disturbance
+/// its run's own, computed lane by lane as [`Coupled::simulate`] computes them. Lanes past
+/// the runs' count hold no run: they are given no torque and never watched.
+struct PerLane<'a, 'd> {
+    lanes: Vec<JointLoop<'a, 'd>>,
+}
+
+impl PerLane<'_, '_> {
+    /// `f` of each lane's joint, 0 in the lanes without a run.
+    #[inline(always)]
+    fn each(&self, mut f: impl FnMut(usize, &JointLoop) -> f64) -> L {
+        L::from_fn(|i| self.lanes.get(i).map_or(0.0, |j| f(i, j)))
+    }
+}
+
+impl Joint<L> for PerLane<'_, '_> {
+    #[inline(always)]
+    fn reference(&self) -> &crate::Reference {
+        self.lanes[0].reference()
+    }
+
+    #[inline(always)]
+    fn begin_disturbance(&mut self, k: usize) {
+        let (first, rest) = self.lanes.split_first_mut().expect("a lane at least");
+        first.begin_disturbance(k);
+        for j in rest {
+            j.begin_disturbance_like(k, first);
+        }
+    }
+
+    #[inline(always)]
+    fn measure(&mut self, outputs: &[L; 4]) -> [L; 3] {
+        let mut y = [L::splat(0.0); 3];
+        for (i, j) in self.lanes.iter_mut().enumerate() {
+            let m = j.measure(&outputs.map(|v| v.lane(i)));
+            for (y, m) in y.iter_mut().zip([m.theta, m.theta_dot, m.phi]) {
+                y.0[i] = m;
+            }
+        }
+        y
+    }
+
+    #[inline(always)]
+    fn control(&mut self, r: (f64, f64, f64), y: &[L; 3], t: f64) -> Step<L> {
+        let mut out = Step {
+            u: L::splat(0.0),
+            e: L::splat(0.0),
+            e_dot: L::splat(0.0),
+            zeta: L::splat(0.0),
+            f_hat: L::splat(0.0),
+            width_projections: L::splat(0.0),
+            silent: L::splat(0.0),
+        };
+        for (i, j) in self.lanes.iter_mut().enumerate() {
+            let m = Measured {
+                theta: y[0].lane(i),
+                theta_dot: y[1].lane(i),
+                phi: y[2].lane(i),
+            };
+            let o = j.control(r, &m, t);
+            out.u.0[i] = o.u;
+            out.e.0[i] = o.e;
+            out.e_dot.0[i] = o.e_dot;
+            out.zeta.0[i] = o.zeta;
+            out.f_hat.0[i] = o.f_hat;
+            out.width_projections.0[i] = f64::from(o.width_projections);
+            out.silent.0[i] = if o.silent { 1.0 } else { 0.0 };
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn actuate(&mut self, k: usize, u: L) -> L {
+        let mut applied = L::splat(0.0);
+        for (i, j) in self.lanes.iter_mut().enumerate() {
+            applied.0[i] = j.actuate(k, u.lane(i));
+        }
+        applied
+    }
+
+    #[inline(always)]
+    fn disturbance_at_sample(&self) -> L {
+        self.each(|_, j| j.disturbance_at_sample())
+    }
+
+    #[inline(always)]
+    fn signal(&self) -> &DisturbanceSignal<'_> {
+        self.lanes[0].signal()
+    }
+
+    #[inline(always)]
+    fn bounded(&self, u: L) -> L {
+        self.each(|i, j| j.bounded(u.lane(i)))
+    }
+
+    #[inline(always)]
+    fn state(&mut self, lane: usize) -> &LawState {
+        self.lanes[lane].state(0)
+    }
+
+    fn run(&self, lane: usize) -> (&Setup, &Law) {
+        self.lanes[lane].run(0)
+    }
+}
+
+/// An observer per joint of each lane's run, each fed its own run's [`crate::Record`].
+struct EachLane<'s, 'o, 'p>(&'s mut [&'o mut [&'p mut dyn Observer]]);
+
+impl Watch<L> for EachLane<'_, '_, '_> {
+    fn init(&mut self, joint: usize, lane: usize, setup: &Setup, law: &Law) {
+        self.0[lane][joint].observe_init(setup, law);
+    }
+
+    #[inline(always)]
+    fn sample<J: Joint<L>>(&mut self, joint: usize, r: &Sampled<L>, part: &mut J, active: &[bool]) {
+        for (lane, observers) in self.0.iter_mut().enumerate() {
+            if active[lane] {
+                observers[joint].observe_sample(&r.record(lane), part.state(lane));
+            }
+        }
+    }
+
+    fn finish(&mut self, joint: usize, lane: usize, outcome: &Outcome, state: &LawState) {
+        self.0[lane][joint].observe_final(outcome, state);
+    }
+}
+
 /// [`Coupled::simulate`] as an operation for [`pulp::Arch::dispatch`].
 struct SimulateCoupled<'a, 's, 'o, P> {
     run: &'a Coupled<P>,
@@ -146,45 +424,51 @@ impl<P: Dynamics> pulp::WithSimd for SimulateCoupled<'_, '_, '_, P> {
 
 /// The loop of a coupled run with its state in `X`.
 #[inline(always)]
-fn run_with<P: Dynamics, X: Buf>(
+fn run_with<P: Dynamics, X: Buf<f64>>(
     run: &Coupled<P>,
     disturbances: &[&Disturbance],
     joints: &mut [JointLoop],
     observers: &mut [&mut dyn Observer],
 ) -> Outcome {
     let first = run.joints[0].setup();
-    let mut integrating: Integrating<X> =
+    let mut integrating: Integrating<f64, X> =
         Integrating::start(&run.plant, run.integrator, first.ts, disturbances);
     let mut plant = Moving {
         plant: &run.plant,
         int: &mut integrating,
     };
     let x = X::zeros(run.plant.states());
+    let mut outcome = [Outcome {
+        samples: 0,
+        diverged: None,
+    }];
     sample::run(
         &mut plant,
         x,
         joints,
         (first.samples, first.ts),
         &mut Each(observers),
-    )
+        &mut outcome,
+    );
+    outcome[0]
 }
 
-/// A plant's state: an array where its size is known when compiling (the loops then unroll
-/// and check no bounds), else a vector.
-pub(crate) trait Buf: AsRef<[f64]> + AsMut<[f64]> {
+/// A plant's state, values `T`: an array where its size is known when compiling (the loops
+/// then unroll and check no bounds), else a vector.
+pub(crate) trait Buf<T>: AsRef<[T]> + AsMut<[T]> {
     fn zeros(n: usize) -> Self;
 }
 
-impl<const N: usize> Buf for [f64; N] {
+impl<T: Real, const N: usize> Buf<T> for [T; N] {
     #[inline(always)]
     fn zeros(_n: usize) -> Self {
-        [0.0; N]
+        [T::splat(0.0); N]
     }
 }
 
-impl Buf for Vec<f64> {
+impl<T: Real> Buf<T> for Vec<T> {
     fn zeros(n: usize) -> Self {
-        vec![0.0; n]
+        vec![T::splat(0.0); n]
     }
 }
 
@@ -212,35 +496,43 @@ enum Method {
 }
 
 /// A coupled plant during a run: the plant, and its integrator's state and scratch.
-pub(crate) struct Moving<'p, P, X> {
+pub(crate) struct Moving<'p, P, T, X> {
     pub(crate) plant: &'p P,
-    pub(crate) int: &'p mut Integrating<X>,
+    pub(crate) int: &'p mut Integrating<T, X>,
 }
 
-/// A coupled plant's integrator during a run, states in `X`: what it keeps from sample to
-/// sample, owning all of it (a loop stepped by its caller keeps it between calls).
+/// A coupled plant's integrator during a run, of values `T` (one run, or runs in lanes),
+/// states in `X`: what it keeps from sample to sample, owning all of it (a loop stepped by
+/// its caller keeps it between calls).
 #[derive(Clone, Debug)]
-pub(crate) struct Integrating<X> {
+pub(crate) struct Integrating<T, X> {
     method: Method,
     ts: f64,
     /// The torque of each joint at one time.
-    tau: Vec<f64>,
+    tau: Vec<T>,
     /// RK4's stages and trial state, `n` values each.
     stages: [X; 5],
-    /// Per joint and tone of a multisine, `(cos ωτ, sin ωτ)` at the offsets `τ = i h / 2`
-    /// into a sample (`i = 0 … 2 substeps`): a tone at a stage time is then its phase at the
-    /// sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin ωτ`, without a sine of a
-    /// large argument per stage.
-    rotations: Vec<Vec<Vec<(f64, f64)>>>,
+    /// Per joint, for each tone of a multisine in turn and each offset `τ = i h / 2` into a
+    /// sample (`i = 0 … 2 substeps`), `(cos ωτ, sin ωτ)`: a tone at a stage time is then its
+    /// phase at the sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin ωτ`,
+    /// without a sine of a large argument per stage.
+    rotations: Vec<Vec<(f64, f64)>>,
+    /// A joint's disturbance at each stage of a sample.
+    stage_l: Vec<f64>,
     /// The torques of one sample at its stages, `joints` values per stage.
-    stage_tau: Vec<f64>,
+    stage_tau: Vec<T>,
 }
 
-/// `y = m x` for row-major `m` of `x.len()` columns.
-fn matvec_add(m: &[f64], x: &[f64], y: &mut [f64]) {
+/// `y += m x` for row-major `m` of `x.len()` columns.
+#[inline(always)]
+fn matvec_add<T: Real>(m: &[f64], x: &[T], y: &mut [T]) {
     let cols = x.len();
     for (yi, row) in y.iter_mut().zip(m.chunks_exact(cols)) {
-        *yi += row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+        let dot = row
+            .iter()
+            .zip(x)
+            .fold(T::splat(-0.0), |acc, (a, b)| acc + T::splat(*a) * *b);
+        *yi = *yi + dot;
     }
 }
 
@@ -256,7 +548,7 @@ fn matmul(a: &[f64], b: &[f64], k: usize, c: usize) -> Vec<f64> {
     out
 }
 
-impl<X: Buf> Integrating<X> {
+impl<T: Width, X: Buf<T>> Integrating<T, X> {
     /// The integrator of `plant` for a run at `ts` with these disturbances, one per joint.
     pub(crate) fn start<P: Dynamics>(
         plant: &P,
@@ -275,14 +567,12 @@ impl<X: Buf> Integrating<X> {
             .map(|d| match d {
                 Disturbance::Multisine(tones) => tones
                     .iter()
-                    .map(|tone| {
+                    .flat_map(|tone| {
                         let w = 2.0 * core::f64::consts::PI * tone.frequency;
-                        (0..=2 * substeps)
-                            .map(|i| {
-                                let (sin, cos) = (w * (i as f64 * 0.5 * h)).sin_cos();
-                                (cos, sin)
-                            })
-                            .collect()
+                        (0..=2 * substeps).map(move |i| {
+                            let (sin, cos) = (w * (i as f64 * 0.5 * h)).sin_cos();
+                            (cos, sin)
+                        })
                     })
                     .collect(),
                 _ => vec![],
@@ -291,21 +581,22 @@ impl<X: Buf> Integrating<X> {
         let mut moving = Integrating {
             method: Method::Rk4 { substeps, h },
             ts,
-            tau: vec![0.0; m],
+            tau: vec![T::splat(0.0); m],
             stages: core::array::from_fn(|_| X::zeros(n)),
             rotations,
-            stage_tau: vec![0.0; (2 * substeps + 1) * m],
+            stage_l: vec![0.0; 2 * substeps + 1],
+            stage_tau: vec![T::splat(0.0); (2 * substeps + 1) * m],
         };
         moving.method = match (integrator.kind, plant.linear()) {
             (IntegratorKind::Rk4, Some(_)) if held => {
-                let (sub, g) = moving.rk4_map(plant, h);
-                Self::compose(&sub, &g, n, m, substeps)
+                let (sub, g) = rk4_map(plant, h);
+                compose(&sub, &g, n, m, substeps)
             }
             (IntegratorKind::Rk4, _) => Method::Rk4 { substeps, h },
             (IntegratorKind::Exact, Some((a, b))) => {
                 let (phi, gamma) = exponential(&a, &b, n, m, h);
                 if held {
-                    Self::compose(&phi, &gamma, n, m, substeps)
+                    compose(&phi, &gamma, n, m, substeps)
                 } else {
                     Method::Exact {
                         substeps,
@@ -323,57 +614,55 @@ impl<X: Buf> Integrating<X> {
         };
         moving
     }
+}
 
-    /// One RK4 step of `h` with the torques held, as the affine map `(M, G)`: found by
-    /// stepping the unit states and unit torques (exact: the step is linear in both).
-    fn rk4_map<P: Dynamics>(&mut self, plant: &P, h: f64) -> (Vec<f64>, Vec<f64>) {
-        let (n, m) = (plant.states(), plant.joints());
-        let mut ms = vec![0.0; n * n];
-        let mut g = vec![0.0; n * m];
-        let mut x = vec![0.0; n];
-        for c in 0..n + m {
-            x.fill(0.0);
-            self.tau.fill(0.0);
+/// One RK4 step of `h` with the torques held, as the affine map `(M, G)`: found by stepping
+/// the unit states and unit torques (exact: the step is linear in both).
+fn rk4_map<P: Dynamics>(plant: &P, h: f64) -> (Vec<f64>, Vec<f64>) {
+    let (n, m) = (plant.states(), plant.joints());
+    let mut ms = vec![0.0; n * n];
+    let mut g = vec![0.0; n * m];
+    let mut x = vec![0.0; n];
+    let mut stages: [Vec<f64>; 5] = core::array::from_fn(|_| vec![0.0; n]);
+    let mut tau = vec![0.0; m];
+    for c in 0..n + m {
+        x.fill(0.0);
+        tau.fill(0.0);
+        if c < n {
+            x[c] = 1.0;
+        } else {
+            tau[c - n] = 1.0;
+        }
+        let held = tau.clone();
+        rk4_step(plant, (&mut stages, &mut tau), &mut x, h, &mut |_, out| {
+            out.copy_from_slice(&held)
+        });
+        for r in 0..n {
             if c < n {
-                x[c] = 1.0;
+                ms[r * n + c] = x[r];
             } else {
-                self.tau[c - n] = 1.0;
-            }
-            let held = self.tau.clone();
-            rk4_step(
-                plant,
-                (&mut self.stages, &mut self.tau),
-                &mut x,
-                h,
-                &mut |_, out| out.copy_from_slice(&held),
-            );
-            for r in 0..n {
-                if c < n {
-                    ms[r * n + c] = x[r];
-                } else {
-                    g[r * m + c - n] = x[r];
-                }
+                g[r * m + c - n] = x[r];
             }
         }
-        (ms, g)
     }
+    (ms, g)
+}
 
-    /// `substeps` steps of the map `(M, G)` as one: Horner, `ms = M ms`, `bu = M bu + G`.
-    fn compose(sub: &[f64], g: &[f64], n: usize, m: usize, substeps: usize) -> Method {
-        let mut ms = vec![0.0; n * n];
-        for i in 0..n {
-            ms[i * n + i] = 1.0;
-        }
-        let mut bu = vec![0.0; n * m];
-        for _ in 0..substeps {
-            ms = matmul(sub, &ms, n, n);
-            bu = matmul(sub, &bu, n, m);
-            for (b, gi) in bu.iter_mut().zip(g) {
-                *b += gi;
-            }
-        }
-        Method::Affine { ms, bu }
+/// `substeps` steps of the map `(M, G)` as one: Horner, `ms = M ms`, `bu = M bu + G`.
+fn compose(sub: &[f64], g: &[f64], n: usize, m: usize, substeps: usize) -> Method {
+    let mut ms = vec![0.0; n * n];
+    for i in 0..n {
+        ms[i * n + i] = 1.0;
     }
+    let mut bu = vec![0.0; n * m];
+    for _ in 0..substeps {
+        ms = matmul(sub, &ms, n, n);
+        bu = matmul(sub, &bu, n, m);
+        for (b, gi) in bu.iter_mut().zip(g) {
+            *b += gi;
+        }
+    }
+    Method::Affine { ms, bu }
 }
 
 /// `steps` classical RK4 steps of `h` of `plant` from `x`, the torques `tau` (one per joint)
@@ -394,17 +683,17 @@ pub fn rk4<P: Dynamics>(plant: &P, x: &mut [f64], tau: &[f64], h: f64, steps: us
 /// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the stage
 /// `s` (0 start, 1 middle, 2 end); `stages` holds the four slopes and the trial state.
 #[inline(always)]
-fn rk4_step<P: Dynamics, X: Buf>(
+fn rk4_step<P: Dynamics, T: Real, X: Buf<T>>(
     plant: &P,
-    (stages, tau): (&mut [X; 5], &mut [f64]),
-    x: &mut [f64],
+    (stages, tau): (&mut [X; 5], &mut [T]),
+    x: &mut [T],
     h: f64,
-    torque: &mut impl FnMut(usize, &mut [f64]),
+    torque: &mut impl FnMut(usize, &mut [T]),
 ) {
     let [k1, k2, k3, k4, xs] = stages.each_mut().map(|s| s.as_mut());
-    let trial = |xs: &mut [f64], x: &[f64], a: f64, k: &[f64]| {
+    let trial = |xs: &mut [T], x: &[T], a: f64, k: &[T]| {
         for ((s, x), k) in xs.iter_mut().zip(x).zip(k) {
-            *s = x + a * k;
+            *s = *x + T::splat(a) * *k;
         }
     };
     torque(0, tau);
@@ -417,8 +706,10 @@ fn rk4_step<P: Dynamics, X: Buf>(
     torque(2, tau);
     trial(xs, x, h, k3);
     plant.deriv(xs, tau, k4);
-    for j in 0..x.len() {
-        x[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+    let (sixth, two) = (T::splat(h / 6.0), T::splat(2.0));
+    let slopes = k1.iter().zip(&*k2).zip(&*k3).zip(&*k4);
+    for (x, (((k1, k2), k3), k4)) in x.iter_mut().zip(slopes) {
+        *x = *x + sixth * (*k1 + two * (*k2 + *k3) + *k4);
     }
 }
 
@@ -440,16 +731,16 @@ fn exponential(a: &[f64], b: &[f64], n: usize, m: usize, h: f64) -> (Vec<f64>, V
     (phi, gamma)
 }
 
-impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
+impl<P: Dynamics, T: Width, X: Buf<T>> Advance<T> for Moving<'_, P, T, X> {
     type State = X;
 
     #[inline(always)]
-    fn outputs(&self, x: &X, joint: usize) -> [f64; 4] {
+    fn outputs(&self, x: &X, joint: usize) -> [T; 4] {
         self.plant.joint_state(x.as_ref(), joint)
     }
 
     #[inline(always)]
-    fn advance<D: Disturbances + ?Sized>(&mut self, x: &mut X, t: f64, u: &[f64], ds: &D) {
+    fn advance<D: Disturbances<T> + ?Sized>(&mut self, x: &mut X, t: f64, u: &[T], ds: &D) {
         let x = x.as_mut();
         // The torque of each joint at each stage `i h / 2` into the sample, `m` values a
         // stage: its own, plus its disturbance (held, or its tones rotated from their phases
@@ -464,37 +755,38 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
             Method::Affine { .. } => 1,
             Method::Dopri5 { .. } => 0,
         };
-        for (j, u) in u.iter().enumerate() {
-            let d = ds.disturbance(j);
+        for (j, &u) in u.iter().enumerate() {
+            let d = ds.signal(j);
             if d.is_held() {
-                let held = u + d.at_sample();
+                let held = u + ds.held(j);
                 for i in 0..stages {
                     self.int.stage_tau[i * m + j] = held;
                 }
                 continue;
             }
+            // Tone by tone, every stage at once; each stage's sum in the tones' order.
             let (tones, phases) = d.tones();
-            for i in 0..stages {
-                let l: f64 = tones
-                    .iter()
-                    .zip(phases)
-                    .zip(&self.int.rotations[j])
-                    .map(|((tone, (sn, cs)), rot)| {
-                        let (c, s) = rot[i];
-                        tone.amplitude * (sn * c + cs * s)
-                    })
-                    .sum();
-                self.int.stage_tau[i * m + j] = u + l;
+            let per_tone = self.int.stage_l.len();
+            let l = &mut self.int.stage_l[..stages];
+            l.fill(-0.0);
+            let rotations = self.int.rotations[j].chunks_exact(per_tone);
+            for ((tone, &(sn, cs)), rotation) in tones.iter().zip(phases).zip(rotations) {
+                for (l, &(c, s)) in l.iter_mut().zip(rotation) {
+                    *l += tone.amplitude * (sn * c + cs * s);
+                }
+            }
+            for (i, l) in l.iter().enumerate() {
+                self.int.stage_tau[i * m + j] = u + T::splat(*l);
             }
         }
         let stage_tau = &self.int.stage_tau;
         let at_stage =
-            |i: usize, tau: &mut [f64]| tau.copy_from_slice(&stage_tau[i * m..(i + 1) * m]);
+            |i: usize, tau: &mut [T]| tau.copy_from_slice(&stage_tau[i * m..(i + 1) * m]);
         match &mut self.int.method {
             Method::Affine { ms, bu } => {
                 at_stage(0, &mut self.int.tau);
                 let next = self.int.stages[0].as_mut();
-                next.fill(0.0);
+                next.fill(T::splat(0.0));
                 matvec_add(ms, x, next);
                 matvec_add(bu, &self.int.tau, next);
                 x.copy_from_slice(next);
@@ -519,7 +811,7 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 for i in 0..*substeps {
                     at_stage(2 * i, &mut self.int.tau);
                     let next = self.int.stages[0].as_mut();
-                    next.fill(0.0);
+                    next.fill(T::splat(0.0));
                     matvec_add(phi, x, next);
                     matvec_add(gamma, &self.int.tau, next);
                     x.copy_from_slice(next);
@@ -530,12 +822,16 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
                 h_guess,
                 scratch,
             } => {
-                let (plant, tau) = (self.plant, &mut self.int.tau);
+                // One run at a time: Dormand–Prince never runs in lanes.
+                let one = "Dormand–Prince runs one run at a time";
+                let tau = T::one_mut(&mut self.int.tau).expect(one);
+                let (x, u) = (T::one_mut(x).expect(one), T::one(u).expect(one));
+                let plant = self.plant;
                 let n = x.len();
                 // Stage times of an adaptive step are anywhere: each tone evaluated there.
                 let at = |s: f64, tau: &mut [f64]| {
                     for (j, (tau, u)) in tau.iter_mut().zip(u).enumerate() {
-                        let d = ds.disturbance(j);
+                        let d = ds.signal(j);
                         *tau = if d.is_held() {
                             u + d.at_sample()
                         } else {
@@ -560,7 +856,7 @@ impl<P: Dynamics, X: Buf> Advance for Moving<'_, P, X> {
     }
 
     #[inline(always)]
-    fn within_limit(&self, x: &X) -> bool {
-        x.as_ref().iter().all(|v| v.abs() <= DIVERGENCE_LIMIT)
+    fn within_limit(&self, x: &X) -> T {
+        sample::within_limit(x.as_ref())
     }
 }

@@ -188,6 +188,22 @@ impl DisturbanceSignal<'_> {
         }
     }
 
+    /// [`Self::begin_sample`] for a signal of the same tones as `like`, which has begun
+    /// sample `k`: its phases are taken from `like` (the same numbers, computed once), its
+    /// own random draw made.
+    #[inline(always)]
+    pub(crate) fn begin_sample_like(&mut self, k: usize, like: &DisturbanceSignal) {
+        match (&*self.source, &*like.source) {
+            (Disturbance::Multisine(mine), Disturbance::Multisine(theirs))
+                if mine == theirs && like.k == k && self.ts == like.ts =>
+            {
+                self.k = k;
+                self.phases.copy_from_slice(&like.phases);
+            }
+            _ => self.begin_sample(k),
+        }
+    }
+
     /// `L(t)` (N·m) at a time inside the current sample.
     #[inline]
     pub fn at(&self, t: f64) -> f64 {

@@ -13,7 +13,7 @@ use crate::error::SimError;
 use crate::integrator::Stepper;
 use crate::law::LawState;
 use crate::run::{Alone, Checked, DIVERGENCE_LIMIT, Outcome, Record, Setup};
-use crate::sample::{self, Advance, JointLoop, JointState, Watch};
+use crate::sample::{self, Advance, Joint, JointLoop, JointState, Sampled, Watch};
 use crate::sensor::SensorState;
 use supertwist_core::Measured;
 
@@ -47,13 +47,13 @@ pub struct Live {
 #[derive(Clone, Debug)]
 struct Latest(Vec<Option<Record>>);
 
-impl Watch for Latest {
-    fn init(&mut self, _joint: usize, _setup: &Setup, _law: &crate::Law) {}
+impl Watch<f64> for Latest {
+    fn init(&mut self, _joint: usize, _lane: usize, _setup: &Setup, _law: &crate::Law) {}
     #[inline(always)]
-    fn sample(&mut self, joint: usize, record: &Record, _state: &LawState) {
-        self.0[joint] = Some(*record);
+    fn sample<J: Joint<f64>>(&mut self, joint: usize, r: &Sampled<f64>, _: &mut J, _: &[bool]) {
+        self.0[joint] = Some(r.record());
     }
-    fn finish(&mut self, _joint: usize, _outcome: &Outcome, _state: &LawState) {}
+    fn finish(&mut self, _: usize, _: usize, _: &Outcome, _: &LawState) {}
 }
 
 /// The record before any sample is taken.
@@ -124,8 +124,9 @@ impl Live {
             &mut joints,
             (k, setup.ts),
             &mut [0.0],
+            &[true],
             &mut self.latest,
-        );
+        ) != 0.0;
         self.record = self.latest.0[0].expect("a step reports its sample");
         self.stop = stop_after(k, ok, setup.samples, setup.ts);
     }
@@ -264,7 +265,7 @@ impl LivePlant {
 pub struct LiveCoupled<P> {
     run: Coupled<P>,
     joints: Vec<JointState<'static>>,
-    integrating: Integrating<Vec<f64>>,
+    integrating: Integrating<f64, Vec<f64>>,
     x: Vec<f64>,
     u: Vec<f64>,
     records: Vec<Record>,
@@ -331,8 +332,9 @@ impl<P: Dynamics> LiveCoupled<P> {
             &mut joints,
             (k, ts),
             &mut self.u,
+            &[true],
             &mut self.latest,
-        );
+        ) != 0.0;
         for (r, l) in self.records.iter_mut().zip(&self.latest.0) {
             *r = l.expect("a step reports every joint's sample");
         }
@@ -367,7 +369,7 @@ pub struct LiveCoupledPlant<P> {
     run: Coupled<P>,
     sensors: Vec<SensorState>,
     disturbances: Vec<DisturbanceSignal<'static>>,
-    integrating: Integrating<Vec<f64>>,
+    integrating: Integrating<f64, Vec<f64>>,
     x: Vec<f64>,
     k: usize,
     measured: Vec<Measured>,
@@ -436,7 +438,7 @@ impl<P: Dynamics> LiveCoupledPlant<P> {
         };
         plant.advance(&mut self.x, self.k as f64 * ts, u, &self.disturbances[..]);
         self.k += 1;
-        let stop = if !plant.within_limit(&self.x) {
+        let stop = if plant.within_limit(&self.x) == 0.0 {
             Some(Stop::Diverged(self.k as f64 * ts))
         } else if self.k >= samples {
             Some(Stop::Finished)

@@ -263,13 +263,19 @@ fn simulate_here<O: Observer>(
         plant: &setup.plant,
         stepper: &mut stepper,
     };
-    Ok(sample::run(
+    let mut outcome = [Outcome {
+        samples: 0,
+        diverged: None,
+    }];
+    sample::run(
         &mut plant,
         [0.0; 4],
         &mut joint,
         (setup.samples, setup.ts),
         &mut One(observer),
-    ))
+        &mut outcome,
+    );
+    Ok(outcome[0])
 }
 
 /// The plant of a run of one joint, with its integrator.
@@ -278,7 +284,7 @@ pub(crate) struct Alone<'p> {
     pub(crate) stepper: &'p mut Stepper,
 }
 
-impl Advance for Alone<'_> {
+impl Advance<f64> for Alone<'_> {
     type State = [f64; 4];
 
     #[inline(always)]
@@ -287,13 +293,18 @@ impl Advance for Alone<'_> {
     }
 
     #[inline(always)]
-    fn advance<D: Disturbances + ?Sized>(&mut self, x: &mut [f64; 4], t: f64, u: &[f64], d: &D) {
-        self.stepper
-            .advance(self.plant, x, t, u[0], d.disturbance(0));
+    fn advance<D: Disturbances<f64> + ?Sized>(
+        &mut self,
+        x: &mut [f64; 4],
+        t: f64,
+        u: &[f64],
+        d: &D,
+    ) {
+        self.stepper.advance(self.plant, x, t, u[0], d.signal(0));
     }
 
     #[inline(always)]
-    fn within_limit(&self, x: &[f64; 4]) -> bool {
-        x.iter().all(|v| v.abs() <= DIVERGENCE_LIMIT)
+    fn within_limit(&self, x: &[f64; 4]) -> f64 {
+        sample::within_limit(x)
     }
 }

@@ -2,11 +2,11 @@
 //! joints of the decoupled model; a state-space plant with a joint's matrices is that joint;
 //! the integrators agree; what cannot run is refused by name.
 
-use supertwist_core::{ModelController, Switching};
+use supertwist_core::{AdaptiveLaws, ModelController, Network, RbfController, Switching};
 use supertwist_sim::{
     Checked, Coupled, Disturbance, Dynamics, FlexibleJointParams, Integrator, JointOutputs, Law,
-    LawState, Observer, Outcome, Plant, PlantVariant, Record, Reference, Sensor, Setup, StateSpace,
-    Tone, TwoLink, TwoLinkParams,
+    LawState, Observer, Outcome, Plant, PlantVariant, Record, Reference, Sensor, Setup, Signal,
+    StateSpace, Tone, TwoLink, TwoLinkParams, VelocityModel,
 };
 
 #[derive(Default)]
@@ -247,4 +247,168 @@ fn a_coupled_run_that_diverges_ends_for_every_joint_at_one_time() {
             .iter()
             .all(|r| r.x.iter().all(|v| v.is_finite()))
     );
+}
+
+/// An RBF law (super-twisting or first-order switching) on joint `j`'s nominal model.
+fn rbf_law(j: usize, super_twisting: bool) -> Law {
+    let p = PAPER[j];
+    let switching = if super_twisting {
+        Switching::super_twisting(1.0, 110.0).unwrap()
+    } else {
+        Switching::first_order(15.0).unwrap()
+    };
+    Law::Rbf(
+        RbfController::try_new(
+            10.0,
+            switching,
+            p.nominal_model().unwrap(),
+            AdaptiveLaws::paper(0.01, 0.001, 0.001),
+            Network::try_grid(vec![0.05; 9], 5.0, 0.4).unwrap(),
+            1e-3,
+        )
+        .unwrap(),
+    )
+}
+
+/// Every record of a log, as exact text (the same bits give the same text, NaN included).
+fn exact(log: &Log) -> Vec<String> {
+    log.records.iter().map(|r| format!("{r:?}")).collect()
+}
+
+/// Runs `runs` side by side and each alone; each joint of each run gives the same records,
+/// bit for bit, and the same end.
+fn lanes_equal_alone<P: Dynamics + PartialEq>(runs: &[Coupled<P>]) {
+    let mut logs: Vec<Vec<Log>> = runs
+        .iter()
+        .map(|r| r.joints().iter().map(|_| Log::default()).collect())
+        .collect();
+    let mut observers: Vec<Vec<&mut dyn Observer>> = logs
+        .iter_mut()
+        .map(|l| l.iter_mut().map(|l| l as &mut dyn Observer).collect())
+        .collect();
+    let mut lanes: Vec<&mut [&mut dyn Observer]> =
+        observers.iter_mut().map(|o| o.as_mut_slice()).collect();
+    let refs: Vec<&Coupled<P>> = runs.iter().collect();
+    let outcomes = Coupled::simulate_lanes(&refs, &mut lanes).expect("the runs share lanes");
+    for (i, run) in runs.iter().enumerate() {
+        let alone = run_coupled(run);
+        for (j, (side, alone)) in logs[i].iter().zip(&alone).enumerate() {
+            assert_eq!(side.finished, alone.finished, "run {i}, joint {j}");
+            assert_eq!(side.finished, Some(outcomes[i]), "run {i}, joint {j}");
+            assert!(!alone.records.is_empty());
+            let (side, alone) = (exact(side), exact(alone));
+            let first = side.iter().zip(&alone).position(|(a, b)| a != b);
+            assert_eq!(side.len(), alone.len(), "run {i}, joint {j}");
+            assert!(
+                first.is_none(),
+                "run {i}, joint {j}: sample {first:?} differs"
+            );
+        }
+    }
+}
+
+#[test]
+fn coupled_runs_side_by_side_give_each_run_its_numbers_alone() {
+    // The paper's three controllers on the robot, as `paper-coupled` runs them, one a lane;
+    // the third with a torque limit and a delay of its own and a random disturbance.
+    let robot = TwoLink::new(TwoLinkParams::paper(0.01875, 1.0)).unwrap();
+    let with = |j: usize, law: Option<Law>, limit: Option<f64>, delay: usize| {
+        let (mut setup, sta) = joint(j, 3000, tones()).into_parts();
+        setup.torque_limit = limit;
+        setup.delay_samples = delay;
+        setup.sensor = Sensor::Encoder {
+            counts_per_rev: 4096,
+            velocity: VelocityModel::FilteredDifference { cutoff_hz: 50.0 },
+        };
+        Checked::new(setup, law.unwrap_or(sta)).unwrap()
+    };
+    let runs: Vec<Coupled<TwoLink>> = [
+        (None, None, 0),
+        (Some(false), None, 0),
+        (Some(true), Some(2.0), 2),
+    ]
+    .into_iter()
+    .map(|(rbf, limit, delay)| {
+        let joints = (0..2)
+            .map(|j| with(j, rbf.map(|st| rbf_law(j, st)), limit, delay))
+            .collect();
+        Coupled::new(robot, Integrator::rk4(10), joints).unwrap()
+    })
+    .collect();
+    lanes_equal_alone(&runs);
+    // Four, the most a batch holds.
+    let four: Vec<_> = runs.iter().chain(&runs[..1]).cloned().collect();
+    lanes_equal_alone(&four);
+}
+
+#[test]
+fn a_lane_that_diverges_leaves_the_others_running() {
+    // On the robot: the paper's STA in one lane; in two others, joint 1 driven open-loop by
+    // a torque step large enough to spin its motor past the divergence limit, switched on at
+    // two times. Side by side, each run ends as it does alone.
+    let robot = TwoLink::new(TwoLinkParams::paper(0.01875, 1.0)).unwrap();
+    let driven = |start: Option<f64>| {
+        let joints = (0..2)
+            .map(|j| {
+                let c = joint(j, 3000, tones());
+                match (j, start) {
+                    (0, Some(start)) => {
+                        let (setup, _) = c.into_parts();
+                        let signal = Signal::Step {
+                            amplitude: 1e8,
+                            offset: 0.0,
+                            start,
+                        };
+                        Checked::new(
+                            setup,
+                            Law::OpenLoop {
+                                signal,
+                                slope: 10.0,
+                            },
+                        )
+                        .unwrap()
+                    }
+                    _ => c,
+                }
+            })
+            .collect();
+        Coupled::new(robot, Integrator::rk4(10), joints).unwrap()
+    };
+    let runs = vec![driven(Some(0.5)), driven(None), driven(Some(1.2))];
+    let ends: Vec<Outcome> = runs
+        .iter()
+        .map(|r| run_coupled(r)[0].finished.unwrap())
+        .collect();
+    let (first, last) = (ends[0].diverged.unwrap(), ends[2].diverged.unwrap());
+    assert!(0.5 < first && first < last && last < 3.0, "{ends:?}");
+    assert_eq!(ends[1].diverged, None, "{:?}", ends[1]);
+    lanes_equal_alone(&runs);
+}
+
+#[test]
+fn runs_that_cannot_share_lanes_are_told_apart() {
+    let robot = |a3: f64| TwoLink::new(TwoLinkParams::paper(a3, 1.0)).unwrap();
+    let run = |a3: f64, integrator: Integrator, disturbance: Disturbance| {
+        let joints = (0..2).map(|j| joint(j, 100, disturbance.clone())).collect();
+        Coupled::new(robot(a3), integrator, joints).unwrap()
+    };
+    let base = run(0.01875, Integrator::rk4(10), tones());
+    assert!(base.share_lanes(&run(0.01875, Integrator::rk4(10), tones())));
+    // Another plant, integrator or set of tones: not in one batch.
+    assert!(!base.share_lanes(&run(0.01, Integrator::rk4(10), tones())));
+    assert!(!base.share_lanes(&run(0.01875, Integrator::rk4(5), tones())));
+    let dopri = Integrator::dopri5(1e-8, 1e-10);
+    assert!(!run(0.01875, dopri, tones()).share_lanes(&run(0.01875, dopri, tones())));
+    let other = Disturbance::Multisine(vec![Tone {
+        amplitude: 0.3,
+        frequency: 2.5,
+        phase: 0.2,
+    }]);
+    assert!(!base.share_lanes(&run(0.01875, Integrator::rk4(10), other)));
+    let runs = [&base, &run(0.01, Integrator::rk4(10), tones())];
+    let mut a: Vec<()> = vec![(); 2];
+    let mut b: Vec<()> = vec![(); 2];
+    let mut oa: Vec<&mut dyn Observer> = a.iter_mut().map(|u| u as &mut dyn Observer).collect();
+    let mut ob: Vec<&mut dyn Observer> = b.iter_mut().map(|u| u as &mut dyn Observer).collect();
+    assert!(Coupled::simulate_lanes(&runs, &mut [&mut oa[..], &mut ob[..]]).is_none());
 }

@@ -7,7 +7,7 @@ pub mod shared;
 use crate::metrics::{self, Logged, Metrics, RunSums};
 use crate::parallel::Pool;
 use crate::run::build::Job;
-use crate::run::shared::SharedPlant;
+use crate::run::shared::{Shared, SharedPlant};
 use serde::Serialize;
 use supertwist_core::Real;
 use supertwist_sim::{
@@ -519,22 +519,78 @@ fn simulate_shared(run: &Coupled<SharedPlant>, watched: &mut [(usize, &mut Recor
     run.simulate(&mut observers)
 }
 
-/// Runs the jobs of one coupled run (all sharing it) once, each joint with its own recorder.
+/// Runs the jobs of one to [`LANES`] coupled runs (each job a joint of one of them), each run
+/// once, each job with its own recorder: several runs side by side in SIMD lanes where
+/// they share lanes ([`Coupled::share_lanes`]; the same numbers as alone), else one by one.
 fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -> Vec<RunResult> {
-    let shared = jobs[0].shared().expect("jobs of a coupled run");
-    let recs = ws.recorders(jobs.len());
-    let mut watched: Vec<(usize, &mut Recorder)> = jobs
+    let shared = |job: &Job| job.shared().expect("jobs of coupled runs").clone();
+    // The runs in the order of their first job, and each job's run.
+    let mut runs: Vec<Shared> = Vec::new();
+    let of_job: Vec<usize> = jobs
         .iter()
-        .zip(recs.iter_mut())
-        .map(|(job, rec)| {
-            rec.reuse(keep_trajectories);
-            (job.shared().expect("one coupled run").joint(), rec)
+        .map(|job| {
+            let s = shared(job);
+            match runs.iter().position(|r| r.same_run(&s)) {
+                Some(i) => i,
+                None => {
+                    runs.push(s);
+                    runs.len() - 1
+                }
+            }
         })
         .collect();
-    let outcome = simulate_shared(shared.run(), &mut watched);
+    let recs = ws.recorders(jobs.len());
+    for rec in recs.iter_mut() {
+        rec.reuse(keep_trajectories);
+    }
+    let mut outcomes: Vec<Option<Outcome>> = vec![None; runs.len()];
+    if runs.len() > 1 {
+        let coupled: Vec<&Coupled<SharedPlant>> = runs.iter().map(|r| r.run()).collect();
+        let mut unwatched: Vec<Vec<()>> =
+            coupled.iter().map(|c| vec![(); c.joints().len()]).collect();
+        let mut watched: Vec<Vec<Option<&mut Recorder>>> = coupled
+            .iter()
+            .map(|c| (0..c.joints().len()).map(|_| None).collect())
+            .collect();
+        for ((job, rec), &run) in jobs.iter().zip(recs.iter_mut()).zip(&of_job) {
+            watched[run][shared(job).joint()] = Some(rec);
+        }
+        let mut observers: Vec<Vec<&mut dyn Observer>> = watched
+            .iter_mut()
+            .zip(&mut unwatched)
+            .map(|(w, u)| {
+                w.iter_mut()
+                    .zip(u.iter_mut())
+                    .map(|(w, u)| match w {
+                        Some(rec) => &mut **rec as &mut dyn Observer,
+                        None => u as &mut dyn Observer,
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut lanes: Vec<&mut [&mut dyn Observer]> =
+            observers.iter_mut().map(|o| o.as_mut_slice()).collect();
+        if let Some(done) = Coupled::simulate_lanes(&coupled, &mut lanes) {
+            outcomes = done.into_iter().map(Some).collect();
+        }
+    }
+    for (i, run) in runs.iter().enumerate() {
+        if outcomes[i].is_some() {
+            continue;
+        }
+        let mut watched: Vec<(usize, &mut Recorder)> = jobs
+            .iter()
+            .zip(recs.iter_mut())
+            .zip(&of_job)
+            .filter(|(_, r)| **r == i)
+            .map(|((job, rec), _)| (shared(job).joint(), rec))
+            .collect();
+        outcomes[i] = Some(simulate_shared(run.run(), &mut watched));
+    }
     jobs.iter()
         .zip(recs.iter_mut())
-        .map(|(job, rec)| result_of(job, outcome, rec))
+        .zip(&of_job)
+        .map(|((job, rec), &run)| result_of(job, outcomes[run].expect("every run simulated"), rec))
         .collect()
 }
 
@@ -547,7 +603,23 @@ fn groups(jobs: &[&Job], lanes: bool) -> Vec<Vec<usize>> {
         let fits = |g: &&mut Vec<usize>| {
             let first = jobs[g[0]];
             match (first.shared(), job.shared()) {
-                (Some(a), Some(b)) => a.same_run(b),
+                // A joint of a run in the group, or of a run that can share its lanes.
+                (Some(a), Some(b)) => {
+                    let mine = g
+                        .iter()
+                        .any(|&m| jobs[m].shared().is_some_and(|s| s.same_run(b)));
+                    let runs = g
+                        .iter()
+                        .enumerate()
+                        .filter(|&(n, &m)| {
+                            let s = jobs[m].shared();
+                            !g[..n].iter().any(|&o| {
+                                jobs[o].shared().zip(s).is_some_and(|(x, y)| x.same_run(y))
+                            })
+                        })
+                        .count();
+                    mine || (runs < LANES && a.run().share_lanes(b.run()))
+                }
                 (None, None) => {
                     lanes
                         && g.len() < LANES
