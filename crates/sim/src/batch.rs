@@ -680,7 +680,9 @@ impl<B: LaneObserver> Watch<L> for LaneWatch<'_, B> {
             }
         }
         let mut lanes = [false; LANES];
-        lanes[..active.len()].copy_from_slice(active);
+        for (lane, active) in lanes.iter_mut().zip(active) {
+            *lane = *active;
+        }
         self.observer.observe_samples(
             &LaneRecord {
                 k: r.k,

@@ -254,18 +254,11 @@ fn lanes_with<P: Dynamics, X: Buf<L>>(
 }
 
 /// One joint of runs side by side: each lane's sensor, controller, actuator and disturbance
-/// its run's own, computed lane by lane as [`Coupled::simulate`] computes them. Lanes past
-/// the runs' count hold no run: they are given no torque and never watched.
+/// its run's own, computed lane by lane as [`Coupled::simulate`] computes them (loops, not
+/// closures, which could be left out of line, outside the dispatched instruction set). Lanes
+/// past the runs' count hold no run: they are given no torque and never watched.
 struct PerLane<'a, 'd> {
     lanes: Vec<JointLoop<'a, 'd>>,
-}
-
-impl PerLane<'_, '_> {
-    /// `f` of each lane's joint, 0 in the lanes without a run.
-    #[inline(always)]
-    fn each(&self, mut f: impl FnMut(usize, &JointLoop) -> f64) -> L {
-        L::from_fn(|i| self.lanes.get(i).map_or(0.0, |j| f(i, j)))
-    }
 }
 
 impl Joint<L> for PerLane<'_, '_> {
@@ -335,7 +328,11 @@ impl Joint<L> for PerLane<'_, '_> {
 
     #[inline(always)]
     fn disturbance_at_sample(&self) -> L {
-        self.each(|_, j| j.disturbance_at_sample())
+        let mut d = L::splat(0.0);
+        for (i, j) in self.lanes.iter().enumerate() {
+            d.0[i] = j.disturbance_at_sample();
+        }
+        d
     }
 
     #[inline(always)]
@@ -345,7 +342,12 @@ impl Joint<L> for PerLane<'_, '_> {
 
     #[inline(always)]
     fn bounded(&self, u: L) -> L {
-        self.each(|i, j| j.bounded(u.lane(i)))
+        // Lanes without a run pass (0 would end the batch).
+        let mut ok = L::splat(1.0);
+        for (i, j) in self.lanes.iter().enumerate() {
+            ok.0[i] = j.bounded(u.lane(i));
+        }
+        ok
     }
 
     #[inline(always)]
@@ -528,10 +530,10 @@ pub(crate) struct Integrating<T, X> {
 fn matvec_add<T: Real>(m: &[f64], x: &[T], y: &mut [T]) {
     let cols = x.len();
     for (yi, row) in y.iter_mut().zip(m.chunks_exact(cols)) {
-        let dot = row
-            .iter()
-            .zip(x)
-            .fold(T::splat(-0.0), |acc, (a, b)| acc + T::splat(*a) * *b);
+        let mut dot = T::splat(-0.0);
+        for (a, b) in row.iter().zip(x) {
+            dot = dot + T::splat(*a) * *b;
+        }
         *yi = *yi + dot;
     }
 }

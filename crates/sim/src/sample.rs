@@ -232,12 +232,11 @@ pub(crate) trait Advance<V> {
     fn within_limit(&self, x: &Self::State) -> V;
 }
 
-/// 1.0 if every value of `x` is within [`DIVERGENCE_LIMIT`] (lane by lane), else 0.0: the
-/// magnitudes' sum first (a rounded sum of non-negative terms is at least each term; a NaN
-/// makes it NaN), which clears a lane in two operations a value; only a lane it does not
-/// clear is tested value by value.
+/// `Σ |x|` (lane by lane) in four chains: a rounded sum of non-negative terms is at least
+/// each term, and a NaN makes it NaN, so a sum within [`DIVERGENCE_LIMIT`] clears every value
+/// in two operations a value.
 #[inline(always)]
-pub(crate) fn within_limit<V: Real>(x: &[V]) -> V {
+pub(crate) fn magnitude<V: Real>(x: &[V]) -> V {
     let mut sums = [V::splat(0.0); 4];
     let (whole, rest) = x.as_chunks::<4>();
     for four in whole {
@@ -248,12 +247,22 @@ pub(crate) fn within_limit<V: Real>(x: &[V]) -> V {
     for (s, v) in sums.iter_mut().zip(rest) {
         *s = *s + v.abs();
     }
-    let quick = ((sums[0] + sums[1]) + (sums[2] + sums[3])).within_flag(DIVERGENCE_LIMIT);
+    (sums[0] + sums[1]) + (sums[2] + sums[3])
+}
+
+/// 1.0 if every value of `x` is within [`DIVERGENCE_LIMIT`] (lane by lane), else 0.0: the
+/// [`magnitude`] first, then value by value where it does not clear a lane.
+#[inline(always)]
+pub(crate) fn within_limit<V: Real>(x: &[V]) -> V {
+    let quick = magnitude(x).within_flag(DIVERGENCE_LIMIT);
     if (0..V::LANES).all(|i| quick.lane(i) != 0.0) {
         return quick;
     }
-    x.iter()
-        .fold(V::splat(1.0), |ok, v| ok * v.within_flag(DIVERGENCE_LIMIT))
+    let mut ok = V::splat(1.0);
+    for v in x {
+        ok = ok * v.within_flag(DIVERGENCE_LIMIT);
+    }
+    ok
 }
 
 /// Who watches each joint of a loop, at width `V`.
@@ -516,6 +525,9 @@ pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
     };
     for k in 0..samples {
         let ok = step(plant, &mut x, joints, (k, ts), u, active, watch);
+        if (0..lanes).all(|lane| ok.lane(lane) != 0.0) {
+            continue;
+        }
         let mut left = false;
         for lane in 0..lanes {
             if active[lane] && ok.lane(lane) == 0.0 {
@@ -581,10 +593,11 @@ pub(crate) fn step<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
         watch.sample(j, &record, joint, active);
     }
     plant.advance(x, t, u, &*joints);
-    joints
-        .iter()
-        .zip(u.iter())
-        .fold(plant.within_limit(x), |ok, (joint, u)| {
-            ok * joint.bounded(*u)
-        })
+    // Loops rather than iterator folds here: a fold's closure may be left out of line, and out
+    // of line it would lose the instruction set the loop was dispatched to.
+    let mut ok = plant.within_limit(x);
+    for (joint, u) in joints.iter().zip(u.iter()) {
+        ok = ok * joint.bounded(*u);
+    }
+    ok
 }
