@@ -105,7 +105,7 @@ fn batched_allocations(duration: f64) -> Vec<usize> {
             let mut ws = Workspace::default();
             let before = counted();
             WATCHED.with(|w| w.set(true));
-            let results = run_jobs_batched(&batch, &mut ws);
+            let results = run_jobs_batched(&batch, &mut ws, true);
             WATCHED.with(|w| w.set(false));
             assert_eq!(results.len(), 4);
             counted() - before

@@ -88,7 +88,7 @@ fn joint_one_rbf_sta(set: Option<String>) -> supertwist_lab::Job {
 fn lanes_as_alone(jobs: &[supertwist_lab::Job]) -> Vec<supertwist_lab::RunResult> {
     use supertwist_lab::run::{Recorder, Workspace, run_job_with, run_jobs_batched};
     let batch: Vec<_> = jobs.iter().collect();
-    let lanes = run_jobs_batched(&batch, &mut Workspace::default());
+    let lanes = run_jobs_batched(&batch, &mut Workspace::default(), true);
     for (job, lane) in jobs.iter().zip(&lanes) {
         let alone = run_job_with(job, false, &mut Recorder::new(false));
         assert_eq!(lane.outcome, alone.outcome);
@@ -384,4 +384,35 @@ fn a_non_finite_metric_is_null_alone_and_the_run_not_diverged() {
     };
     assert_eq!(stat("ise").n, 2);
     assert_eq!(stat("chattering_amplitude").n, 1);
+}
+
+/// `paper-coupled`'s three coupled runs (six jobs) go side by side in one batch, each job
+/// with the numbers of its coupled run alone; `--no-lanes` runs them one by one, to the
+/// same numbers.
+#[test]
+fn coupled_runs_share_lanes_with_the_numbers_of_each_alone() {
+    use supertwist_lab::run::{Recorder, Workspace, run_job_with, run_jobs_batched};
+    let text = supertwist_lab::BUILTINS
+        .iter()
+        .find(|b| b.name == "paper-coupled")
+        .unwrap()
+        .toml;
+    let s = parse_scenario(
+        &apply_overrides(text, "t", &["duration=1.0".to_string()]).unwrap(),
+        "t",
+    )
+    .unwrap();
+    let jobs = supertwist_lab::build(&s, "t", 0, &[]).unwrap();
+    assert_eq!(jobs.len(), 6);
+    let batch: Vec<_> = jobs.iter().collect();
+    let side = run_jobs_batched(&batch, &mut Workspace::default(), true);
+    let apart = run_jobs_batched(&batch, &mut Workspace::default(), false);
+    for ((job, side), apart) in jobs.iter().zip(&side).zip(&apart) {
+        let alone = run_job_with(job, false, &mut Recorder::new(false));
+        for r in [side, apart] {
+            assert_eq!(r.outcome, alone.outcome);
+            assert_eq!(r.metrics, alone.metrics);
+            assert_eq!(r.diagnostics, alone.diagnostics);
+        }
+    }
 }

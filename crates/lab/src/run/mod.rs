@@ -594,10 +594,11 @@ fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -
         .collect()
 }
 
-/// `jobs` in groups that run together: the jobs of one coupled run (simulated once), and
-/// the others alone or, with `lanes`, up to [`LANES`] of one shape (in SIMD lanes). Groups
-/// in the order of their first job.
-fn groups(jobs: &[&Job], lanes: bool) -> Vec<Vec<usize>> {
+/// `jobs` in groups that run together: the jobs of one coupled run (simulated once) or, with
+/// `coupled_lanes`, of up to [`LANES`] coupled runs that share lanes; the others alone or,
+/// with `lanes`, up to [`LANES`] of one shape (in SIMD lanes). Groups in the order of their
+/// first job.
+fn groups(jobs: &[&Job], lanes: bool, coupled_lanes: bool) -> Vec<Vec<usize>> {
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, job) in jobs.iter().enumerate() {
         let fits = |g: &&mut Vec<usize>| {
@@ -618,7 +619,7 @@ fn groups(jobs: &[&Job], lanes: bool) -> Vec<Vec<usize>> {
                             })
                         })
                         .count();
-                    mine || (runs < LANES && a.run().share_lanes(b.run()))
+                    mine || (coupled_lanes && runs < LANES && a.run().share_lanes(b.run()))
                 }
                 (None, None) => {
                     lanes
@@ -637,14 +638,15 @@ fn groups(jobs: &[&Job], lanes: bool) -> Vec<Vec<usize>> {
 }
 
 /// Runs `jobs` in SIMD lanes where they share a shape ([`simulate_batch`]), one by one
-/// where not, the joints of one coupled run together, with the workspace's recorders: the
-/// same results as [`run_job_with`] on each, in the order of `jobs`.
-pub fn run_jobs_batched(jobs: &[&Job], ws: &mut Workspace) -> Vec<RunResult> {
+/// where not, the joints of one coupled run together (and, with `coupled_lanes`, coupled
+/// runs that share lanes side by side), with the workspace's recorders: the same results as
+/// [`run_job_with`] on each, in the order of `jobs`.
+pub fn run_jobs_batched(jobs: &[&Job], ws: &mut Workspace, coupled_lanes: bool) -> Vec<RunResult> {
     if jobs.iter().all(|j| j.shared().is_none()) {
         return run_alone_batched(jobs, ws);
     }
     let mut out: Vec<(usize, RunResult)> = Vec::with_capacity(jobs.len());
-    for g in groups(jobs, true) {
+    for g in groups(jobs, true, coupled_lanes) {
         let members: Vec<&Job> = g.iter().map(|&i| jobs[i]).collect();
         let results = if members[0].shared().is_some() {
             run_shared_jobs(&members, false, ws)
@@ -736,8 +738,9 @@ pub fn run_all_in(
 ) -> Vec<RunResult> {
     let all: Vec<&Job> = jobs.iter().collect();
     // Without trajectories, jobs of one shape share SIMD lanes, up to LANES a batch; the
-    // joints of a coupled run are simulated once, together, either way.
-    let groups = groups(&all, !keep_trajectories);
+    // joints of a coupled run are simulated once, together, and coupled runs that share lanes
+    // side by side, either way.
+    let groups = groups(&all, !keep_trajectories, true);
     let per_group = pool.map(groups.len(), &|g, ws| {
         let batch: Vec<&Job> = groups[g].iter().map(|&i| &jobs[i]).collect();
         let results = match (batch[0].shared(), keep_trajectories) {

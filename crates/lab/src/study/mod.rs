@@ -246,12 +246,15 @@ impl Study {
             if jobs[0].iter().any(|job| job.shared().is_some()) {
                 // The joints of a coupled plant run together, a run's jobs at once.
                 for (run, out) in jobs.iter().zip(&mut results) {
-                    *out = run_jobs_batched(&run.iter().collect::<Vec<_>>(), ws);
+                    *out = run_jobs_batched(&run.iter().collect::<Vec<_>>(), ws, self.batched);
                 }
             } else {
                 for j in 0..jobs[0].len() {
                     let batch: Vec<&Job> = jobs.iter().map(|run| &run[j]).collect();
-                    for (r, result) in run_jobs_batched(&batch, ws).into_iter().enumerate() {
+                    for (r, result) in run_jobs_batched(&batch, ws, self.batched)
+                        .into_iter()
+                        .enumerate()
+                    {
                         results[r].push(result);
                     }
                 }

@@ -606,7 +606,7 @@ impl Tune {
                 .map(|i| self.job(t, &candidates[i / m], i % m))
                 .collect();
             let built: Vec<&Job> = jobs.iter().flatten().collect();
-            let mut results = run_jobs_batched(&built, ws).into_iter();
+            let mut results = run_jobs_batched(&built, ws, true).into_iter();
             jobs.iter()
                 .map(|job| match job {
                     Some(_) => self.score(&results.next().expect("one result per job")),
