@@ -16,8 +16,7 @@ use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, si
 use crate::sample::{self, Advance, Disturbances, Joint, Sampled, Watch};
 use crate::sensor::{Sensor, SensorState, VelocityModel, quantize};
 use supertwist_core::{
-    FilteredDifference, FilteredDifferenceState, Input, Lanes, Measured, ModelController, Output,
-    RbfLaw, Real, Step,
+    FilteredDifference, FilteredDifferenceState, Input, Lanes, ModelController, RbfLaw, Real, Step,
 };
 
 /// Runs per batch: four `f64` lanes fill one AVX2 register; on SSE2 a lane pair fills one.
@@ -257,30 +256,15 @@ impl<O: Observer> LaneObserver for EachLane<'_, O> {
             if !r.active[i] {
                 continue;
             }
-            let record = Record {
+            let shared = Record {
                 k: r.k,
                 t: r.t,
                 reference: r.reference,
                 segment: r.segment,
                 since_segment: r.since_segment,
-                x: r.x.map(|v| v.lane(i)),
-                y: Measured {
-                    theta: r.y[0].lane(i),
-                    theta_dot: r.y[1].lane(i),
-                    phi: r.y[2].lane(i),
-                },
-                out: Output {
-                    u: r.out.u.lane(i),
-                    e: r.out.e.lane(i),
-                    e_dot: r.out.e_dot.lane(i),
-                    zeta: r.out.zeta.lane(i),
-                    f_hat: r.out.f_hat.lane(i),
-                    width_projections: r.out.width_projections.lane(i) as u32,
-                    silent: r.out.silent.lane(i) != 0.0,
-                },
-                u: r.u.lane(i),
-                disturbance: r.disturbance.lane(i),
+                ..Default::default()
             };
+            let record = sample::lane_record(shared, (&r.x, &r.y, &r.out), (r.u, r.disturbance), i);
             observer.observe_sample(&record, &states[i]);
         }
     }
@@ -450,22 +434,14 @@ fn run_batch<'r, B: LaneObserver>(
         runs,
         states,
     }];
-    let mut outcomes = vec![
-        Outcome {
-            samples: 0,
-            diverged: None,
-        };
-        real
-    ];
-    sample::run(
+    sample::run_lanes(
         &mut plant,
         [L::splat(0.0); 4],
         &mut joint,
         (setup.samples, setup.ts),
         &mut watch,
-        &mut outcomes,
-    );
-    outcomes
+        real,
+    )
 }
 
 /// The plant of a batch: each lane's affine map of a whole sample.

@@ -109,6 +109,23 @@ impl<P: Dynamics> Coupled<P> {
     }
 }
 
+impl<P> Coupled<P> {
+    /// Each joint's loop state at `t = 0`, its disturbance played from its setup's.
+    fn start_joints(&self) -> Vec<JointState<'_>> {
+        self.joints
+            .iter()
+            .map(|c| {
+                JointState::start(
+                    c.setup(),
+                    c.law(),
+                    c.setup().disturbance.signal(c.setup().ts),
+                )
+                .expect("a checked run passes the checks the loop makes")
+            })
+            .collect()
+    }
+}
+
 impl<P: Dynamics + PartialEq> Coupled<P> {
     /// Whether `self` and `other` can run side by side in SIMD lanes
     /// ([`Coupled::simulate_lanes`]): one plant, one integrator (RK4 or `exact`), one sample
@@ -168,22 +185,7 @@ impl<P: Dynamics> pulp::WithSimd for SimulateLanes<'_, '_, '_, '_, P> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
         let runs = self.runs;
-        let mut live: Vec<Vec<JointState>> = runs
-            .iter()
-            .map(|run| {
-                run.joints
-                    .iter()
-                    .map(|c| {
-                        JointState::start(
-                            c.setup(),
-                            c.law(),
-                            c.setup().disturbance.signal(c.setup().ts),
-                        )
-                        .expect("a checked run passes the checks the loop makes")
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut live: Vec<Vec<JointState>> = runs.iter().map(|run| run.start_joints()).collect();
         let mut by_lane: Vec<_> = runs
             .iter()
             .zip(&mut live)
@@ -235,22 +237,14 @@ fn lanes_with<P: Dynamics, X: Buf<L>>(
         plant: &run.plant,
         int: &mut integrating,
     };
-    let mut outcomes = vec![
-        Outcome {
-            samples: 0,
-            diverged: None,
-        };
-        real
-    ];
-    sample::run(
+    sample::run_lanes(
         &mut plant,
         X::zeros(run.plant.states()),
         joints,
         (first.samples, first.ts),
         watch,
-        &mut outcomes,
-    );
-    outcomes
+        real,
+    )
 }
 
 /// One joint of runs side by side: each lane's sensor, controller, actuator and disturbance
@@ -394,18 +388,7 @@ impl<P: Dynamics> pulp::WithSimd for SimulateCoupled<'_, '_, '_, P> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Outcome {
         let run = self.run;
-        let mut live: Vec<JointState> = run
-            .joints
-            .iter()
-            .map(|c| {
-                JointState::start(
-                    c.setup(),
-                    c.law(),
-                    c.setup().disturbance.signal(c.setup().ts),
-                )
-                .expect("a checked run passes the checks the loop makes")
-            })
-            .collect();
+        let mut live = run.start_joints();
         let mut joints: Vec<JointLoop> = run
             .joints
             .iter()

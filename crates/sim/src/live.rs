@@ -58,18 +58,7 @@ impl Watch<f64> for Latest {
 
 /// The record before any sample is taken.
 fn no_record() -> Record {
-    Record {
-        k: 0,
-        t: 0.0,
-        reference: (0.0, 0.0, 0.0),
-        segment: 0,
-        since_segment: 0.0,
-        x: [0.0; 4],
-        y: Measured::default(),
-        out: Default::default(),
-        u: 0.0,
-        disturbance: 0.0,
-    }
+    Record::default()
 }
 
 /// Why a loop that just took sample `k` of `samples` cannot take the next, if it cannot.

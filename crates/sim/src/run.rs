@@ -110,7 +110,7 @@ impl Checked {
 }
 
 /// What the loop reports of one sample to an [`Observer`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Record {
     /// Sample index `k`.
     pub k: usize,

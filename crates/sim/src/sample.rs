@@ -76,21 +76,33 @@ pub(crate) struct Sampled<V: Width> {
     pub(crate) disturbance: V,
 }
 
-impl Sampled<f64> {
-    /// The record of a run of one joint.
+impl<V: Width> Sampled<V> {
+    /// A record of the sample's index, time and reference (the same in every lane), the rest
+    /// zero.
     #[inline(always)]
-    pub(crate) fn record(&self) -> Record {
+    fn shared(&self) -> Record {
         Record {
             k: self.k,
             t: self.t,
             reference: self.reference,
             segment: self.segment,
             since_segment: self.since_segment,
+            ..Default::default()
+        }
+    }
+}
+
+impl Sampled<f64> {
+    /// The record of a run of one joint.
+    #[inline(always)]
+    pub(crate) fn record(&self) -> Record {
+        Record {
             x: self.x,
             y: self.y,
             out: self.out,
             u: self.u,
             disturbance: self.disturbance,
+            ..self.shared()
         }
     }
 }
@@ -99,30 +111,44 @@ impl Sampled<crate::LaneValues> {
     /// The record of lane `lane`'s run.
     #[inline(always)]
     pub(crate) fn record(&self, lane: usize) -> Record {
-        Record {
-            k: self.k,
-            t: self.t,
-            reference: self.reference,
-            segment: self.segment,
-            since_segment: self.since_segment,
-            x: self.x.map(|v| v.lane(lane)),
-            y: Measured {
-                theta: self.y[0].lane(lane),
-                theta_dot: self.y[1].lane(lane),
-                phi: self.y[2].lane(lane),
-            },
-            out: Output {
-                u: self.out.u.lane(lane),
-                e: self.out.e.lane(lane),
-                e_dot: self.out.e_dot.lane(lane),
-                zeta: self.out.zeta.lane(lane),
-                f_hat: self.out.f_hat.lane(lane),
-                width_projections: self.out.width_projections.lane(lane) as u32,
-                silent: self.out.silent.lane(lane) != 0.0,
-            },
-            u: self.u.lane(lane),
-            disturbance: self.disturbance.lane(lane),
-        }
+        let values = (&self.x, &self.y, &self.out);
+        lane_record(self.shared(), values, (self.u, self.disturbance), lane)
+    }
+}
+
+/// `shared` (the sample's index, time and reference, the same in every lane) with lane
+/// `lane`'s values of the plant's outputs, the measurements, the controller's output, the
+/// applied torque and the disturbance.
+#[inline(always)]
+pub(crate) fn lane_record(
+    shared: Record,
+    (x, y, out): (
+        &[crate::LaneValues; 4],
+        &[crate::LaneValues; 3],
+        &supertwist_core::Step<crate::LaneValues>,
+    ),
+    (u, disturbance): (crate::LaneValues, crate::LaneValues),
+    lane: usize,
+) -> Record {
+    Record {
+        x: x.map(|v| v.lane(lane)),
+        y: Measured {
+            theta: y[0].lane(lane),
+            theta_dot: y[1].lane(lane),
+            phi: y[2].lane(lane),
+        },
+        out: Output {
+            u: out.u.lane(lane),
+            e: out.e.lane(lane),
+            e_dot: out.e_dot.lane(lane),
+            zeta: out.zeta.lane(lane),
+            f_hat: out.f_hat.lane(lane),
+            width_projections: out.width_projections.lane(lane) as u32,
+            silent: out.silent.lane(lane) != 0.0,
+        },
+        u: u.lane(lane),
+        disturbance: disturbance.lane(lane),
+        ..shared
     }
 }
 
@@ -549,6 +575,27 @@ pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
             finish(joints, lane, outcome, watch);
         }
     }
+}
+
+/// [`run`] of `lanes` runs side by side, their outcomes in lane order.
+#[inline(always)]
+pub(crate) fn run_lanes<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
+    plant: &mut A,
+    x: A::State,
+    joints: &mut [J],
+    (samples, ts): (usize, f64),
+    watch: &mut W,
+    lanes: usize,
+) -> Vec<Outcome> {
+    let mut outcomes = vec![
+        Outcome {
+            samples,
+            diverged: None,
+        };
+        lanes
+    ];
+    run(plant, x, joints, (samples, ts), watch, &mut outcomes);
+    outcomes
 }
 
 /// Lane `lane` ends with `outcome`: each joint's watcher sees its final state.
