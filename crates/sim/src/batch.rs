@@ -39,23 +39,15 @@ enum Sensors {
     Filtered(L, FilteredDifference<L>, FilteredDifferenceState<L>),
 }
 
-/// Everything of a batch that lives in lanes.
-struct Batch<'a> {
-    laws: Laws,
+/// A batch: its plants' maps of a sample, and its one joint, in lanes.
+struct Batch<'a, 'r> {
     affine: Affine<L>,
-    sensors: Sensors,
-    limit: Option<L>,
-    /// Super-twisting integral `v` of each lane.
-    v: L,
-    /// Weights, widths and both centers of the RBF networks, neuron by neuron.
-    net: [Vec<L>; 4],
-    /// Each lane's own disturbance (its random generator lives there).
-    disturbances: Vec<DisturbanceSignal<'a>>,
+    joint: BatchJoint<'a, 'r>,
 }
 
-impl<'a> Batch<'a> {
+impl<'a, 'r> Batch<'a, 'r> {
     /// The lanes of `runs` (exactly `LANES` of them), or `None` if they differ in shape.
-    fn gather(runs: &[(&'a Setup, &Law)]) -> Result<Option<Self>, SimError> {
+    fn gather(runs: &'a [(&'r Setup, &'r Law)]) -> Result<Option<Self>, SimError> {
         let (first, first_law) = runs[0];
         if !runs.iter().all(|run| share_lanes(runs[0], *run)) {
             return Ok(None);
@@ -130,15 +122,21 @@ impl<'a> Batch<'a> {
             Law::OpenLoop { .. } | Law::ModelF32(_) | Law::RbfF32(_) => return Ok(None),
         };
         Ok(Some(Batch {
-            laws,
             affine,
-            sensors,
-            limit: first
-                .torque_limit
-                .map(|_| Lanes::from_fn(|i| setups[i].torque_limit.unwrap_or(0.0))),
-            v: L::splat(0.0),
-            net,
-            disturbances: setups.iter().map(|s| s.disturbance.signal(s.ts)).collect(),
+            joint: BatchJoint {
+                laws,
+                sensors,
+                limit: first
+                    .torque_limit
+                    .map(|_| Lanes::from_fn(|i| setups[i].torque_limit.unwrap_or(0.0))),
+                v: L::splat(0.0),
+                net,
+                disturbances: setups.iter().map(|s| s.disturbance.signal(s.ts)).collect(),
+                play: Play::of(&first.disturbance, setups.iter().map(|s| &s.disturbance)),
+                k: 0,
+                runs,
+                states: runs.iter().map(|(_, l)| l.initial_state()).collect(),
+            },
         }))
     }
 }
@@ -301,7 +299,6 @@ pub fn simulate_lanes<B: LaneObserver>(
     };
     Ok(Some(pulp::Arch::new().dispatch(RunBatch {
         batch,
-        runs: &full,
         real: runs.len(),
         observer,
     })))
@@ -384,8 +381,7 @@ impl<'r> Play<'r> {
 /// [`run_batch`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
 /// set and runs on the best one the processor has (a closure would not be inlined there).
 struct RunBatch<'b, 'r, B> {
-    batch: Batch<'r>,
-    runs: &'b [(&'r Setup, &'r Law)],
+    batch: Batch<'b, 'r>,
     real: usize,
     observer: &'b mut B,
 }
@@ -395,7 +391,7 @@ impl<B: LaneObserver> pulp::WithSimd for RunBatch<'_, '_, B> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
-        run_batch(self.batch, self.runs, self.real, self.observer)
+        run_batch(self.batch, self.real, self.observer)
     }
 }
 
@@ -403,41 +399,23 @@ impl<B: LaneObserver> pulp::WithSimd for RunBatch<'_, '_, B> {
 /// [`simulate`], each lane leaving the batch (watched final, then never again) at its own
 /// divergence.
 #[inline(always)]
-fn run_batch<'r, B: LaneObserver>(
-    batch: Batch<'r>,
-    runs: &[(&'r Setup, &'r Law)],
-    real: usize,
-    observer: &mut B,
-) -> Vec<Outcome> {
-    let setup = runs[0].0;
-    let play = Play::of(&setup.disturbance, runs.iter().map(|(s, _)| &s.disturbance));
-    let states: Vec<LawState> = runs.iter().map(|(_, l)| l.initial_state()).collect();
+fn run_batch<B: LaneObserver>(batch: Batch, real: usize, observer: &mut B) -> Vec<Outcome> {
+    let Batch { affine, joint } = batch;
+    let setup = joint.runs[0].0;
     let mut watch = LaneWatch {
         keep_states: observer.needs_state(),
-        states: states.clone(),
+        states: joint.states.clone(),
         observer,
     };
     let mut plant = BatchPlant {
         setup,
-        held: batch.disturbances[0].is_held(),
-        affine: &batch.affine,
+        held: joint.disturbances[0].is_held(),
+        affine: &affine,
     };
-    let mut joint = [BatchJoint {
-        laws: &batch.laws,
-        sensors: batch.sensors,
-        limit: batch.limit,
-        v: batch.v,
-        net: batch.net,
-        disturbances: batch.disturbances,
-        play,
-        k: 0,
-        runs,
-        states,
-    }];
-    sample::run_lanes(
+    sample::run(
         &mut plant,
         [L::splat(0.0); 4],
-        &mut joint,
+        &mut [joint],
         (setup.samples, setup.ts),
         &mut watch,
         real,
@@ -475,7 +453,7 @@ impl Advance<L> for BatchPlant<'_> {
 
 /// The one joint of a batch, every lane's controller, sensor and disturbance in lanes.
 struct BatchJoint<'a, 'r> {
-    laws: &'a Laws,
+    laws: Laws,
     sensors: Sensors,
     limit: Option<L>,
     /// Super-twisting integral `v` of each lane.
@@ -533,7 +511,7 @@ impl Joint<L> for BatchJoint<'_, '_> {
             theta_dot: y[1],
             phi: y[2],
         };
-        match self.laws {
+        match &self.laws {
             Laws::Model(c) => c.step(&mut self.v, &input),
             Laws::Rbf(law) => {
                 let [w, wb, c0, c1] = &mut self.net;
@@ -599,9 +577,7 @@ impl Joint<L> for BatchJoint<'_, '_> {
 
     #[inline(always)]
     fn state(&mut self, lane: usize) -> &LawState {
-        let mut state = core::mem::replace(&mut self.states[lane], LawState::OpenLoop(0));
-        self.store(lane, &mut state);
-        self.states[lane] = state;
+        store(self.v, &self.net, lane, &mut self.states[lane]);
         &self.states[lane]
     }
 
@@ -610,26 +586,24 @@ impl Joint<L> for BatchJoint<'_, '_> {
     }
 }
 
-impl BatchJoint<'_, '_> {
-    /// Writes lane `i`'s controller state into `state`.
-    fn store(&self, i: usize, state: &mut LawState) {
-        match state {
-            LawState::Model(s) => s.v = self.v.lane(i),
-            LawState::Rbf(s) => {
-                s.v = self.v.lane(i);
-                let [c0, c1] = &mut s.net.centers;
-                for (to, from) in [&mut s.net.weights, &mut s.net.widths, c0, c1]
-                    .into_iter()
-                    .zip(&self.net)
-                {
-                    for (t, f) in to.iter_mut().zip(from) {
-                        *t = f.lane(i);
-                    }
+/// Writes lane `i` of the super-twisting integral `v` and the network `net` into `state`.
+fn store(v: L, net: &[Vec<L>; 4], i: usize, state: &mut LawState) {
+    match state {
+        LawState::Model(s) => s.v = v.lane(i),
+        LawState::Rbf(s) => {
+            s.v = v.lane(i);
+            let [c0, c1] = &mut s.net.centers;
+            for (to, from) in [&mut s.net.weights, &mut s.net.widths, c0, c1]
+                .into_iter()
+                .zip(net)
+            {
+                for (t, f) in to.iter_mut().zip(from) {
+                    *t = f.lane(i);
                 }
             }
-            LawState::OpenLoop(_) | LawState::ModelF32(_) | LawState::RbfF32(_) => {
-                unreachable!("f32 laws never run in lanes")
-            }
+        }
+        LawState::OpenLoop(_) | LawState::ModelF32(_) | LawState::RbfF32(_) => {
+            unreachable!("f32 laws never run in lanes")
         }
     }
 }

@@ -2,14 +2,12 @@
 //! acting at the same samples.
 
 use crate::LANES;
-use crate::disturbance::Disturbance;
-use crate::disturbance::DisturbanceSignal;
+use crate::disturbance::{Disturbance, DisturbanceSignal};
 use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::{Dopri, Integrator, IntegratorKind, dopri5};
 use crate::law::{Law, LawState};
-use crate::run::Setup;
-use crate::run::{Checked, Observer, Outcome};
+use crate::run::{Checked, Observer, Outcome, Setup};
 use crate::sample::{
     self, Advance, Disturbances, Each, Joint, JointLoop, JointState, Sampled, Watch, Width,
 };
@@ -186,23 +184,22 @@ impl<P: Dynamics> pulp::WithSimd for SimulateLanes<'_, '_, '_, '_, P> {
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Outcome> {
         let runs = self.runs;
         let mut live: Vec<Vec<JointState>> = runs.iter().map(|run| run.start_joints()).collect();
-        let mut by_lane: Vec<_> = runs
+        // Joint by joint, each a lane per run: every run's joints taken in turn.
+        let mut each_run: Vec<_> = runs
             .iter()
             .zip(&mut live)
-            .map(|(run, live)| {
-                run.joints
-                    .iter()
-                    .zip(live)
-                    .map(|(c, live)| Some(JointLoop::new(c.setup(), c.law(), live)))
-                    .collect::<Vec<_>>()
-            })
+            .map(|(run, live)| run.joints.iter().zip(live))
             .collect();
-        // Joint by joint, each a lane per run.
         let mut joints: Vec<PerLane> = (0..runs[0].joints.len())
-            .map(|j| PerLane {
-                lanes: by_lane
+            .map(|_| PerLane {
+                lanes: each_run
                     .iter_mut()
-                    .map(|lane| lane[j].take().expect("each joint once"))
+                    .map(|joints| {
+                        let (c, live) = joints
+                            .next()
+                            .expect("runs that share lanes: one joint count");
+                        JointLoop::new(c.setup(), c.law(), live)
+                    })
                     .collect(),
             })
             .collect();
@@ -237,7 +234,7 @@ fn lanes_with<P: Dynamics, X: Buf<L>>(
         plant: &run.plant,
         int: &mut integrating,
     };
-    sample::run_lanes(
+    sample::run(
         &mut plant,
         X::zeros(run.plant.states()),
         joints,
@@ -423,19 +420,8 @@ fn run_with<P: Dynamics, X: Buf<f64>>(
         int: &mut integrating,
     };
     let x = X::zeros(run.plant.states());
-    let mut outcome = [Outcome {
-        samples: 0,
-        diverged: None,
-    }];
-    sample::run(
-        &mut plant,
-        x,
-        joints,
-        (first.samples, first.ts),
-        &mut Each(observers),
-        &mut outcome,
-    );
-    outcome[0]
+    let watch = &mut Each(observers);
+    sample::run(&mut plant, x, joints, (first.samples, first.ts), watch, 1)[0]
 }
 
 /// A plant's state, values `T`: an array where its size is known when compiling (the loops

@@ -224,22 +224,27 @@ mod tests {
     use super::*;
     use supertwist_core::{AdaptiveLaws, NominalModel, StaGains};
 
-    /// `copy_from` gives what a clone gives, within one kind of state (storage kept) and
-    /// across kinds.
-    #[test]
-    fn copy_from_is_a_clone() {
-        let rbf = RbfController::rbf_sta(
+    /// Joint 1's RBF-STA of the paper with these initial weights, on a grid of their count.
+    fn rbf_sta(weights: Vec<f64>) -> RbfController<Vec<f64>> {
+        RbfController::rbf_sta(
             StaGains {
                 k: 10.0,
                 lambda1: 1.0,
                 lambda2: 110.0,
             },
             AdaptiveLaws::paper(0.01, 0.001, 0.001),
-            Network::try_grid(vec![0.05; 9], 5.0, 0.4).unwrap(),
+            Network::try_grid(weights, 5.0, 0.4).unwrap(),
             NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
             1e-3,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    /// `copy_from` gives what a clone gives, within one kind of state (storage kept) and
+    /// across kinds.
+    #[test]
+    fn copy_from_is_a_clone() {
+        let rbf = rbf_sta(vec![0.05; 9]);
         let single = Law::RbfF32(rbf.to_f32().unwrap());
         let law = Law::Rbf(rbf);
         let mut moved = law.initial_state();
@@ -268,18 +273,7 @@ mod tests {
     /// nothing for a law without one.
     #[test]
     fn extend_with_network_appends_the_networks_values() {
-        let rbf = RbfController::rbf_sta(
-            StaGains {
-                k: 10.0,
-                lambda1: 1.0,
-                lambda2: 110.0,
-            },
-            AdaptiveLaws::paper(0.01, 0.001, 0.001),
-            Network::try_grid(vec![0.05, 0.1, -0.02], 5.0, 0.4).unwrap(),
-            NominalModel::flexible_joint(0.0637, 4.5, 9.0).unwrap(),
-            1e-3,
-        )
-        .unwrap();
+        let rbf = rbf_sta(vec![0.05, 0.1, -0.02]);
         for law in [Law::RbfF32(rbf.to_f32().unwrap()), Law::Rbf(rbf)] {
             let mut state = law.initial_state();
             law.update(&mut state, &Sample::regulate(0.3, Default::default()), 0.0);

@@ -263,19 +263,15 @@ fn simulate_here<O: Observer>(
         plant: &setup.plant,
         stepper: &mut stepper,
     };
-    let mut outcome = [Outcome {
-        samples: 0,
-        diverged: None,
-    }];
-    sample::run(
+    let outcomes = sample::run(
         &mut plant,
         [0.0; 4],
         &mut joint,
         (setup.samples, setup.ts),
         &mut One(observer),
-        &mut outcome,
+        1,
     );
-    Ok(outcome[0])
+    Ok(outcomes[0])
 }
 
 /// The plant of a run of one joint, with its integrator.

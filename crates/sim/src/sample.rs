@@ -27,7 +27,7 @@ pub(crate) trait Width: Real {
     fn u(out: &Self::Computed) -> Self;
     /// The values of one run, if this width is one run.
     fn one(values: &[Self]) -> Option<&[f64]>;
-    /// The values of one run, if this width is one run.
+    /// [`Width::one`], to write.
     fn one_mut(values: &mut [Self]) -> Option<&mut [f64]>;
 }
 
@@ -515,10 +515,11 @@ impl<'d> Joint<f64> for JointLoop<'_, 'd> {
 }
 
 /// The loop of docs/spec.md §4 at each `t_k = k Ts`, for `samples` samples from `x`, one
-/// [`step`] each, for `outcomes.len()` runs side by side (one for `f64`; a batch in lanes
-/// may leave lanes unused at its end). A lane ends at the first sample that fails the
-/// divergence test, watched final then never again; the loop ends when every lane has. A
-/// coupled plant's joints diverge together: a lane ends for all of them at that sample.
+/// [`step`] each, for `lanes` runs side by side (one for `f64`; a batch in lanes may leave
+/// lanes unused at its end), their outcomes in lane order. A lane ends at the first sample
+/// that fails the divergence test, watched final then never again; the loop ends when every
+/// lane has. A coupled plant's joints diverge together: a lane ends for all of them at that
+/// sample.
 #[inline(always)]
 pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
     plant: &mut A,
@@ -526,19 +527,21 @@ pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
     joints: &mut [J],
     (samples, ts): (usize, f64),
     watch: &mut W,
-    outcomes: &mut [Outcome],
-) {
-    let lanes = outcomes.len();
+    lanes: usize,
+) -> Vec<Outcome> {
     for (j, joint) in joints.iter().enumerate() {
         for lane in 0..lanes {
             let (setup, law) = joint.run(lane);
             watch.init(j, lane, setup, law);
         }
     }
-    outcomes.fill(Outcome {
-        samples,
-        diverged: None,
-    });
+    let mut outcomes = vec![
+        Outcome {
+            samples,
+            diverged: None,
+        };
+        lanes
+    ];
     let mut active = [true; crate::LANES];
     let active = &mut active[..lanes];
     let mut u = [V::splat(0.0); 8];
@@ -567,7 +570,7 @@ pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
             left |= active[lane];
         }
         if !left {
-            return;
+            return outcomes;
         }
     }
     for (lane, outcome) in outcomes.iter().enumerate() {
@@ -575,26 +578,6 @@ pub(crate) fn run<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
             finish(joints, lane, outcome, watch);
         }
     }
-}
-
-/// [`run`] of `lanes` runs side by side, their outcomes in lane order.
-#[inline(always)]
-pub(crate) fn run_lanes<V: Width, A: Advance<V>, J: Joint<V>, W: Watch<V>>(
-    plant: &mut A,
-    x: A::State,
-    joints: &mut [J],
-    (samples, ts): (usize, f64),
-    watch: &mut W,
-    lanes: usize,
-) -> Vec<Outcome> {
-    let mut outcomes = vec![
-        Outcome {
-            samples,
-            diverged: None,
-        };
-        lanes
-    ];
-    run(plant, x, joints, (samples, ts), watch, &mut outcomes);
     outcomes
 }
 
