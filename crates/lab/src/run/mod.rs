@@ -523,32 +523,35 @@ fn simulate_shared(run: &Coupled<SharedPlant>, watched: &mut [(usize, &mut Recor
 /// once, each job with its own recorder: several runs side by side in SIMD lanes where
 /// they share lanes ([`Coupled::share_lanes`]; the same numbers as alone), else one by one.
 fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -> Vec<RunResult> {
-    let shared = |job: &Job| job.shared().expect("jobs of coupled runs").clone();
+    fn shared(job: &Job) -> &Shared {
+        job.shared().expect("jobs of coupled runs")
+    }
     // The runs in the order of their first job, and each job's run.
-    let mut runs: Vec<Shared> = Vec::new();
+    let mut runs: Vec<&Coupled<SharedPlant>> = Vec::new();
+    let mut firsts: Vec<&Shared> = Vec::new();
     let of_job: Vec<usize> = jobs
         .iter()
         .map(|job| {
             let s = shared(job);
-            match runs.iter().position(|r| r.same_run(&s)) {
-                Some(i) => i,
-                None => {
-                    runs.push(s);
+            firsts
+                .iter()
+                .position(|r| r.same_run(s))
+                .unwrap_or_else(|| {
+                    firsts.push(s);
+                    runs.push(s.run());
                     runs.len() - 1
-                }
-            }
+                })
         })
         .collect();
     let recs = ws.recorders(jobs.len());
     for rec in recs.iter_mut() {
         rec.reuse(keep_trajectories);
     }
-    let mut outcomes: Vec<Option<Outcome>> = vec![None; runs.len()];
-    if runs.len() > 1 {
-        let coupled: Vec<&Coupled<SharedPlant>> = runs.iter().map(|r| r.run()).collect();
-        let mut unwatched: Vec<Vec<()>> =
-            coupled.iter().map(|c| vec![(); c.joints().len()]).collect();
-        let mut watched: Vec<Vec<Option<&mut Recorder>>> = coupled
+    let outcomes = {
+        // Each run's observers, joint by joint: its job's recorder, or none for a joint that
+        // no job watches.
+        let mut unwatched: Vec<Vec<()>> = runs.iter().map(|c| vec![(); c.joints().len()]).collect();
+        let mut watched: Vec<Vec<Option<&mut Recorder>>> = runs
             .iter()
             .map(|c| (0..c.joints().len()).map(|_| None).collect())
             .collect();
@@ -570,27 +573,22 @@ fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -
             .collect();
         let mut lanes: Vec<&mut [&mut dyn Observer]> =
             observers.iter_mut().map(|o| o.as_mut_slice()).collect();
-        if let Some(done) = Coupled::simulate_lanes(&coupled, &mut lanes) {
-            outcomes = done.into_iter().map(Some).collect();
-        }
-    }
-    for (i, run) in runs.iter().enumerate() {
-        if outcomes[i].is_some() {
-            continue;
-        }
-        let mut watched: Vec<(usize, &mut Recorder)> = jobs
-            .iter()
-            .zip(recs.iter_mut())
-            .zip(&of_job)
-            .filter(|(_, r)| **r == i)
-            .map(|((job, rec), _)| (shared(job).joint(), rec))
-            .collect();
-        outcomes[i] = Some(simulate_shared(run.run(), &mut watched));
-    }
+        let side_by_side = if runs.len() > 1 {
+            Coupled::simulate_lanes(&runs, &mut lanes)
+        } else {
+            None
+        };
+        side_by_side.unwrap_or_else(|| {
+            runs.iter()
+                .zip(lanes.iter_mut())
+                .map(|(run, observers)| run.simulate(observers))
+                .collect()
+        })
+    };
     jobs.iter()
         .zip(recs.iter_mut())
         .zip(&of_job)
-        .map(|((job, rec), &run)| result_of(job, outcomes[run].expect("every run simulated"), rec))
+        .map(|((job, rec), &run)| result_of(job, outcomes[run], rec))
         .collect()
 }
 
@@ -600,38 +598,41 @@ fn run_shared_jobs(jobs: &[&Job], keep_trajectories: bool, ws: &mut Workspace) -
 /// first job.
 fn groups(jobs: &[&Job], lanes: bool, coupled_lanes: bool) -> Vec<Vec<usize>> {
     let mut groups: Vec<Vec<usize>> = Vec::new();
+    // The coupled runs of each group, in the order of their first job (none for jobs alone).
+    let mut runs: Vec<Vec<&Shared>> = Vec::new();
     for (i, job) in jobs.iter().enumerate() {
-        let fits = |g: &&mut Vec<usize>| {
+        let fits = |g: &Vec<usize>, runs: &Vec<&Shared>| {
             let first = jobs[g[0]];
-            match (first.shared(), job.shared()) {
+            match job.shared() {
                 // A joint of a run in the group, or of a run that can share its lanes.
-                (Some(a), Some(b)) => {
-                    let mine = g
-                        .iter()
-                        .any(|&m| jobs[m].shared().is_some_and(|s| s.same_run(b)));
-                    let runs = g
-                        .iter()
-                        .enumerate()
-                        .filter(|&(n, &m)| {
-                            let s = jobs[m].shared();
-                            !g[..n].iter().any(|&o| {
-                                jobs[o].shared().zip(s).is_some_and(|(x, y)| x.same_run(y))
-                            })
-                        })
-                        .count();
-                    mine || (coupled_lanes && runs < LANES && a.run().share_lanes(b.run()))
+                Some(b) => {
+                    runs.iter().any(|r| r.same_run(b))
+                        || (coupled_lanes
+                            && !runs.is_empty()
+                            && runs.len() < LANES
+                            && runs[0].run().share_lanes(b.run()))
                 }
-                (None, None) => {
+                None => {
                     lanes
+                        && first.shared().is_none()
                         && g.len() < LANES
                         && share_lanes((first.setup(), first.law()), (job.setup(), job.law()))
                 }
-                _ => false,
             }
         };
-        match groups.iter_mut().find(fits) {
-            Some(g) => g.push(i),
-            None => groups.push(vec![i]),
+        match groups.iter().zip(&runs).position(|(g, r)| fits(g, r)) {
+            Some(n) => {
+                groups[n].push(i);
+                if let Some(b) = job.shared()
+                    && !runs[n].iter().any(|r| r.same_run(b))
+                {
+                    runs[n].push(b);
+                }
+            }
+            None => {
+                groups.push(vec![i]);
+                runs.push(job.shared().into_iter().collect());
+            }
         }
     }
     groups
