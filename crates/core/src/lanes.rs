@@ -388,11 +388,14 @@ impl<const N: usize> Lanes<N> {
         Lanes(core::array::from_fn(f))
     }
 
+    // `map` and `zip` index the arrays. Iterating an array by value (`array::IntoIter`)
+    // compiled the coupled robot's RK4 partly at half width and through memory: `paper-coupled`
+    // took 454 M instructions that way, 391 M indexed.
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         let mut out = self.0;
-        for x in out.iter_mut() {
-            *x = f(*x);
+        for i in 0..N {
+            out[i] = f(out[i]);
         }
         Lanes(out)
     }
@@ -400,8 +403,8 @@ impl<const N: usize> Lanes<N> {
     #[inline(always)]
     fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         let mut out = self.0;
-        for (x, y) in out.iter_mut().zip(other.0) {
-            *x = f(*x, y);
+        for i in 0..N {
+            out[i] = f(out[i], other.0[i]);
         }
         Lanes(out)
     }
