@@ -479,7 +479,7 @@ pub(crate) struct Moving<'p, P, T, X> {
 pub(crate) struct Integrating<T, X> {
     method: Method,
     ts: f64,
-    /// The torque of each joint at one time.
+    /// The torque of each joint at one time (for Dormand–Prince, whose stages fall anywhere).
     tau: Vec<T>,
     /// RK4's stages and trial state, `n` values each.
     stages: [X; 5],
@@ -604,10 +604,7 @@ fn rk4_map<P: Dynamics>(plant: &P, h: f64) -> (Vec<f64>, Vec<f64>) {
         } else {
             tau[c - n] = 1.0;
         }
-        let held = tau.clone();
-        rk4_step(plant, (&mut stages, &mut tau), &mut x, h, &mut |_, out| {
-            out.copy_from_slice(&held)
-        });
+        rk4_step(plant, &mut stages, &mut x, h, [&tau, &tau, &tau]);
         for r in 0..n {
             if c < n {
                 ms[r * n + c] = x[r];
@@ -643,23 +640,20 @@ pub fn rk4<P: Dynamics>(plant: &P, x: &mut [f64], tau: &[f64], h: f64, steps: us
     assert_eq!(x.len(), plant.states(), "one value per state");
     assert_eq!(tau.len(), plant.joints(), "one torque per joint");
     let mut stages: [Vec<f64>; 5] = core::array::from_fn(|_| vec![0.0; x.len()]);
-    let mut held = tau.to_vec();
     for _ in 0..steps {
-        rk4_step(plant, (&mut stages, &mut held), x, h, &mut |_, t| {
-            t.copy_from_slice(tau)
-        });
+        rk4_step(plant, &mut stages, x, h, [tau, tau, tau]);
     }
 }
 
-/// One classical RK4 step of `h` from `x`, `torque(s, τ)` writing the torques at the stage
-/// `s` (0 start, 1 middle, 2 end); `stages` holds the four slopes and the trial state.
+/// One classical RK4 step of `h` from `x`, `tau` the torques at its start, middle and end
+/// (one per joint each); `stages` holds the four slopes and the trial state.
 #[inline(always)]
 fn rk4_step<P: Dynamics, T: Real, X: Buf<T>>(
     plant: &P,
-    (stages, tau): (&mut [X; 5], &mut [T]),
+    stages: &mut [X; 5],
     x: &mut [T],
     h: f64,
-    torque: &mut impl FnMut(usize, &mut [T]),
+    [start, middle, end]: [&[T]; 3],
 ) {
     let [k1, k2, k3, k4, xs] = stages.each_mut().map(|s| s.as_mut());
     let trial = |xs: &mut [T], x: &[T], a: f64, k: &[T]| {
@@ -667,16 +661,13 @@ fn rk4_step<P: Dynamics, T: Real, X: Buf<T>>(
             *s = *x + T::splat(a) * *k;
         }
     };
-    torque(0, tau);
-    plant.deriv(x, tau, k1);
-    torque(1, tau);
+    plant.deriv(x, start, k1);
     trial(xs, x, 0.5 * h, k1);
-    plant.deriv(xs, tau, k2);
+    plant.deriv(xs, middle, k2);
     trial(xs, x, 0.5 * h, k2);
-    plant.deriv(xs, tau, k3);
-    torque(2, tau);
+    plant.deriv(xs, middle, k3);
     trial(xs, x, h, k3);
-    plant.deriv(xs, tau, k4);
+    plant.deriv(xs, end, k4);
     let (sixth, two) = (T::splat(h / 6.0), T::splat(2.0));
     let slopes = k1.iter().zip(&*k2).zip(&*k3).zip(&*k4);
     for (x, (((k1, k2), k3), k4)) in x.iter_mut().zip(slopes) {
@@ -750,28 +741,22 @@ impl<P: Dynamics, T: Width, X: Buf<T>> Advance<T> for Moving<'_, P, T, X> {
                 self.int.stage_tau[i * m + j] = u + T::splat(*l);
             }
         }
+        // The torques at stage `i`, read where they are.
         let stage_tau = &self.int.stage_tau;
-        let at_stage =
-            |i: usize, tau: &mut [T]| tau.copy_from_slice(&stage_tau[i * m..(i + 1) * m]);
+        let at_stage = |i: usize| &stage_tau[i * m..(i + 1) * m];
         match &mut self.int.method {
             Method::Affine { ms, bu } => {
-                at_stage(0, &mut self.int.tau);
                 let next = self.int.stages[0].as_mut();
                 next.fill(T::splat(0.0));
                 matvec_add(ms, x, next);
-                matvec_add(bu, &self.int.tau, next);
+                matvec_add(bu, at_stage(0), next);
                 x.copy_from_slice(next);
             }
             Method::Rk4 { substeps, h } => {
                 let (substeps, h) = (*substeps, *h);
                 for i in 0..substeps {
-                    rk4_step(
-                        self.plant,
-                        (&mut self.int.stages, &mut self.int.tau),
-                        x,
-                        h,
-                        &mut |stage, tau| at_stage(2 * i + stage, tau),
-                    );
+                    let tau = [at_stage(2 * i), at_stage(2 * i + 1), at_stage(2 * i + 2)];
+                    rk4_step(self.plant, &mut self.int.stages, x, h, tau);
                 }
             }
             Method::Exact {
@@ -780,11 +765,10 @@ impl<P: Dynamics, T: Width, X: Buf<T>> Advance<T> for Moving<'_, P, T, X> {
                 gamma,
             } => {
                 for i in 0..*substeps {
-                    at_stage(2 * i, &mut self.int.tau);
                     let next = self.int.stages[0].as_mut();
                     next.fill(T::splat(0.0));
                     matvec_add(phi, x, next);
-                    matvec_add(gamma, &self.int.tau, next);
+                    matvec_add(gamma, at_stage(2 * i), next);
                     x.copy_from_slice(next);
                 }
             }
