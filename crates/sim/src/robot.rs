@@ -115,22 +115,49 @@ impl TwoLinkParams {
     }
 }
 
+/// `M_s` as affine functions of `cos q2`, `M_11 = m11.0 + m11.1 cos q2` and
+/// `M_12 = m12.0 + m12.1 cos q2` (`M_22 = a2`), their coefficients computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Mass {
+    m11: (f64, f64),
+    m12: (f64, f64),
+    m22: f64,
+}
+
+impl Mass {
+    fn of(p: &TwoLinkParams) -> Self {
+        let s = p.coupling;
+        let [j1, a2] = p.link_inertia;
+        // M11 = Jl1 + s (a1 + 2 a3 c − Jl1) with a1 = Jl1 − 2 a3 cos q2_ref.
+        let k = s * 2.0 * p.a3;
+        Mass {
+            m11: (j1 - k * p.q2_ref.cos(), k),
+            m12: (s * a2, s * p.a3),
+            m22: a2,
+        }
+    }
+
+    /// `M_s` at `cos q2 = c`.
+    fn at(&self, c: f64) -> [[f64; 2]; 2] {
+        let m11 = self.m11.1.mul_add(c, self.m11.0);
+        let m12 = self.m12.1.mul_add(c, self.m12.0);
+        [[m11, m12], [m12, self.m22]]
+    }
+}
+
 /// `M_s` at `cos q2 = c`.
 fn mass_matrix(p: &TwoLinkParams, c: f64) -> [[f64; 2]; 2] {
-    let s = p.coupling;
-    let [j1, a2] = p.link_inertia;
-    // M11 = Jl1 + s (a1 + 2 a3 c − Jl1) with a1 = Jl1 − 2 a3 cos q2_ref.
-    let m11 = j1 + s * 2.0 * p.a3 * (c - p.q2_ref.cos());
-    let m12 = s * (a2 + p.a3 * c);
-    [[m11, m12], [m12, a2]]
+    Mass::of(p).at(c)
 }
 
 /// The coupled two-link robot, its parameters checked: see the [module](self).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TwoLink {
     p: TwoLinkParams,
-    /// `cos q2_ref`, once.
-    cos_ref: f64,
+    /// `M_s`'s coefficients in `cos q2`.
+    mass: Mass,
+    /// `1 / Jm_i`, so that a derivative takes one division (by `det M_s`), not three.
+    inv_motor_inertia: [f64; 2],
 }
 
 impl TwoLink {
@@ -171,7 +198,8 @@ impl TwoLink {
         }
         Ok(TwoLink {
             p,
-            cos_ref: p.q2_ref.cos(),
+            mass: Mass::of(&p),
+            inv_motor_inertia: p.motor_inertia.map(|j| 1.0 / j),
         })
     }
 
@@ -182,7 +210,7 @@ impl TwoLink {
 
     /// `M_s(q)` at link 2's angle `q2`.
     pub fn mass_matrix(&self, q2: f64) -> [[f64; 2]; 2] {
-        mass_matrix(&self.p, q2.cos())
+        self.mass.at(q2.cos())
     }
 
     /// `x' = f(x, τ)` with `x = [θ1, θ̇1, q1, q̇1, θ2, θ̇2, q2, q̇2]` (each joint as
@@ -237,11 +265,11 @@ impl Dynamics for TwoLink {
         let (q, q_dot) = ([x[2], x[6]], [x[3], x[7]]);
         let motor = |i: usize| {
             (tau[i] - c(p.motor_damping[i]) * theta_dot[i] - c(p.stiffness[i]) * (theta[i] - q[i]))
-                / c(p.motor_inertia[i])
+                * c(self.inv_motor_inertia[i])
         };
         // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
         let (sin, cos) = supertwist_core::sin_cos_of(q[1]);
-        let h = c(p.coupling * p.a3) * sin;
+        let h = c(self.mass.m12.1) * sin;
         let c_qdot = [
             h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
             h * q_dot[0] * q_dot[0],
@@ -249,22 +277,21 @@ impl Dynamics for TwoLink {
         let rhs = |i: usize| {
             -c_qdot[i] - c(p.link_damping[i]) * q_dot[i] - c(p.stiffness[i]) * (q[i] - theta[i])
         };
-        // M_s at cos q2, as `mass_matrix` computes it.
-        let s = p.coupling;
-        let [j1, a2] = p.link_inertia;
-        let m11 = c(j1) + c(s * 2.0 * p.a3) * (cos - c(self.cos_ref));
-        let m12 = c(s) * (c(a2) + c(p.a3) * cos);
-        let m22 = c(a2);
+        // M_s at cos q2, as `Mass::at` computes it, and M_s⁻¹ r by Cramer's rule.
+        let Mass { m11, m12, m22 } = self.mass;
+        let m11 = c(m11.1).mul_add(cos, c(m11.0));
+        let m12 = c(m12.1).mul_add(cos, c(m12.0));
+        let m22 = c(m22);
         let (r1, r2) = (rhs(0), rhs(1));
-        let det = m11 * m22 - m12 * m12;
+        let inv_det = c(1.0) / (m11 * m22 - m12 * m12);
         dx[0] = theta_dot[0];
         dx[1] = motor(0);
         dx[2] = q_dot[0];
-        dx[3] = (m22 * r1 - m12 * r2) / det;
+        dx[3] = (m22 * r1 - m12 * r2) * inv_det;
         dx[4] = theta_dot[1];
         dx[5] = motor(1);
         dx[6] = q_dot[1];
-        dx[7] = (m11 * r2 - m12 * r1) / det;
+        dx[7] = (m11 * r2 - m12 * r1) * inv_det;
     }
 
     fn joint_state<T: Copy>(&self, x: &[T], joint: usize) -> [T; 4] {
