@@ -123,3 +123,35 @@ fn a_batch_in_lanes_allocates_nothing_per_sample() {
         "start-up allocations {short:?}"
     );
 }
+
+/// A live coupled run, what the coupled FMU and the rig's plant server step once a sample,
+/// allocates nothing per step once started: such a step may run against a clock.
+#[test]
+fn a_live_coupled_run_allocates_nothing_per_step() {
+    let s = builtin("paper-coupled").unwrap();
+    let jobs = build(&s, "paper-coupled", 0, &[]).unwrap();
+    let run = jobs[0]
+        .shared()
+        .expect("a joint of a coupled run")
+        .run()
+        .clone();
+    let mut live = supertwist_sim::LiveCoupled::start(run);
+    for _ in 0..10 {
+        assert!(live.step().is_ok());
+    }
+    let before = counted();
+    WATCHED.with(|w| w.set(true));
+    let mut taken = 0;
+    for _ in 0..1000 {
+        taken += usize::from(live.step().is_ok());
+    }
+    WATCHED.with(|w| w.set(false));
+    assert_eq!(taken, 1000, "the run goes on");
+    assert_eq!(counted() - before, 0, "allocations in 1000 steps");
+    // The counter does watch this thread: a start allocates.
+    WATCHED.with(|w| w.set(true));
+    let again = supertwist_sim::LiveCoupled::start(jobs[0].shared().unwrap().run().clone());
+    WATCHED.with(|w| w.set(false));
+    assert!(counted() > before, "a start's allocations are seen");
+    drop(again);
+}

@@ -302,28 +302,33 @@ impl<P: Dynamics> LiveCoupled<P> {
         live
     }
 
+    /// Takes sample `k`: each joint's record, and the plant advanced to `t_k+1`. The joints'
+    /// loop views are an array on the stack for up to four joints (no allocation per sample,
+    /// for a loop that runs against a clock), a `Vec` beyond.
     fn take(&mut self, k: usize) {
         let run = &self.run;
-        let mut joints: Vec<JointLoop> = run
+        let (ts, samples) = (run.joints()[0].setup().ts, run.joints()[0].setup().samples);
+        let n = self.joints.len();
+        let mut views = run
             .joints()
             .iter()
             .zip(&mut self.joints)
-            .map(|(c, live)| JointLoop::new(c.setup(), c.law(), live))
-            .collect();
+            .map(|(c, live)| JointLoop::new(c.setup(), c.law(), live));
         let mut plant = Moving {
             plant: run.plant(),
             int: &mut self.integrating,
         };
-        let (ts, samples) = (run.joints()[0].setup().ts, run.joints()[0].setup().samples);
-        let ok = sample::step(
-            &mut plant,
-            &mut self.x,
-            &mut joints,
-            (k, ts),
-            &mut self.u,
-            &[true],
-            &mut self.latest,
-        ) != 0.0;
+        let (x, u, latest) = (&mut self.x, &mut self.u, &mut self.latest);
+        let mut step = |joints: &mut [JointLoop]| {
+            sample::step(&mut plant, x, joints, (k, ts), u, &[true], latest) != 0.0
+        };
+        let ok = match n {
+            1 => step(&mut gather::<_, 1>(&mut views)),
+            2 => step(&mut gather::<_, 2>(&mut views)),
+            3 => step(&mut gather::<_, 3>(&mut views)),
+            4 => step(&mut gather::<_, 4>(&mut views)),
+            _ => step(&mut views.collect::<Vec<_>>()),
+        };
         for (r, l) in self.records.iter_mut().zip(&self.latest.0) {
             *r = l.expect("a step reports every joint's sample");
         }
@@ -466,4 +471,9 @@ impl<P: Dynamics> LiveCoupledPlant<P> {
     pub fn run(&self) -> &Coupled<P> {
         &self.run
     }
+}
+
+/// The first `N` items of `items`, as an array.
+fn gather<T, const N: usize>(items: &mut impl Iterator<Item = T>) -> [T; N] {
+    core::array::from_fn(|_| items.next().expect("one item for each of N"))
 }
