@@ -156,7 +156,7 @@ pub struct TwoLink {
     p: TwoLinkParams,
     /// `M_s`'s coefficients in `cos q2`.
     mass: Mass,
-    /// `1 / Jm_i`, so that a derivative takes one division (by `det M_s`), not three.
+    /// `1 / Jm_i`, so that a derivative takes one division (by `det M_s`), not four.
     inv_motor_inertia: [f64; 2],
 }
 
