@@ -1,5 +1,6 @@
 //! One plant step of the flexible joint: an RK4 substep (as the general path computes it),
-//! a whole 1 ms sample of 10 RK4 substeps, and one `exact` step.
+//! a whole 1 ms sample of 10 RK4 substeps, and one `exact` step; and one 1 ms sample of the
+//! coupled robot.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -59,5 +60,23 @@ fn plant(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, plant);
+/// One 1 ms sample of the coupled two-link robot, 10 RK4 substeps of its nonlinear
+/// right-hand side (`sin`/`cos` of `q2`, `M_s⁻¹`), one run, torques held.
+fn robot(c: &mut Criterion) {
+    use supertwist_sim::{TwoLink, TwoLinkParams, rk4};
+    let robot = TwoLink::new(TwoLinkParams::paper(0.01875, 1.0)).unwrap();
+    let start = [0.1, 0.0, 0.05, 0.0, 1.2, 0.0, 1.1, 0.0];
+    let mut x = start;
+    c.bench_function("plant/two-link robot, rk4 sample (10 substeps)", |b| {
+        b.iter(|| {
+            rk4(&robot, &mut x, black_box(&[0.3, -0.1]), 1e-4, 10);
+            if x.iter().any(|v| v.abs() > 1e3) {
+                x = start;
+            }
+            black_box(x)
+        })
+    });
+}
+
+criterion_group!(benches, plant, robot);
 criterion_main!(benches);

@@ -1,6 +1,7 @@
 //! The whole `nominal` scenario (2 joints × 3 controllers, 20 s at 1 kHz, 10 RK4 substeps:
 //! 1.2 million plant substeps and 120 000 controller updates), metrics and no files, on one
-//! thread and on two, with RK4 and with `exact`; and `paper` (encoder, disturbance).
+//! thread and on two, with RK4 and with `exact`; `paper` (encoder, disturbance); and
+//! `paper-coupled`, the paper's experiment on the coupled robot.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -31,6 +32,13 @@ fn scenario(c: &mut Criterion) {
     let jobs = build(&builtin("paper").unwrap(), "paper", 0, &[]).unwrap();
     let pool = Workers::new(2);
     g.bench_function("paper rk4, 2 threads", |b| {
+        b.iter(|| black_box(run_all_in(&pool, &jobs, false, &|| {})))
+    });
+    // The coupled robot: 3 controllers × both joints, 20 s at 1 kHz, 10 RK4 substeps, the
+    // three coupled runs side by side in lanes (one batch, so one thread does it all).
+    let jobs = build(&builtin("paper-coupled").unwrap(), "paper-coupled", 0, &[]).unwrap();
+    let pool = Workers::new(1);
+    g.bench_function("paper-coupled, 1 thread", |b| {
         b.iter(|| black_box(run_all_in(&pool, &jobs, false, &|| {})))
     });
     g.finish();

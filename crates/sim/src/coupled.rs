@@ -635,13 +635,47 @@ fn compose(sub: &[f64], g: &[f64], n: usize, m: usize, substeps: usize) -> Metho
 
 /// `steps` classical RK4 steps of `h` of `plant` from `x`, the torques `tau` (one per joint)
 /// held: the integrator a coupled run uses between samples, for checks against theory
-/// (energy, convergence order) and for users who integrate a plant of their own.
+/// (energy, convergence order) and for users who integrate a plant of their own. Compiled
+/// for each instruction set and run on the best the processor has, as the simulator's loops
+/// are (the numbers are the same on all); no allocation for a plant of 4 or 8 states.
 pub fn rk4<P: Dynamics>(plant: &P, x: &mut [f64], tau: &[f64], h: f64, steps: usize) {
     assert_eq!(x.len(), plant.states(), "one value per state");
     assert_eq!(tau.len(), plant.joints(), "one torque per joint");
-    let mut stages: [Vec<f64>; 5] = core::array::from_fn(|_| vec![0.0; x.len()]);
-    for _ in 0..steps {
-        rk4_step(plant, &mut stages, x, h, [tau, tau, tau]);
+    pulp::Arch::new().dispatch(Rk4 {
+        plant,
+        x,
+        tau,
+        h,
+        steps,
+    });
+}
+
+/// [`rk4`] as an operation for [`pulp::Arch::dispatch`].
+struct Rk4<'a, P> {
+    plant: &'a P,
+    x: &'a mut [f64],
+    tau: &'a [f64],
+    h: f64,
+    steps: usize,
+}
+
+impl<P: Dynamics> pulp::WithSimd for Rk4<'_, P> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        #[inline(always)]
+        fn steps<P: Dynamics, X: Buf<f64>>(run: Rk4<'_, P>) {
+            let mut stages: [X; 5] = core::array::from_fn(|_| X::zeros(run.x.len()));
+            for _ in 0..run.steps {
+                rk4_step(run.plant, &mut stages, run.x, run.h, [run.tau; 3]);
+            }
+        }
+        match self.x.len() {
+            4 => steps::<P, [f64; 4]>(self),
+            8 => steps::<P, [f64; 8]>(self),
+            _ => steps::<P, Vec<f64>>(self),
+        }
     }
 }
 
