@@ -1,7 +1,8 @@
 //! The coupled two-link robot held against what its physics says: no coupling is the paper's
 //! two decoupled joints, the undamped and unforced robot conserves energy, the energy balance
-//! holds at any state, small motions follow the model linearized by hand, and an `a3` that
-//! makes the inertia matrix indefinite is refused.
+//! holds at any state, small motions follow the model linearized by hand, an `a3` that
+//! makes the inertia matrix indefinite is refused, and the library's RK4 computes what plain
+//! code does, to the bit.
 
 use supertwist_sim::{FlexibleJointParams, Plant, PlantVariant, TwoLink, TwoLinkParams};
 
@@ -235,4 +236,28 @@ fn an_a3_that_makes_the_inertia_matrix_indefinite_is_refused() {
     })
     .unwrap_err();
     assert!(e.to_string().starts_with("stiffness:"), "{e}");
+}
+
+/// `supertwist_sim::rk4`, dispatched to the best instruction set the processor has, gives the
+/// bits of the same classical step written here in plain code (the library's sum
+/// `k1 + 2 (k2 + k3) + k4`, the right-hand side called outside any dispatch): no instruction
+/// set changes a number, fused multiply-adds included.
+#[test]
+fn the_library_rk4_gives_the_bits_of_plain_code() {
+    let robot = robot(0.5, 1.0);
+    let (tau, h) = ([0.3, -0.1], 1e-4);
+    let mut want = MOVING;
+    for _ in 0..200 {
+        let x = want;
+        let trial = |k: &[f64; 8], a: f64| std::array::from_fn(|i| x[i] + a * k[i]);
+        let k1 = robot.deriv(&x, tau);
+        let k2 = robot.deriv(&trial(&k1, 0.5 * h), tau);
+        let k3 = robot.deriv(&trial(&k2, 0.5 * h), tau);
+        let k4 = robot.deriv(&trial(&k3, h), tau);
+        want = std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]));
+    }
+    let mut have = MOVING;
+    supertwist_sim::rk4(&robot, &mut have, &tau, h, 200);
+    assert_eq!(have.map(f64::to_bits), want.map(f64::to_bits));
+    assert_ne!(have, MOVING, "the robot moved");
 }
