@@ -55,6 +55,9 @@ pub trait Real:
     /// `f` of each lane: how code written over `Real` calls a function it does not have
     /// (a plant's `sin`, `cos` or `tanh`), with each lane's value exactly that of `f` alone.
     fn map_lanes(self, f: impl Fn(f64) -> f64) -> Self;
+    /// `a` in each lane where `flag` is not 0, `b` where it is: each lane's bits those of
+    /// the value chosen.
+    fn select(flag: Self, a: Self, b: Self) -> Self;
 }
 
 /// What the controllers' loops need of a number type beyond arithmetic: the exponential's
@@ -222,6 +225,10 @@ macro_rules! scalar_real {
             #[inline(always)]
             fn lt_flag(self, other: Self) -> Self {
                 if self < other { 1.0 } else { 0.0 }
+            }
+            #[inline(always)]
+            fn select(flag: Self, a: Self, b: Self) -> Self {
+                if flag != 0.0 { a } else { b }
             }
             #[inline(always)]
             fn within_flag(self, limit: f64) -> Self {
@@ -496,6 +503,14 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn within_flag(self, limit: f64) -> Self {
         self.map(|a| a.within_flag(limit))
+    }
+    #[inline(always)]
+    fn select(flag: Self, a: Self, b: Self) -> Self {
+        let mut out = [0.0; N];
+        for i in 0..N {
+            out[i] = if flag.0[i] != 0.0 { a.0[i] } else { b.0[i] };
+        }
+        Lanes(out)
     }
 }
 

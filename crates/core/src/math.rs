@@ -181,6 +181,100 @@ pub fn sin_cos_of<T: Real>(x: T) -> (T, T) {
     (kept * ks + other(sin), kept * kc + other(cos))
 }
 
+/// How far from `x₀` [`sin_cos_near`] carries `sin x₀` and `cos x₀` (rad): the series of
+/// `sin δ` and `cos δ − 1` below stop at degree 7 and 6, whose remainders are below 2e-22
+/// and 1e-19 for `|δ| <= 1/64`.
+pub const SIN_COS_NEAR: f64 = 1.0 / 64.0;
+
+/// `(sin x, cos x)` from `(sin x₀, cos x₀)` of a nearby `x₀`, by angle addition: with
+/// `δ = x − x₀`,
+///
+/// ```text
+/// sin x = sin x₀ (1 + (cos δ − 1)) + cos x₀ sin δ
+/// cos x = cos x₀ (1 + (cos δ − 1)) − sin x₀ sin δ
+/// ```
+///
+/// each in two fused multiply-adds, and `sin δ`, `cos δ − 1` by their Taylor series: a
+/// fifth of [`sin_cos_of`]'s operations, and a chain from `x` to the result a third as long.
+/// For the stages of a plant's integration, which stay near where they started. `δ` is exact
+/// wherever `|x| >= 1/32` (Sterbenz), so the error is that of `(sin x₀, cos x₀)` plus about
+/// an ulp: within 8e-16 of the true values when `x₀`'s are [`sin_cos_of`]'s. `None` if some
+/// lane is farther than [`SIN_COS_NEAR`] from `x₀`, or not finite.
+///
+/// ```
+/// use supertwist_core::{sin_cos_near, sin_cos_of};
+/// let (s, c) = sin_cos_near(1.001f64, 1.0, sin_cos_of(1.0)).unwrap();
+/// assert!((s - 1.001f64.sin()).abs() < 8e-16 && (c - 1.001f64.cos()).abs() < 8e-16);
+/// assert!(sin_cos_near(1.1f64, 1.0, sin_cos_of(1.0)).is_none());
+/// ```
+#[inline(always)]
+pub fn sin_cos_near<T: Real>(x: T, x0: T, (sin0, cos0): (T, T)) -> Option<(T, T)> {
+    let d = x - x0;
+    let mut near = true;
+    for i in 0..T::LANES {
+        near &= d.lane(i).abs() <= SIN_COS_NEAR;
+    }
+    if !near {
+        return None;
+    }
+    Some(carry(d, (sin0, cos0)))
+}
+
+/// [`sin_cos_near`]'s angle addition by `d`, whatever its size.
+#[inline(always)]
+fn carry<T: Real>(d: T, (sin0, cos0): (T, T)) -> (T, T) {
+    let c = T::splat;
+    let z = d * d;
+    // sin δ = δ + δ z (−1/3! + z (1/5! − z/7!))
+    let ps = c(-1.0 / 5_040.0)
+        .mul_add(z, c(1.0 / 120.0))
+        .mul_add(z, c(-1.0 / 6.0));
+    let sin_d = (d * z).mul_add(ps, d);
+    // cos δ − 1 = z (−1/2! + z (1/4! − z/6!))
+    let cos_d1 = c(-1.0 / 720.0)
+        .mul_add(z, c(1.0 / 24.0))
+        .mul_add(z, c(-0.5))
+        * z;
+    let sin = cos0.mul_add(sin_d, sin0.mul_add(cos_d1, sin0));
+    let cos = (-sin0).mul_add(sin_d, cos0.mul_add(cos_d1, cos0));
+    (sin, cos)
+}
+
+/// `(sin x, cos x)` carried by [`sin_cos_near`] from `anchor` (an `x₀` and its sine and
+/// cosine) in every lane within [`SIN_COS_NEAR`] of it, and computed afresh by
+/// [`sin_cos_of`] in the others, which then become their lanes' anchor. Lane by lane, so
+/// that a lane's values never depend on another's: in runs side by side, each run's are
+/// those it has alone.
+///
+/// ```
+/// use supertwist_core::{sin_cos_carried, sin_cos_of};
+/// let mut anchor = (1.0f64, sin_cos_of(1.0));
+/// let (s, _) = sin_cos_carried(1.001, &mut anchor);
+/// assert!((s - 1.001f64.sin()).abs() < 8e-16 && anchor.0 == 1.0);
+/// assert_eq!(sin_cos_carried(2.0, &mut anchor), sin_cos_of(2.0));
+/// assert_eq!(anchor, (2.0, sin_cos_of(2.0)));
+/// ```
+#[inline(always)]
+pub fn sin_cos_carried<T: Real>(x: T, anchor: &mut (T, (T, T))) -> (T, T) {
+    let (x0, (sin0, cos0)) = *anchor;
+    if let Some(trig) = sin_cos_near(x, x0, (sin0, cos0)) {
+        return trig;
+    }
+    // Some lane is far (or not finite): carried where near (by 0 elsewhere, so that the
+    // values there stay finite where the anchor is), afresh where not.
+    let d = x - x0;
+    let near = d.within_flag(SIN_COS_NEAR);
+    let (carried_sin, carried_cos) = carry(T::select(near, d, T::splat(0.0)), (sin0, cos0));
+    let (sin, cos) = sin_cos_of(x);
+    let sin = T::select(near, carried_sin, sin);
+    let cos = T::select(near, carried_cos, cos);
+    *anchor = (
+        T::select(near, x0, x),
+        (T::select(near, sin0, sin), T::select(near, cos0, cos)),
+    );
+    (sin, cos)
+}
+
 /// [`sin_cos_of`] by the reduction and the kernels, for `|x| <=` [`SIN_COS_REDUCED`].
 #[inline(always)]
 fn sin_cos_reduced<T: Real>(x: T) -> (T, T) {
@@ -502,5 +596,62 @@ mod tests {
                 "lane {i} is the scalar result"
             );
         }
+    }
+
+    /// Within 4e-16 of the platform's `sin` and `cos` from anchors over several turns, every
+    /// distance up to the carried range; beyond it, or not finite, `None`; lane by lane in
+    /// [`Lanes`].
+    #[test]
+    fn sin_cos_near_carries_an_anchor_to_within_4e_16() {
+        let mut worst = 0.0f64;
+        let mut x0 = -20.0;
+        while x0 < 20.0 {
+            let anchor = sin_cos_of(x0);
+            for k in -64..=64 {
+                let x = x0 + k as f64 * (0.999 * SIN_COS_NEAR / 64.0);
+                let (s, c) = sin_cos_near(x, x0, anchor).expect("near");
+                worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+            }
+            x0 += 0.003_17;
+        }
+        // The bound by analysis is 8e-16; about an ulp of the values near 1 is measured.
+        assert!(worst <= 4e-16, "worst error {worst}");
+        let far = 1.0 + 1.01 * SIN_COS_NEAR;
+        assert_eq!(sin_cos_near(far, 1.0, sin_cos_of(1.0)), None);
+        assert_eq!(sin_cos_near(f64::NAN, 1.0, sin_cos_of(1.0)), None);
+        let x0 = crate::Lanes([0.3, -2.0, 5.5, 0.0]);
+        let x = x0 + crate::Lanes([1e-3, -0.01, 0.0, -1e-9]);
+        let (s, c) = sin_cos_near(x, x0, sin_cos_of(x0)).expect("near");
+        for i in 0..4 {
+            let one = sin_cos_near(x.0[i], x0.0[i], sin_cos_of(x0.0[i]));
+            assert_eq!(Some((s.0[i], c.0[i])), one, "lane {i} is the scalar result");
+        }
+        // One lane far: none.
+        let x = x0 + crate::Lanes([1e-3, 0.5, 0.0, 0.0]);
+        assert!(sin_cos_near(x, x0, sin_cos_of(x0)).is_none());
+    }
+
+    /// Lane by lane: a far lane (or a NaN one) is computed afresh and re-anchored, and every
+    /// other lane keeps the value and the anchor it has alone.
+    #[test]
+    fn sin_cos_carried_gives_each_lane_its_value_alone() {
+        let x0 = crate::Lanes([0.3, -2.0, f64::NAN, 1.0]);
+        let x = crate::Lanes([0.301, -1.0, 0.5, f64::INFINITY]);
+        let mut anchor = (x0, sin_cos_of(x0));
+        let (s, c) = sin_cos_carried(x, &mut anchor);
+        for i in 0..4 {
+            let mut alone = (x0.0[i], sin_cos_of(x0.0[i]));
+            let one = sin_cos_carried(x.0[i], &mut alone);
+            assert_eq!(s.0[i].to_bits(), one.0.to_bits(), "lane {i}'s sine");
+            assert_eq!(c.0[i].to_bits(), one.1.to_bits(), "lane {i}'s cosine");
+            assert_eq!(
+                anchor.0.0[i].to_bits(),
+                alone.0.to_bits(),
+                "lane {i}'s anchor"
+            );
+        }
+        assert_eq!(anchor.0.0[0], 0.3, "a near lane keeps its anchor");
+        assert_eq!(anchor.0.0[1], -1.0, "a far lane is anchored afresh");
+        assert_eq!((s.0[1], c.0[1]), sin_cos_of(-1.0));
     }
 }

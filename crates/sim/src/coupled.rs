@@ -3,7 +3,7 @@
 
 use crate::LANES;
 use crate::disturbance::{Disturbance, DisturbanceSignal};
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, Stages};
 use crate::error::SimError;
 use crate::integrator::{Dopri, Integrator, IntegratorKind, dopri5};
 use crate::law::{Law, LawState};
@@ -483,15 +483,33 @@ pub(crate) struct Integrating<T, X> {
     tau: Vec<T>,
     /// RK4's stages and trial state, `n` values each.
     stages: [X; 5],
-    /// Per joint, for each tone of a multisine in turn and each offset `τ = i h / 2` into a
-    /// sample (`i = 0 … 2 substeps`), `(cos ωτ, sin ωτ)`: a tone at a stage time is then its
-    /// phase at the sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin ωτ`,
-    /// without a sine of a large argument per stage.
-    rotations: Vec<Vec<(f64, f64)>>,
+    /// Per joint, for each tone of a multisine in turn, `cos ωτ` at each offset `τ = i h / 2`
+    /// into a sample (`i = 0 … 2 substeps`), then `sin ωτ` at each: a tone at a stage time
+    /// is then its phase at the sample rotated, `sin(θ_k + ωτ) = sin θ_k cos ωτ + cos θ_k sin
+    /// ωτ`, without a sine of a large argument per stage, and every stage at once in vectors.
+    rotations: Vec<Vec<f64>>,
     /// A joint's disturbance at each stage of a sample.
     stage_l: Vec<f64>,
     /// The torques of one sample at its stages, `joints` values per stage.
     stage_tau: Vec<T>,
+}
+
+/// `l_i += a (sin θ cos ωτ_i + cos θ sin ωτ_i)` at every stage `i`: a tone of amplitude `a`
+/// and phase `θ` at the sample, at the stages' offsets `τ_i`. Four stages at a time in
+/// whole vectors (a loop over the stages is left scalar), the same operations on each.
+#[inline(always)]
+fn add_tone(l: &mut [f64], (cos, sin): (&[f64], &[f64]), a: f64, (sn, cs): (f64, f64)) {
+    use supertwist_core::Lanes;
+    let (l4, l_rest) = l.as_chunks_mut::<4>();
+    let (c4, c_rest) = cos.as_chunks::<4>();
+    let (s4, s_rest) = sin.as_chunks::<4>();
+    let (a4, sn4, cs4) = (Lanes::splat(a), Lanes::splat(sn), Lanes::splat(cs));
+    for ((l, c), s) in l4.iter_mut().zip(c4).zip(s4) {
+        *l = (Lanes(*l) + a4 * (sn4 * Lanes(*c) + cs4 * Lanes(*s))).0;
+    }
+    for ((l, &c), &s) in l_rest.iter_mut().zip(c_rest).zip(s_rest) {
+        *l += a * (sn * c + cs * s);
+    }
 }
 
 /// `y += m x` for row-major `m` of `x.len()` columns.
@@ -540,10 +558,9 @@ impl<T: Width, X: Buf<T>> Integrating<T, X> {
                     .iter()
                     .flat_map(|tone| {
                         let w = 2.0 * core::f64::consts::PI * tone.frequency;
-                        (0..=2 * substeps).map(move |i| {
-                            let (sin, cos) = (w * (i as f64 * 0.5 * h)).sin_cos();
-                            (cos, sin)
-                        })
+                        let at = move |i: usize| (w * (i as f64 * 0.5 * h)).sin_cos();
+                        let cos = (0..=2 * substeps).map(move |i| at(i).1);
+                        cos.chain((0..=2 * substeps).map(move |i| at(i).0))
                     })
                     .collect(),
                 _ => vec![],
@@ -604,7 +621,13 @@ fn rk4_map<P: Dynamics>(plant: &P, h: f64) -> (Vec<f64>, Vec<f64>) {
         } else {
             tau[c - n] = 1.0;
         }
-        rk4_step(plant, &mut stages, &mut x, h, [&tau, &tau, &tau]);
+        rk4_step(
+            &mut plant.stages(),
+            &mut stages,
+            &mut x,
+            h,
+            [&tau, &tau, &tau],
+        );
         for r in 0..n {
             if c < n {
                 ms[r * n + c] = x[r];
@@ -667,8 +690,9 @@ impl<P: Dynamics> pulp::WithSimd for Rk4<'_, P> {
         #[inline(always)]
         fn steps<P: Dynamics, X: Buf<f64>>(run: Rk4<'_, P>) {
             let mut stages: [X; 5] = core::array::from_fn(|_| X::zeros(run.x.len()));
+            let mut f = run.plant.stages();
             for _ in 0..run.steps {
-                rk4_step(run.plant, &mut stages, run.x, run.h, [run.tau; 3]);
+                rk4_step(&mut f, &mut stages, run.x, run.h, [run.tau; 3]);
             }
         }
         match self.x.len() {
@@ -679,11 +703,12 @@ impl<P: Dynamics> pulp::WithSimd for Rk4<'_, P> {
     }
 }
 
-/// One classical RK4 step of `h` from `x`, `tau` the torques at its start, middle and end
-/// (one per joint each); `stages` holds the four slopes and the trial state.
+/// One classical RK4 step of `h` from `x` with the derivative `f`, `tau` the torques at its
+/// start, middle and end (one per joint each); `stages` holds the four slopes and the trial
+/// state.
 #[inline(always)]
-fn rk4_step<P: Dynamics, T: Real, X: Buf<T>>(
-    plant: &P,
+fn rk4_step<T: Real, X: Buf<T>>(
+    f: &mut impl Stages<T>,
     stages: &mut [X; 5],
     x: &mut [T],
     h: f64,
@@ -695,13 +720,13 @@ fn rk4_step<P: Dynamics, T: Real, X: Buf<T>>(
             *s = *x + T::splat(a) * *k;
         }
     };
-    plant.deriv(x, start, k1);
+    f.deriv(x, start, k1);
     trial(xs, x, 0.5 * h, k1);
-    plant.deriv(xs, middle, k2);
+    f.deriv(xs, middle, k2);
     trial(xs, x, 0.5 * h, k2);
-    plant.deriv(xs, middle, k3);
+    f.deriv(xs, middle, k3);
     trial(xs, x, h, k3);
-    plant.deriv(xs, end, k4);
+    f.deriv(xs, end, k4);
     let (sixth, two) = (T::splat(h / 6.0), T::splat(2.0));
     let slopes = k1.iter().zip(&*k2).zip(&*k3).zip(&*k4);
     for (x, (((k1, k2), k3), k4)) in x.iter_mut().zip(slopes) {
@@ -765,11 +790,15 @@ impl<P: Dynamics, T: Width, X: Buf<T>> Advance<T> for Moving<'_, P, T, X> {
             let per_tone = self.int.stage_l.len();
             let l = &mut self.int.stage_l[..stages];
             l.fill(-0.0);
-            let rotations = self.int.rotations[j].chunks_exact(per_tone);
+            let rotations = self.int.rotations[j].chunks_exact(2 * per_tone);
             for ((tone, &(sn, cs)), rotation) in tones.iter().zip(phases).zip(rotations) {
-                for (l, &(c, s)) in l.iter_mut().zip(rotation) {
-                    *l += tone.amplitude * (sn * c + cs * s);
-                }
+                let (cos, sin) = rotation.split_at(per_tone);
+                add_tone(
+                    l,
+                    (&cos[..l.len()], &sin[..l.len()]),
+                    tone.amplitude,
+                    (sn, cs),
+                );
             }
             for (i, l) in l.iter().enumerate() {
                 self.int.stage_tau[i * m + j] = u + T::splat(*l);
@@ -788,9 +817,10 @@ impl<P: Dynamics, T: Width, X: Buf<T>> Advance<T> for Moving<'_, P, T, X> {
             }
             Method::Rk4 { substeps, h } => {
                 let (substeps, h) = (*substeps, *h);
+                let mut f = self.plant.stages();
                 for i in 0..substeps {
                     let tau = [at_stage(2 * i), at_stage(2 * i + 1), at_stage(2 * i + 2)];
-                    rk4_step(self.plant, &mut self.int.stages, x, h, tau);
+                    rk4_step(&mut f, &mut self.int.stages, x, h, tau);
                 }
             }
             Method::Exact {

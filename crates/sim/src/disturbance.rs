@@ -175,7 +175,9 @@ impl DisturbanceSignal<'_> {
         if let Disturbance::Multisine(tones) = &*self.source {
             let t = k as f64 * self.ts;
             for (ph, tone) in self.phases.iter_mut().zip(tones) {
-                *ph = (2.0 * PI * tone.frequency * t + tone.phase).sin_cos();
+                // The project's `sin_cos_of` (within 2 ulp, the same bits everywhere), not
+                // the platform's, which saves and restores the rounding mode at every call.
+                *ph = supertwist_core::sin_cos_of(2.0 * PI * tone.frequency * t + tone.phase);
             }
         }
         if let Some(r) = &mut self.random {
@@ -188,15 +190,14 @@ impl DisturbanceSignal<'_> {
         }
     }
 
-    /// [`Self::begin_sample`] for a signal of the same tones as `like`, which has begun
-    /// sample `k`: its phases are taken from `like` (the same numbers, computed once), its
-    /// own random draw made.
+    /// [`Self::begin_sample`] for a signal of the same kind as `like`'s, and the same tones
+    /// if multisine (as runs that share lanes have), which has begun sample `k`: its phases
+    /// are taken from `like` (the same numbers, computed once), its own random draw made.
     #[inline(always)]
     pub(crate) fn begin_sample_like(&mut self, k: usize, like: &DisturbanceSignal) {
         match (&*self.source, &*like.source) {
-            (Disturbance::Multisine(mine), Disturbance::Multisine(theirs))
-                if mine == theirs && like.k == k && self.ts == like.ts =>
-            {
+            (Disturbance::Multisine(mine), Disturbance::Multisine(theirs)) => {
+                debug_assert!(mine == theirs && like.k == k && self.ts == like.ts);
                 self.k = k;
                 self.phases.copy_from_slice(&like.phases);
             }

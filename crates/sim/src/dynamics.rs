@@ -41,6 +41,16 @@ pub trait Dynamics {
     /// `dx = f(x, τ)`: `x` has [`Self::states`] values, `τ` one per joint (N·m: the
     /// controller's torque plus the joint's disturbance).
     fn deriv<T: Real>(&self, x: &[T], tau: &[T], dx: &mut [T]);
+    /// [`Self::deriv`] for the stages of one or more integration steps, which the
+    /// integrator calls at each stage in turn (RK4's: each step's start, then its three trial
+    /// states; the simulator takes one for each sample's substeps). By default `deriv` itself.
+    /// A plant overrides it to carry work from stage to stage: the two-link robot carries
+    /// `sin q2` and `cos q2` by angle addition ([`supertwist_core::sin_cos_near`]). Its values
+    /// must be `deriv`'s to round-off, wherever each stage is.
+    #[inline(always)]
+    fn stages<T: Real>(&self) -> impl Stages<T> {
+        EachStage(self)
+    }
     /// What joint `joint`'s sensors read of the state: `[θ, θ̇, φ, φ̇]`, the motor angle and
     /// rate (what the controller tracks with) and the link angle and rate (what the link
     /// error is taken of; a rigid joint gives the motor's again).
@@ -50,6 +60,24 @@ pub trait Dynamics {
     /// integration is allowed.
     fn linear(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         None
+    }
+}
+
+/// The derivative at the stages of one integration step, in turn: what
+/// [`Dynamics::stages`] gives.
+pub trait Stages<T> {
+    /// `dx = f(x, τ)` at the step's next stage `x`.
+    fn deriv(&mut self, x: &[T], tau: &[T], dx: &mut [T]);
+}
+
+/// [`Dynamics::stages`] by default: [`Dynamics::deriv`] at every stage.
+#[derive(Debug)]
+pub struct EachStage<'a, P: ?Sized>(pub &'a P);
+
+impl<T: Real, P: Dynamics + ?Sized> Stages<T> for EachStage<'_, P> {
+    #[inline(always)]
+    fn deriv(&mut self, x: &[T], tau: &[T], dx: &mut [T]) {
+        self.0.deriv(x, tau, dx);
     }
 }
 

@@ -22,7 +22,7 @@ pub use batch::{
 };
 pub use coupled::{Coupled, rk4};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
-pub use dynamics::{Dynamics, JointOutputs, StateSpace};
+pub use dynamics::{Dynamics, EachStage, JointOutputs, Stages, StateSpace};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};

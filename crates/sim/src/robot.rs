@@ -32,7 +32,7 @@
 //! `M_s` depends on `q2` as `s` times `M` does, so `C_s` is its Coriolis matrix: the
 //! undamped, unforced robot conserves its energy for every `s` (a test).
 
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, Stages};
 use crate::error::{SimError, non_negative, positive};
 use supertwist_core::Real;
 
@@ -254,6 +254,62 @@ impl Dynamics for TwoLink {
 
     #[inline(always)]
     fn deriv<T: Real>(&self, x: &[T], tau: &[T], dx: &mut [T]) {
+        self.deriv_with(x, tau, dx, supertwist_core::sin_cos_of(x[6]));
+    }
+
+    /// `sin q2` and `cos q2` at a step's first stage, carried to the others by angle addition
+    /// (a stage of RK4 is some `h q̇2` from the step's start, ~1e-3 rad in the paper's runs):
+    /// a fifth of the work of a fresh `sin_cos_of`, and the same values to within 8e-16.
+    #[inline(always)]
+    fn stages<T: Real>(&self) -> impl Stages<T> {
+        let zero = T::splat(0.0);
+        RobotStages {
+            robot: self,
+            anchored: false,
+            anchor: (zero, (zero, zero)),
+        }
+    }
+
+    fn joint_state<T: Copy>(&self, x: &[T], joint: usize) -> [T; 4] {
+        let o = 4 * joint;
+        [x[o], x[o + 1], x[o + 2], x[o + 3]]
+    }
+}
+
+/// The robot's [`Dynamics::stages`]: `sin q2` and `cos q2` carried by angle addition from an
+/// anchor, the first stage's `q2`, to every later stage within
+/// [`supertwist_core::SIN_COS_NEAR`] of it (the stages of a sample, 1 ms, span some 1e-3 rad
+/// in the paper's runs); a stage beyond is computed afresh and becomes the anchor, lane by
+/// lane ([`supertwist_core::sin_cos_carried`]). A fifth of the work of a fresh
+/// `sin_cos_of`, a third of its chain, and the same values to within 8e-16: every stage is
+/// carried from an anchor computed afresh, so nothing accumulates.
+struct RobotStages<'a, T> {
+    robot: &'a TwoLink,
+    /// Whether a stage has been taken (and `anchor` is set).
+    anchored: bool,
+    /// `q2` and `(sin q2, cos q2)` at the anchor.
+    anchor: (T, (T, T)),
+}
+
+impl<T: Real> Stages<T> for RobotStages<'_, T> {
+    #[inline(always)]
+    fn deriv(&mut self, x: &[T], tau: &[T], dx: &mut [T]) {
+        let q2 = x[6];
+        let trig = if self.anchored {
+            supertwist_core::sin_cos_carried(q2, &mut self.anchor)
+        } else {
+            let trig = supertwist_core::sin_cos_of(q2);
+            (self.anchored, self.anchor) = (true, (q2, trig));
+            trig
+        };
+        self.robot.deriv_with(x, tau, dx, trig);
+    }
+}
+
+impl TwoLink {
+    /// [`Dynamics::deriv`] with `(sin q2, cos q2)` given.
+    #[inline(always)]
+    fn deriv_with<T: Real>(&self, x: &[T], tau: &[T], dx: &mut [T], (sin, cos): (T, T)) {
         let (x, tau): (&[T; 8], &[T; 2]) = (
             x.try_into().expect("8 states"),
             tau.try_into().expect("2 torques"),
@@ -268,7 +324,6 @@ impl Dynamics for TwoLink {
                 * c(self.inv_motor_inertia[i])
         };
         // C_s q̇ = s a3 sin q2 [−q̇2 q̇1 − (q̇1 + q̇2) q̇2, q̇1²].
-        let (sin, cos) = supertwist_core::sin_cos_of(q[1]);
         let h = c(self.mass.m12.1) * sin;
         let c_qdot = [
             h * (-q_dot[1] * q_dot[0] - (q_dot[0] + q_dot[1]) * q_dot[1]),
@@ -292,10 +347,5 @@ impl Dynamics for TwoLink {
         dx[5] = motor(1);
         dx[6] = q_dot[1];
         dx[7] = (m11 * r2 - m12 * r1) * inv_det;
-    }
-
-    fn joint_state<T: Copy>(&self, x: &[T], joint: usize) -> [T; 4] {
-        let o = 4 * joint;
-        [x[o], x[o + 1], x[o + 2], x[o + 3]]
     }
 }

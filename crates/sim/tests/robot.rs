@@ -4,7 +4,9 @@
 //! makes the inertia matrix indefinite is refused, and the library's RK4 computes what plain
 //! code does, to the bit.
 
-use supertwist_sim::{FlexibleJointParams, Plant, PlantVariant, TwoLink, TwoLinkParams};
+use supertwist_sim::{
+    Dynamics, FlexibleJointParams, Plant, PlantVariant, Stages, TwoLink, TwoLinkParams,
+};
 
 /// One classical Runge–Kutta step of `h` of the robot, the torques held.
 fn rk4(robot: &TwoLink, x: &[f64; 8], tau: [f64; 2], h: f64) -> [f64; 8] {
@@ -240,24 +242,43 @@ fn an_a3_that_makes_the_inertia_matrix_indefinite_is_refused() {
 
 /// `supertwist_sim::rk4`, dispatched to the best instruction set the processor has, gives the
 /// bits of the same classical step written here in plain code (the library's sum
-/// `k1 + 2 (k2 + k3) + k4`, the right-hand side called outside any dispatch): no instruction
-/// set changes a number, fused multiply-adds included.
+/// `k1 + 2 (k2 + k3) + k4`, the robot's stages called outside any dispatch): no instruction
+/// set changes a number, fused multiply-adds included. And the stages, which carry `sin q2`
+/// and `cos q2` from stage to stage, give the numbers of a fresh `deriv` at every stage to
+/// round-off.
 #[test]
 fn the_library_rk4_gives_the_bits_of_plain_code() {
     let robot = robot(0.5, 1.0);
     let (tau, h) = ([0.3, -0.1], 1e-4);
-    let mut want = MOVING;
-    for _ in 0..200 {
-        let x = want;
+    // A step of plain code, the derivative `f` at each stage.
+    let step = |x: [f64; 8], f: &mut dyn FnMut(&[f64; 8]) -> [f64; 8]| -> [f64; 8] {
         let trial = |k: &[f64; 8], a: f64| std::array::from_fn(|i| x[i] + a * k[i]);
-        let k1 = robot.deriv(&x, tau);
-        let k2 = robot.deriv(&trial(&k1, 0.5 * h), tau);
-        let k3 = robot.deriv(&trial(&k2, 0.5 * h), tau);
-        let k4 = robot.deriv(&trial(&k3, h), tau);
-        want = std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]));
+        let k1 = f(&x);
+        let k2 = f(&trial(&k1, 0.5 * h));
+        let k3 = f(&trial(&k2, 0.5 * h));
+        let k4 = f(&trial(&k3, h));
+        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]))
+    };
+    let (mut want, mut fresh) = (MOVING, MOVING);
+    let mut stages = robot.stages();
+    for _ in 0..200 {
+        want = step(want, &mut |x| {
+            let mut dx = [0.0; 8];
+            stages.deriv(x, &tau, &mut dx);
+            dx
+        });
+        fresh = step(fresh, &mut |x| robot.deriv(x, tau));
     }
     let mut have = MOVING;
     supertwist_sim::rk4(&robot, &mut have, &tau, h, 200);
     assert_eq!(have.map(f64::to_bits), want.map(f64::to_bits));
     assert_ne!(have, MOVING, "the robot moved");
+    for i in 0..8 {
+        assert!(
+            (have[i] - fresh[i]).abs() <= 1e-14 * (1.0 + fresh[i].abs()),
+            "state {i}: {} carried, {} fresh",
+            have[i],
+            fresh[i]
+        );
+    }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use supertwist_sim::core::Real;
 use supertwist_sim::{
     Checked, Coupled, Dynamics, FlexibleJointParams, Integrator, JointOutputs, Plant, PlantVariant,
-    SimError, StateSpace, TwoLink, TwoLinkParams,
+    SimError, Stages, StateSpace, TwoLink, TwoLinkParams,
 };
 
 /// A plant of several joints that a scenario can name.
@@ -44,6 +44,14 @@ impl Dynamics for SharedPlant {
     }
 
     #[inline(always)]
+    fn stages<T: Real>(&self) -> impl Stages<T> {
+        match self {
+            SharedPlant::TwoLink(p) => SharedStages::TwoLink(p.stages()),
+            SharedPlant::StateSpace(p) => SharedStages::StateSpace(p.stages()),
+        }
+    }
+
+    #[inline(always)]
     fn joint_state<T: Copy>(&self, x: &[T], joint: usize) -> [T; 4] {
         match self {
             SharedPlant::TwoLink(p) => p.joint_state(x, joint),
@@ -55,6 +63,22 @@ impl Dynamics for SharedPlant {
         match self {
             SharedPlant::TwoLink(p) => p.linear(),
             SharedPlant::StateSpace(p) => p.linear(),
+        }
+    }
+}
+
+/// [`SharedPlant`]'s [`Dynamics::stages`]: its plant's.
+enum SharedStages<A, B> {
+    TwoLink(A),
+    StateSpace(B),
+}
+
+impl<T, A: Stages<T>, B: Stages<T>> Stages<T> for SharedStages<A, B> {
+    #[inline(always)]
+    fn deriv(&mut self, x: &[T], tau: &[T], dx: &mut [T]) {
+        match self {
+            SharedStages::TwoLink(s) => s.deriv(x, tau, dx),
+            SharedStages::StateSpace(s) => s.deriv(x, tau, dx),
         }
     }
 }
