@@ -300,21 +300,24 @@ impl kernels::Kernels for f64 {
     fn product_of(chunk: Self::Chunk) -> Self {
         chunk.0.iter().product()
     }
-    /// Four at a time in whole vectors, two operations a value.
+    /// Four at a time in whole vectors, two operations a value; a slice's last one to three
+    /// values into the first of the four sums (every slice's sums, and the tail's, kept in
+    /// one array of four: a separate scalar sum had the loop compiled at half width).
     #[inline(always)]
     fn abs_total(parts: [&[Self]; 4]) -> f64 {
-        let mut sum = Lanes::<4>::splat(0.0);
-        let mut rest = 0.0;
+        let mut sum = [0.0f64; 4];
         for s in parts {
             let (whole, tail) = s.as_chunks::<4>();
             for four in whole {
-                sum = sum + Lanes(*four).abs();
+                for k in 0..4 {
+                    sum[k] += four[k].abs();
+                }
             }
-            for x in tail {
-                rest += x.abs();
+            for (k, x) in tail.iter().enumerate() {
+                sum[k] += x.abs();
             }
         }
-        (sum.0[0] + sum.0[1]) + (sum.0[2] + sum.0[3]) + rest
+        (sum[0] + sum[1]) + (sum[2] + sum[3])
     }
 }
 
