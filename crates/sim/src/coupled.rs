@@ -660,7 +660,8 @@ fn compose(sub: &[f64], g: &[f64], n: usize, m: usize, substeps: usize) -> Metho
 /// held: the integrator a coupled run uses between samples, for checks against theory
 /// (energy, convergence order) and for users who integrate a plant of their own. Compiled
 /// for each instruction set and run on the best the processor has, as the simulator's loops
-/// are (the numbers are the same on all); no allocation for a plant of 4 or 8 states.
+/// are (the numbers are the same on all); no allocation for a plant of 4 or 8 states. The
+/// plant's [`Dynamics::stages`] are taken once for all `steps`.
 pub fn rk4<P: Dynamics>(plant: &P, x: &mut [f64], tau: &[f64], h: f64, steps: usize) {
     assert_eq!(x.len(), plant.states(), "one value per state");
     assert_eq!(tau.len(), plant.joints(), "one torque per joint");

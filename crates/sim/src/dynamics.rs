@@ -63,10 +63,10 @@ pub trait Dynamics {
     }
 }
 
-/// The derivative at the stages of one integration step, in turn: what
+/// The derivative at the stages of one or more integration steps, in turn: what
 /// [`Dynamics::stages`] gives.
 pub trait Stages<T> {
-    /// `dx = f(x, τ)` at the step's next stage `x`.
+    /// `dx = f(x, τ)` at the next stage `x`.
     fn deriv(&mut self, x: &[T], tau: &[T], dx: &mut [T]);
 }
 

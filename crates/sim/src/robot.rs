@@ -257,9 +257,10 @@ impl Dynamics for TwoLink {
         self.deriv_with(x, tau, dx, supertwist_core::sin_cos_of(x[6]));
     }
 
-    /// `sin q2` and `cos q2` at a step's first stage, carried to the others by angle addition
-    /// (a stage of RK4 is some `h q̇2` from the step's start, ~1e-3 rad in the paper's runs):
-    /// a fifth of the work of a fresh `sin_cos_of`, and the same values to within 8e-16.
+    /// `sin q2` and `cos q2` at the first stage taken, carried to the later ones by angle
+    /// addition (the simulator takes one `stages` a sample: its 40 RK4 stages span some 1e-3
+    /// rad in the paper's runs): a fifth of the work of a fresh `sin_cos_of`, and the same
+    /// values to within 8e-16.
     #[inline(always)]
     fn stages<T: Real>(&self) -> impl Stages<T> {
         let zero = T::splat(0.0);
