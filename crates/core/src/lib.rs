@@ -21,8 +21,9 @@ pub use estimator::{
     FilteredDifference, FilteredDifferenceState, Levant, LevantState, VelocityEstimator,
 };
 pub use lanes::{Float, Lanes, Real};
-pub use math::SIN_COS_NEAR;
-pub use math::{EXP_FLOOR, exp_neg, exp_neg_of, sign, sin_cos_carried, sin_cos_near, sin_cos_of};
+pub use math::{
+    EXP_FLOOR, SIN_COS_NEAR, exp_neg, exp_neg_of, sign, sin_cos_carried, sin_cos_near, sin_cos_of,
+};
 pub use model::NominalModel;
 pub use model_based::{ModelController, ModelState};
 pub use rbf::{Network, Neurons, SILENT_ACTIVATION};

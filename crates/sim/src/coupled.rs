@@ -558,9 +558,10 @@ impl<T: Width, X: Buf<T>> Integrating<T, X> {
                     .iter()
                     .flat_map(|tone| {
                         let w = 2.0 * core::f64::consts::PI * tone.frequency;
-                        let at = move |i: usize| (w * (i as f64 * 0.5 * h)).sin_cos();
-                        let cos = (0..=2 * substeps).map(move |i| at(i).1);
-                        cos.chain((0..=2 * substeps).map(move |i| at(i).0))
+                        let (sin, cos): (Vec<f64>, Vec<f64>) = (0..=2 * substeps)
+                            .map(|i| (w * (i as f64 * 0.5 * h)).sin_cos())
+                            .unzip();
+                        cos.into_iter().chain(sin)
                     })
                     .collect(),
                 _ => vec![],
