@@ -20,6 +20,12 @@ typedef enum StStatus {
   ST_STATUS_NULL = 2,
   // Something went wrong inside the library (a bug: please report the message).
   ST_STATUS_INTERNAL = 3,
+  // The sample was refused: an input is not a finite number, or the update would make the
+  // torque non-finite or the controller's state non-finite or beyond 1e6 (it diverges,
+  // as the simulator's divergence test says). Nothing
+  // changed: the state is as before the call, `*u` is not written, and
+  // `st_controller_error` says which.
+  ST_STATUS_REFUSED = 4,
 } StStatus;
 
 // A controller and its state. Opaque to C.
@@ -69,6 +75,10 @@ enum StStatus st_controller_new(const char *scenario,
 // measured motor angle `theta`, rate `theta_dot` and link angle `phi`. Advances the
 // controller by one sample period. Allocates nothing.
 //
+// A sample with a non-finite input, or whose update diverges, is refused with
+// `ST_STATUS_REFUSED`: the state is left as it was and `*u` is not written, so the next good
+// sample continues as if the bad one had never come (`st_controller_error` says why).
+//
 // # Safety
 //
 // `c` is a live controller (or null: `ST_STATUS_NULL`); `u` points to a writable double (or is
@@ -81,6 +91,17 @@ enum StStatus st_controller_step(struct StController *c,
                                  double theta_dot,
                                  double phi,
                                  double *u);
+
+// Why the last `st_controller_step` was refused, as one line in `error` (`error_len` bytes,
+// NUL-terminated, cut to fit), e.g. `theta: must be a finite number, got NaN; the sample is
+// refused and the controller's state is unchanged`; the empty string if the last step was
+// not refused.
+//
+// # Safety
+//
+// `c` is a live controller (or null: `ST_STATUS_NULL`); `error` is null or points to
+// `error_len` writable bytes.
+enum StStatus st_controller_error(struct StController *c, char *error, size_t error_len);
 
 // The controller's last output and state.
 //

@@ -26,8 +26,8 @@ pub mod fmi;
 
 use std::ffi::{CStr, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use supertwist_lab::sim::core::{Measured, Output, Sample};
-use supertwist_lab::sim::{Law, LawState};
+use supertwist_lab::sim::core::{Measured, Sample};
+use supertwist_lab::sim::{Refused, Stepped};
 
 /// What a call did.
 #[repr(C)]
@@ -42,16 +42,19 @@ pub enum StStatus {
     Null = 2,
     /// Something went wrong inside the library (a bug: please report the message).
     Internal = 3,
+    /// The sample was refused: an input is not a finite number, or the update would make the
+    /// torque non-finite or the controller's state non-finite or beyond 1e6 (it diverges,
+    /// as the simulator's divergence test says). Nothing
+    /// changed: the state is as before the call, `*u` is not written, and
+    /// `st_controller_error` says which.
+    Refused = 4,
 }
 
 /// A controller and its state. Opaque to C.
 #[derive(Debug)]
 pub struct StController {
-    law: Law,
-    state: LawState,
-    last: Output,
-    ts: f64,
-    samples: u64,
+    stepped: Stepped,
+    refused: Option<Refused>,
 }
 
 /// Copies `message` into `buf` (`len` bytes, NUL-terminated, cut to fit) if `buf` is not
@@ -108,11 +111,8 @@ pub unsafe extern "C" fn st_controller_new(
         let (law, ts) = supertwist_lab::run::build::first_controller(text, "<scenario>")
             .map_err(|e| e.to_string())?;
         Ok(StController {
-            state: law.initial_state(),
-            law,
-            last: Output::default(),
-            ts,
-            samples: 0,
+            stepped: Stepped::new(law, ts),
+            refused: None,
         })
     });
     match built {
@@ -151,6 +151,10 @@ unsafe fn controller<'a>(c: *mut StController) -> Option<&'a mut StController> {
 /// measured motor angle `theta`, rate `theta_dot` and link angle `phi`. Advances the
 /// controller by one sample period. Allocates nothing.
 ///
+/// A sample with a non-finite input, or whose update diverges, is refused with
+/// `ST_STATUS_REFUSED`: the state is left as it was and `*u` is not written, so the next good
+/// sample continues as if the bad one had never come (`st_controller_error` says why).
+///
 /// # Safety
 ///
 /// `c` is a live controller (or null: `ST_STATUS_NULL`); `u` points to a writable double (or is
@@ -183,20 +187,44 @@ pub unsafe extern "C" fn st_controller_step(
             phi,
         },
     };
-    let t = c.samples as f64 * c.ts;
-    let out = catch_unwind(AssertUnwindSafe(|| {
-        c.law.update_dispatched(&mut c.state, &sample, t)
-    }));
+    let out = catch_unwind(AssertUnwindSafe(|| c.stepped.step(&sample)));
     match out {
-        Ok(out) => {
-            c.last = out;
-            c.samples += 1;
+        Ok(Ok(out)) => {
+            c.refused = None;
             // SAFETY: `u` is not null and, as documented, writable.
             unsafe { *u = out.u };
             StStatus::Ok
         }
+        Ok(Err(why)) => {
+            c.refused = Some(why);
+            StStatus::Refused
+        }
         Err(_) => StStatus::Internal,
     }
+}
+
+/// Why the last `st_controller_step` was refused, as one line in `error` (`error_len` bytes,
+/// NUL-terminated, cut to fit), e.g. `theta: must be a finite number, got NaN; the sample is
+/// refused and the controller's state is unchanged`; the empty string if the last step was
+/// not refused.
+///
+/// # Safety
+///
+/// `c` is a live controller (or null: `ST_STATUS_NULL`); `error` is null or points to
+/// `error_len` writable bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn st_controller_error(
+    c: *mut StController,
+    error: *mut c_char,
+    error_len: usize,
+) -> StStatus {
+    // SAFETY: the caller's promise on `c`.
+    let Some(c) = (unsafe { controller(c) }) else {
+        return StStatus::Null;
+    };
+    let message = c.refused.map(|r| r.to_string()).unwrap_or_default();
+    write_message(error, error_len, &message);
+    StStatus::Ok
 }
 
 /// What the controller's last step computed, and its state after it.
@@ -238,16 +266,16 @@ pub unsafe extern "C" fn st_controller_state(
     if state.is_null() {
         return StStatus::Null;
     }
-    let v = c.state.integral();
+    let (last, now) = (c.stepped.last(), c.stepped.state());
     let s = StState {
-        u: c.last.u,
-        e: c.last.e,
-        e_dot: c.last.e_dot,
-        zeta: c.last.zeta,
-        f_hat: c.last.f_hat,
-        v,
-        samples: c.samples,
-        neurons: c.state.network().map_or(0, |n| n.weights.len()),
+        u: last.u,
+        e: last.e,
+        e_dot: last.e_dot,
+        zeta: last.zeta,
+        f_hat: last.f_hat,
+        v: now.integral(),
+        samples: c.stepped.samples(),
+        neurons: now.network().map_or(0, |n| n.weights.len()),
     };
     // SAFETY: `state` is not null and, as documented, writable.
     unsafe { *state = s };
@@ -274,7 +302,7 @@ pub unsafe extern "C" fn st_controller_network(
     let Some(c) = (unsafe { controller(c) }) else {
         return StStatus::Null;
     };
-    let Some(net) = c.state.network() else {
+    let Some(net) = c.stepped.state().network() else {
         return StStatus::Invalid;
     };
     if net.weights.len() != neurons {
@@ -306,9 +334,8 @@ pub unsafe extern "C" fn st_controller_reset(c: *mut StController) -> StStatus {
     let Some(c) = (unsafe { controller(c) }) else {
         return StStatus::Null;
     };
-    c.state = c.law.initial_state();
-    c.last = Output::default();
-    c.samples = 0;
+    c.stepped.reset();
+    c.refused = None;
     StStatus::Ok
 }
 

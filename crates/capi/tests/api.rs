@@ -4,8 +4,9 @@
 
 use std::ffi::{CStr, CString, c_char};
 use supertwist::{
-    StController, StState, StStatus, st_controller_free, st_controller_network, st_controller_new,
-    st_controller_reset, st_controller_state, st_controller_step,
+    StController, StState, StStatus, st_controller_error, st_controller_free,
+    st_controller_network, st_controller_new, st_controller_reset, st_controller_state,
+    st_controller_step,
 };
 
 const EXAMPLE: &str = include_str!("../examples/paper-joint2-rbf-sta.toml");
@@ -110,5 +111,99 @@ fn a_controller_steps_reads_back_and_resets() {
         st_controller_step(c, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, &mut again);
         assert_eq!(again, first[0], "a reset controller starts over");
         st_controller_free(c);
+    }
+}
+
+/// The last refusal's message, through `st_controller_error`.
+fn refusal(c: *mut StController) -> String {
+    let mut error = [0 as c_char; 256];
+    // SAFETY: `c` is live; a buffer of its length.
+    let status = unsafe { st_controller_error(c, error.as_mut_ptr(), error.len()) };
+    assert_eq!(status, StStatus::Ok);
+    // SAFETY: NUL-terminated by the library.
+    unsafe { CStr::from_ptr(error.as_ptr()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A non-finite measurement or reference is refused with its name, `*u` is left alone, and
+/// the network's state is untouched: the next good sample gives the torque of a controller
+/// that never saw the bad one, bit for bit. Gains that overflow the torque are refused the
+/// same way, never returned as an infinite torque.
+#[test]
+fn a_non_finite_sample_is_refused_and_poisons_nothing() {
+    let (_, c, _) = new(EXAMPLE);
+    let (_, clean, _) = new(EXAMPLE);
+    // SAFETY: both live until freed below, used by this thread only.
+    unsafe {
+        let mut u = 0.0;
+        for k in 0..50 {
+            let theta = 0.004 * k as f64;
+            assert_eq!(
+                st_controller_step(c, 0.3, 0.0, 0.0, theta, 0.1, 0.0, &mut u),
+                StStatus::Ok
+            );
+            assert_eq!(
+                st_controller_step(clean, 0.3, 0.0, 0.0, theta, 0.1, 0.0, &mut u),
+                StStatus::Ok
+            );
+        }
+        assert_eq!(refusal(c), "");
+        for (i, bad) in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY]
+            .into_iter()
+            .enumerate()
+        {
+            let mut inputs = [0.3, 0.0, 0.0, 0.2, 0.1, 0.0];
+            inputs[(i * 2 + 3) % 6] = bad;
+            let [r, rd, rdd, th, thd, phi] = inputs;
+            let mut u = 7.0;
+            assert_eq!(
+                st_controller_step(c, r, rd, rdd, th, thd, phi, &mut u),
+                StStatus::Refused
+            );
+            assert_eq!(u, 7.0, "*u is not written");
+            let why = refusal(c);
+            let name = ["r", "r_dot", "r_ddot", "theta", "theta_dot", "phi"][(i * 2 + 3) % 6];
+            assert!(
+                why.starts_with(&format!("{name}: must be a finite number")),
+                "{why}"
+            );
+        }
+        let mut s = StState::default();
+        st_controller_state(c, &mut s);
+        assert_eq!(s.samples, 50);
+        let (mut a, mut b) = (0.0, 0.0);
+        assert_eq!(
+            st_controller_step(c, 0.3, 0.0, 0.0, 0.2, 0.1, 0.0, &mut a),
+            StStatus::Ok
+        );
+        assert_eq!(
+            st_controller_step(clean, 0.3, 0.0, 0.0, 0.2, 0.1, 0.0, &mut b),
+            StStatus::Ok
+        );
+        assert_eq!(a.to_bits(), b.to_bits());
+        assert!(a.is_finite());
+        assert_eq!(refusal(c), "", "a good step clears the refusal");
+        st_controller_free(c);
+        st_controller_free(clean);
+    }
+    let (status, big, message) = new(&EXAMPLE.replace("lambda2 = 110.0", "lambda2 = 1e300"));
+    assert_eq!(status, StStatus::Ok, "{message}");
+    // SAFETY: live until freed below.
+    unsafe {
+        let mut u = 7.0;
+        let mut refused = false;
+        for k in 0..20 {
+            match st_controller_step(big, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, &mut u) {
+                StStatus::Ok => assert!(u.is_finite(), "sample {k}: {u}"),
+                StStatus::Refused => {
+                    refused = true;
+                    assert!(refusal(big).contains("diverges"), "{}", refusal(big));
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!(refused, "a torque of order 1e300 is refused");
+        st_controller_free(big);
     }
 }

@@ -1198,3 +1198,46 @@ fn precision_both_runs_every_controller_twice_and_says_so() {
     assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
     assert!(stderr(&o).contains("joints[0].controllers[0].precision"));
 }
+
+/// Under an address-space limit (`ulimit -v`, as a container, a Slurm job or a shared login
+/// sets), a run that would not fit is refused up front, naming `duration` and the limit, not
+/// aborted in an allocation; a reference faster than the samples runs in what its samples
+/// hold.
+#[cfg(target_os = "linux")]
+#[test]
+fn runs_fit_the_processs_own_memory_limit() {
+    let repo = repo();
+    let dir = scratch("ulimit");
+    let bin = env!("CARGO_BIN_EXE_supertwist");
+    let under_limit = |args: &str| {
+        Command::new("sh")
+            .arg("-c")
+            // 3 GiB of address space: nominal's 6 runs of 1e7 samples want some 9 GB.
+            .arg(format!("ulimit -v 3145728 && exec \"$0\" {args}"))
+            .arg(bin)
+            .current_dir(&repo)
+            .output()
+            .unwrap()
+    };
+    let out = dir.join("long");
+    let o = under_limit(&format!(
+        "run nominal --set duration=1e4 --out {}",
+        out.display()
+    ));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("duration") && err.contains("address-space limit"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // The same under the limit, with a square wave of 1 GHz: every sample follows a jump.
+    let fast = dir.join("fast");
+    let o = under_limit(&format!(
+        "run paper --set reference.frequency_hz=1e9 --set duration=0.5 --out {}",
+        fast.display()
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fast.join("metrics.json").is_file());
+}

@@ -367,3 +367,33 @@ fn the_workflow_runs_a_scenario_as_its_jobs_do() {
         "{e}"
     );
 }
+
+/// A square reference that jumps at every sample snapshots the network at every sample: what
+/// a run keeps is bounded by its samples, whatever the frequency, and the estimate the run is
+/// checked against before it starts counts it.
+#[test]
+fn a_reference_faster_than_the_samples_keeps_no_more_than_its_samples() {
+    use supertwist_lab::run::{check_memory, memory_estimate};
+    let mut spec = builtin("paper").unwrap();
+    spec.duration = 0.5;
+    spec.reference.frequency_hz = Some(1e9);
+    let jobs = build(&spec, "fast", 0, &[]).unwrap();
+    assert!(check_memory(&jobs, true, "fast").is_ok());
+    let estimate = memory_estimate(&jobs, true);
+    let results = run_all(&jobs, true, 1);
+    let mut held = 0;
+    for (job, r) in jobs.iter().zip(&results) {
+        let samples = job.setup().samples;
+        held += samples * (32 + std::mem::size_of::<supertwist_lab::Row>());
+        if let Some(net) = &r.network {
+            let rows = net.rows().count();
+            // 0.05 s after every jump covers every sample: one snapshot a sample, no more.
+            assert_eq!(rows, samples, "{}", job.label);
+            held += net.data.len() * 8;
+        }
+    }
+    assert!(
+        estimate as usize >= held,
+        "estimate {estimate} < {held} held"
+    );
+}

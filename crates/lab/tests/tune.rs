@@ -284,3 +284,41 @@ fn a_stopped_tune_resumes_to_the_uninterrupted_result() {
             .contains("another tune")
     );
 }
+
+/// A stop at any moment, even before the first evaluation ends, keeps what was evaluated
+/// (possibly nothing), never panics, and resumes to the uninterrupted result: each stop point
+/// from 0 to a few evaluations in is tried.
+#[test]
+fn a_tune_stopped_before_its_first_evaluations_resumes() {
+    use supertwist_lab::results::folder::{Destination, Kind, Origin};
+    use supertwist_lab::results::tune::{read_history, write};
+    let (text, s) = fair(&["tune.budget=12"]);
+    let t = Tune::new(&s, "t", None, None).unwrap();
+    let full = t.run(1, &|| {});
+    for after in [0, 1, 2, 7] {
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let count = || {
+            done.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        };
+        let stop = || done.load(std::sync::atomic::Ordering::SeqCst) >= after;
+        let part = t.run_with(1, &count, &stop, &[]).unwrap();
+        assert!(!part.complete, "stopped after {after}");
+        assert!(part.evaluations() >= after, "stopped after {after}");
+        let scratch_dir = tempfile::tempdir().unwrap();
+        let dir = scratch_dir.path().join("stopped");
+        Destination::claim(&dir, Origin::new(Kind::Tune, "t", &[]), false)
+            .unwrap()
+            .write(|tmp| write(tmp, &s, &text, "t", &part))
+            .unwrap();
+        let recorded = read_history(&dir, &t).unwrap();
+        let resumed = t.run_with(1, &|| {}, &|| false, &recorded).unwrap();
+        assert!(resumed.complete);
+        assert_eq!(resumed.evaluations(), full.evaluations(), "after {after}");
+        for (a, b) in resumed.targets.iter().zip(&full.targets) {
+            let costs = |h: &[supertwist_lab::tune::Evaluation]| {
+                h.iter().map(|e| e.cost.to_bits()).collect::<Vec<_>>()
+            };
+            assert_eq!(costs(&a.history), costs(&b.history), "after {after}");
+        }
+    }
+}

@@ -14,8 +14,8 @@ use std::time::Duration;
 use supertwist_lab::metrics::Metric;
 use supertwist_lab::run::RunResult;
 use supertwist_lab::scenario::Scenario;
-use supertwist_lab::sim::core::{Measured, Output, Sample, VelocityEstimator};
-use supertwist_lab::sim::{Law, LawState};
+use supertwist_lab::sim::core::{Measured, Sample, VelocityEstimator};
+use supertwist_lab::sim::{Refused, Stepped};
 use supertwist_lab::study::StudyRow;
 use supertwist_lab::verify::Effort;
 use supertwist_lab::workflow::{self, Progress, RunOptions, StudyOptions, TuneOptions};
@@ -27,6 +27,14 @@ create_exception!(
     PyValueError,
     "A scenario or an argument that cannot run: the message is the command line's one line \
      (the file, the key path, what is allowed)."
+);
+
+create_exception!(
+    _native,
+    RefusedSample,
+    PyValueError,
+    "A sample a controller or an estimator refused: an input that is not a finite number, or \
+     an update that diverges. Nothing changed: the state is as before the call."
 );
 
 /// A lab error as Python expects it: bad input a `ScenarioError` (a `ValueError`), a file
@@ -81,13 +89,20 @@ fn supervise<T: Send>(
     let finished = (Mutex::new(false), Condvar::new());
     let out = std::thread::scope(|s| {
         let worker = s.spawn(|| {
-            let out = work(Progress {
+            // Says the work ended however it ends, a panic included, so the wait below
+            // always returns.
+            struct Ended<'a>(&'a (Mutex<bool>, Condvar));
+            impl Drop for Ended<'_> {
+                fn drop(&mut self) {
+                    *self.0.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
+                    self.0.1.notify_all();
+                }
+            }
+            let _ended = Ended(&finished);
+            work(Progress {
                 done: &tick,
                 stop: &halt,
-            });
-            *finished.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
-            finished.1.notify_all();
-            out
+            })
         });
         // Wake when the work ends, or every 50 ms for the bar and for Ctrl-C.
         let ended = || {
@@ -511,14 +526,16 @@ fn sample(r: f64, theta: f64, theta_dot: f64, phi: f64, r_dot: f64, r_ddot: f64)
     }
 }
 
-/// One controller of a scenario, stepped a sample at a time: the law and its state.
+/// One controller of a scenario, stepped a sample at a time: the law and its state, with the
+/// policy of [`Stepped`] for a sample it cannot use.
 #[pyclass(module = "supertwist._native")]
 struct Controller {
-    law: Law,
-    state: LawState,
-    last: Output,
-    ts: f64,
-    samples: u64,
+    stepped: Stepped,
+}
+
+/// A refused sample as Python sees it: `RefusedSample`, the state unchanged.
+fn refused(r: Refused) -> PyErr {
+    RefusedSample::new_err(r.to_string())
 }
 
 #[pymethods]
@@ -529,15 +546,12 @@ impl Controller {
         let (law, ts) =
             supertwist_lab::run::build::first_controller(scenario, "<dict>").map_err(to_py)?;
         Ok(Controller {
-            state: law.initial_state(),
-            law,
-            last: Output::default(),
-            ts,
-            samples: 0,
+            stepped: Stepped::new(law, ts),
         })
     }
 
     /// One sample: the torque `u` (N·m) for this sample's reference and measurements.
+    /// `RefusedSample` for a non-finite input or an update that diverges, the state unchanged.
     #[pyo3(signature = (r, theta, theta_dot, phi, r_dot = 0.0, r_ddot = 0.0))]
     fn step(
         &mut self,
@@ -547,61 +561,55 @@ impl Controller {
         phi: f64,
         r_dot: f64,
         r_ddot: f64,
-    ) -> f64 {
-        let t = self.samples as f64 * self.ts;
-        self.last = self.law.update_dispatched(
-            &mut self.state,
-            &sample(r, theta, theta_dot, phi, r_dot, r_ddot),
-            t,
-        );
-        self.samples += 1;
-        self.last.u
+    ) -> PyResult<f64> {
+        let s = sample(r, theta, theta_dot, phi, r_dot, r_ddot);
+        Ok(self.stepped.step(&s).map_err(refused)?.u)
     }
 
     /// The torque `step` would return for these inputs, without advancing the state (what a
     /// simulator that evaluates outputs more than once per sample calls).
     #[pyo3(signature = (r, theta, theta_dot, phi, r_dot = 0.0, r_ddot = 0.0))]
-    fn peek(&self, r: f64, theta: f64, theta_dot: f64, phi: f64, r_dot: f64, r_ddot: f64) -> f64 {
-        let t = self.samples as f64 * self.ts;
-        let mut state = self.state.clone();
-        self.law
-            .update_dispatched(
-                &mut state,
-                &sample(r, theta, theta_dot, phi, r_dot, r_ddot),
-                t,
-            )
-            .u
+    fn peek(
+        &mut self,
+        r: f64,
+        theta: f64,
+        theta_dot: f64,
+        phi: f64,
+        r_dot: f64,
+        r_ddot: f64,
+    ) -> PyResult<f64> {
+        let s = sample(r, theta, theta_dot, phi, r_dot, r_ddot);
+        Ok(self.stepped.peek(&s).map_err(refused)?.u)
     }
 
     /// Back to the state at `t = 0`.
     fn reset(&mut self) {
-        self.state = self.law.initial_state();
-        self.last = Output::default();
-        self.samples = 0;
+        self.stepped.reset();
     }
 
     /// What the last `step` computed: `u`, `e`, `e_dot`, `zeta`, `f_hat`.
     #[getter]
     fn output<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let last = self.stepped.last();
         let d = PyDict::new(py);
-        d.set_item("u", self.last.u)?;
-        d.set_item("e", self.last.e)?;
-        d.set_item("e_dot", self.last.e_dot)?;
-        d.set_item("zeta", self.last.zeta)?;
-        d.set_item("f_hat", self.last.f_hat)?;
+        d.set_item("u", last.u)?;
+        d.set_item("e", last.e)?;
+        d.set_item("e_dot", last.e_dot)?;
+        d.set_item("zeta", last.zeta)?;
+        d.set_item("f_hat", last.f_hat)?;
         Ok(d)
     }
 
     /// The super-twisting integral `v` (0 for first-order laws).
     #[getter]
     fn v(&self) -> f64 {
-        self.state.integral()
+        self.stepped.state().integral()
     }
 
     /// The network's weights, widths and centers (`None` without a network).
     #[getter]
     fn network<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(net) = self.state.network() else {
+        let Some(net) = self.stepped.state().network() else {
             return Ok(None);
         };
         let d = PyDict::new(py);
@@ -617,13 +625,13 @@ impl Controller {
     /// The sample time (s).
     #[getter]
     fn ts(&self) -> f64 {
-        self.ts
+        self.stepped.ts()
     }
 
     /// The controller kind, as in scenario files.
     #[getter]
     fn kind(&self) -> &'static str {
-        self.law.kind()
+        self.stepped.law().kind()
     }
 }
 
@@ -670,12 +678,19 @@ impl Estimator {
         Ok(Estimator { kind })
     }
 
-    /// The rate estimate after the sample `y` (rad).
-    fn update(&mut self, y: f64) -> f64 {
-        match &mut self.kind {
+    /// The rate estimate after the sample `y` (rad); `RefusedSample` for a `y` that is not
+    /// finite, the state unchanged.
+    fn update(&mut self, y: f64) -> PyResult<f64> {
+        if !y.is_finite() {
+            return Err(refused(Refused::NonFinite {
+                input: "y",
+                value: y,
+            }));
+        }
+        Ok(match &mut self.kind {
             EstimatorKind::Filtered(f, s) => f.update(s, y),
             EstimatorKind::Levant(l, s) => l.update(s, y),
-        }
+        })
     }
 
     /// Back to the state before the first sample.
@@ -702,6 +717,7 @@ fn scenarios() -> Vec<(String, String)> {
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("RefusedSample", m.py().get_type::<RefusedSample>())?;
     m.add_function(wrap_pyfunction!(dict_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(study, m)?)?;

@@ -74,3 +74,36 @@ def test_estimators_follow_their_formulas():
     assert abs(rates[-1] - math.cos(1999 * ts)) < 0.05
     with pytest.raises(supertwist.ScenarioError):
         supertwist.FilteredDifference(600.0, ts)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_non_finite_sample_is_refused_and_poisons_nothing(bad):
+    kw = dict(lambda1=1.0, lambda2=110.0, eta_w=0.01, eta_b=0.001, eta_c=0.001, weights=[0.05] * 9)
+    c, clean = supertwist.RbfSta(**kw), supertwist.RbfSta(**kw)
+    for k in range(30):
+        c.step(0.3, 0.01 * k, 0.1, 0.0)
+        clean.step(0.3, 0.01 * k, 0.1, 0.0)
+    weights, v = c.weights.copy(), c.v
+    for args in [(bad, 0.0, 0.0, 0.0), (0.3, bad, 0.0, 0.0), (0.3, 0.0, bad, 0.0), (0.3, 0.0, 0.0, bad)]:
+        with pytest.raises(supertwist.RefusedSample) as info:
+            c.step(*args)
+        assert "must be a finite number" in str(info.value)
+        with pytest.raises(supertwist.RefusedSample):
+            c.peek(*args)
+    with pytest.raises(supertwist.RefusedSample, match="r_dot"):
+        c.step(0.3, 0.0, 0.0, 0.0, r_dot=bad)
+    assert np.array_equal(c.weights, weights) and c.v == v
+    assert c.step(0.3, 0.31, 0.1, 0.0) == clean.step(0.3, 0.31, 0.1, 0.0)
+    assert np.all(np.isfinite(c.weights))
+    lev = supertwist.Levant(100.0, 1e-3)
+    lev.update(0.0)
+    with pytest.raises(supertwist.RefusedSample, match="y: must be a finite number"):
+        lev.update(bad)
+    assert math.isfinite(lev.update(0.001))
+
+
+def test_gains_that_overflow_the_torque_are_refused_not_returned():
+    c = supertwist.Sta(lambda1=50.0, lambda2=1e300)
+    with pytest.raises(supertwist.RefusedSample, match="diverges"):
+        c.step(0.3, 0.0, 0.0, 0.0)
+    assert c.v == 0.0

@@ -172,3 +172,21 @@ def test_a_run_writes_the_command_lines_folder_and_never_a_foreign_one(cli, tmp_
         supertwist.run("nominal", trajectories=False, progress=False, out=foreign, force=True)
     assert "notes" in str(info.value)
     assert (foreign / "mine.txt").read_text() == "mine" and sorted(p.name for p in foreign.iterdir()) == ["mine.txt"]
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.05, 0.3, 1.0])
+def test_ctrl_c_at_any_moment_of_a_tune_raises_and_never_hangs(delay):
+    # Ctrl-C from the tune's first moment on: KeyboardInterrupt within seconds, the interpreter
+    # alive to print it, never a hang or a panic.
+    code = ("import sys, supertwist; print('ready', flush=True); "
+            "supertwist.tune('paper-fair', {'duration': 2.0}, budget=400, threads=1, progress=False)")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    _, err = p.communicate(timeout=60)
+    assert p.returncode != 0
+    assert "KeyboardInterrupt" in err, err
+    assert "panicked" not in err, err
+    assert time.monotonic() - t0 < 30

@@ -15,6 +15,7 @@ mod run;
 mod sample;
 mod sensor;
 mod signal;
+mod stepped;
 
 pub use batch::{
     LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch,
@@ -34,4 +35,5 @@ pub use run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simul
 pub use sample::Actuator;
 pub use sensor::{Sensor, SensorState, VelocityModel};
 pub use signal::Signal;
+pub use stepped::{Refused, Stepped};
 pub use supertwist_core as core;

@@ -326,14 +326,10 @@ impl Observer for Recorder {
         if let Some(log) = &mut self.network
             && law.neurons() > 0
         {
-            // Snapshots: every 10th sample, and every sample of 50 ms after each jump.
             let n = law.neurons();
-            let end = setup.samples as f64 * setup.ts;
-            let segments = setup.reference.segment(end) as usize + 1;
-            let per_jump = (0.05 / setup.ts).ceil() as usize + 1;
             log.neurons = n;
             log.data
-                .reserve_exact((setup.samples / 10 + 1 + segments * per_jump) * (1 + 4 * n));
+                .reserve_exact(network_snapshots(setup).saturating_mul(1 + 4 * n));
         }
     }
 
@@ -790,24 +786,40 @@ impl Workspace {
     }
 }
 
-/// Bytes a run holds per sample: the log the metrics are taken from (`e`, `zeta`, `u`, the
-/// segment) and, with trajectories, a [`Row`] and the network snapshots (one in ten samples).
-fn bytes_per_sample(job: &Job, keep_trajectories: bool) -> u64 {
-    let log = 4 * 8;
+/// How many network snapshots a kept trajectory holds: every 10th sample, and every sample
+/// of the 50 ms after each jump of the reference; never more than one a sample, however
+/// fast the reference jumps.
+fn network_snapshots(setup: &Setup) -> usize {
+    let end = setup.samples as f64 * setup.ts;
+    let segments = usize::try_from(setup.reference.segment(end))
+        .unwrap_or(usize::MAX)
+        .saturating_add(1);
+    let per_jump = (0.05 / setup.ts).ceil() as usize + 1;
+    (setup.samples / 10 + 1)
+        .saturating_add(segments.saturating_mul(per_jump))
+        .min(setup.samples)
+}
+
+/// Bytes one run holds: the log the metrics are taken from (`e`, `zeta`, `u` and the
+/// segment: 4 values a sample) and, with
+/// trajectories, a [`Row`] a sample and the network snapshots ([`network_snapshots`]).
+fn bytes_of(job: &Job, keep_trajectories: bool) -> u64 {
+    let samples = job.setup().samples as u64;
+    let log = samples * 4 * 8;
     if !keep_trajectories {
         return log;
     }
     let network = match job.law().neurons() as u64 {
         0 => 0,
-        n => (1 + 4 * n) * 8 / 10 + 1,
+        n => network_snapshots(job.setup()) as u64 * (1 + 4 * n) * 8,
     };
-    log + std::mem::size_of::<Row>() as u64 + network
+    log + samples * std::mem::size_of::<Row>() as u64 + network
 }
 
 /// About how many bytes running `jobs` holds at once: every run's trajectories when they are
 /// kept (they are written at the end), or the logs of the runs under way.
 pub fn memory_estimate(jobs: &[Job], keep_trajectories: bool) -> u64 {
-    let per_job = |j: &Job| j.setup().samples as u64 * bytes_per_sample(j, keep_trajectories);
+    let per_job = |j: &Job| bytes_of(j, keep_trajectories);
     if keep_trajectories {
         jobs.iter().map(per_job).sum()
     } else {
@@ -818,15 +830,108 @@ pub fn memory_estimate(jobs: &[Job], keep_trajectories: bool) -> u64 {
     }
 }
 
-/// The most memory a run may plan to hold: half of the machine's memory where it can be read,
-/// 4 GiB elsewhere.
+/// The most memory a run may plan to hold: half of the smallest of what the process may
+/// have, 4 GiB where none of it can be read. See [`memory_budget`].
 pub fn memory_limit() -> u64 {
-    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-        let line = m.lines().find(|l| l.starts_with("MemTotal:"))?;
-        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        Some(kib * 1024)
-    });
-    total.map_or(4 << 30, |t| t / 2)
+    memory_budget().0
+}
+
+/// The most memory a run may plan to hold, and what bounds it: half of the smallest of the
+/// machine's memory, what the process's address-space and data limits (`ulimit -v`, `-d`)
+/// leave of them, and the memory limit of its control group (a container's, a Slurm job's,
+/// a systemd unit's), read from `/proc` and `/sys/fs/cgroup`. A run that plans more is
+/// refused before it starts, rather than aborting in an allocation.
+pub fn memory_budget() -> (u64, &'static str) {
+    let read = |path: &str| std::fs::read_to_string(path).ok();
+    let mut bounds: Vec<(u64, &'static str)> = vec![];
+    if let Some(total) = read("/proc/meminfo").as_deref().and_then(mem_total) {
+        bounds.push((total, "this machine's memory"));
+    }
+    if let (Some(limits), Some(status)) = (read("/proc/self/limits"), read("/proc/self/status")) {
+        // Threads reserve address space of their own: a stack and an allocator arena each.
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64 + 1;
+        let reserve = threads * (64 << 20);
+        for (limit, used, what) in [
+            (
+                "Max address space",
+                "VmSize:",
+                "the process's address-space limit (ulimit -v)",
+            ),
+            (
+                "Max data size",
+                "VmData:",
+                "the process's data limit (ulimit -d)",
+            ),
+        ] {
+            if let Some(max) = soft_limit(&limits, limit) {
+                let used = status_bytes(&status, used).unwrap_or(0);
+                bounds.push((max.saturating_sub(used).saturating_sub(reserve), what));
+            }
+        }
+    }
+    if let Some(max) = read("/proc/self/cgroup").and_then(|c| cgroup_limit(&c, read)) {
+        bounds.push((max, "the memory limit of this process's control group"));
+    }
+    bounds
+        .into_iter()
+        .min_by_key(|b| b.0)
+        .map_or((4 << 30, "a default of 4 GiB"), |(b, what)| (b / 2, what))
+}
+
+/// `MemTotal` of `/proc/meminfo`, in bytes.
+fn mem_total(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+/// The soft limit named `name` of `/proc/self/limits`, in bytes (`None`: unlimited).
+fn soft_limit(limits: &str, name: &str) -> Option<u64> {
+    let rest = limits.lines().find_map(|l| l.strip_prefix(name))?;
+    rest.split_whitespace().next()?.parse().ok()
+}
+
+/// A `VmSize:`-like line of `/proc/self/status`, in bytes.
+fn status_bytes(status: &str, key: &str) -> Option<u64> {
+    let rest = status.lines().find_map(|l| l.strip_prefix(key))?;
+    let kib: u64 = rest.split_whitespace().next()?.parse().ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+/// The smallest memory limit of the process's control group and its ancestors, from
+/// `/proc/self/cgroup` (`cgroup`) and the files `read` returns: cgroup v2's `memory.max`,
+/// or v1's `memory.limit_in_bytes` (whose "unlimited" is a huge number, never the least).
+fn cgroup_limit(cgroup: &str, read: impl Fn(&str) -> Option<String>) -> Option<u64> {
+    let mut least: Option<u64> = None;
+    for line in cgroup.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (Some(id), Some(controllers), Some(path)) = (parts.next(), parts.next(), parts.next())
+        else {
+            continue;
+        };
+        let (root, file) = match (id, controllers) {
+            ("0", "") => ("/sys/fs/cgroup", "memory.max"),
+            (_, c) if c.split(',').any(|c| c == "memory") => {
+                ("/sys/fs/cgroup/memory", "memory.limit_in_bytes")
+            }
+            _ => continue,
+        };
+        let mut dir = path.trim_end_matches('/').to_string();
+        loop {
+            let value = read(&format!("{root}{dir}/{file}"));
+            if let Some(v) = value.as_deref().and_then(|v| v.trim().parse::<u64>().ok()) {
+                least = Some(least.map_or(v, |l| l.min(v)));
+            }
+            match dir.rfind('/') {
+                Some(i) => dir.truncate(i),
+                None => break,
+            }
+            if dir.is_empty() {
+                break;
+            }
+        }
+    }
+    least
 }
 
 /// `bytes` as a person reads it: `453 MB`, `2.6 GB`.
@@ -847,7 +952,7 @@ pub fn check_memory(
     origin: &str,
 ) -> Result<(), crate::LabError> {
     let need = memory_estimate(jobs, keep_trajectories);
-    let limit = memory_limit();
+    let (limit, bound) = memory_budget();
     if need <= limit {
         return Ok(());
     }
@@ -857,7 +962,7 @@ pub fn check_memory(
         path: "duration".into(),
         message: format!(
             "{} run(s) of {samples} samples would hold about {} in memory, more than the {} \
-             allowed (half of this machine's memory){}; shorten `duration` or lengthen `ts`",
+             allowed, half of {bound}{}; shorten `duration` or lengthen `ts`",
             jobs.len(),
             format_bytes(need),
             format_bytes(limit),
@@ -942,5 +1047,47 @@ mod tests {
             .map(|x| x.parse().unwrap())
             .collect();
         assert_eq!(written, values);
+    }
+
+    /// The limits are read as the kernel writes them: `/proc/self/limits`' soft limit in
+    /// bytes or "unlimited", `/proc/self/status` in kB, and the least `memory.max` from the
+    /// process's group up (cgroup v2), or v1's `memory.limit_in_bytes`.
+    #[test]
+    fn memory_limits_are_read_from_the_kernels_files() {
+        let limits = "Limit                     Soft Limit           Hard Limit           Units     \n\
+                      Max data size             unlimited            unlimited            bytes     \n\
+                      Max address space         4294967296           unlimited            bytes     \n";
+        assert_eq!(soft_limit(limits, "Max address space"), Some(4 << 30));
+        assert_eq!(soft_limit(limits, "Max data size"), None);
+        assert_eq!(
+            status_bytes("VmPeak:\t  9 kB\nVmSize:\t  2048 kB\n", "VmSize:"),
+            Some(2 << 20)
+        );
+        assert_eq!(
+            mem_total("MemTotal:       24576000 kB\nMemFree: 1 kB\n"),
+            Some(24_576_000 * 1024)
+        );
+
+        let files = |path: &str| match path {
+            "/sys/fs/cgroup/job/step/memory.max" => Some("max\n".to_string()),
+            "/sys/fs/cgroup/job/memory.max" => Some("1073741824\n".to_string()),
+            "/sys/fs/cgroup/memory/slurm/memory.limit_in_bytes" => Some("536870912\n".to_string()),
+            "/sys/fs/cgroup/memory/memory.limit_in_bytes" => {
+                Some("9223372036854771712\n".to_string())
+            }
+            _ => None,
+        };
+        assert_eq!(cgroup_limit("0::/job/step\n", files), Some(1 << 30));
+        assert_eq!(cgroup_limit("0::/\n", files), None);
+        assert_eq!(
+            cgroup_limit("4:memory:/slurm\n3:cpu,cpuacct:/slurm\n", files),
+            Some(512 << 20)
+        );
+        let (budget, _) = memory_budget();
+        assert!(
+            budget > 0
+                && budget
+                    <= mem_total(&std::fs::read_to_string("/proc/meminfo").unwrap()).unwrap() / 2
+        );
     }
 }

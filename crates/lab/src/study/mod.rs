@@ -403,7 +403,7 @@ fn participating_joints(
 }
 
 /// Refuses, before any run, a study whose rows (kept until it is written) would not fit in
-/// half the machine's memory.
+/// the memory a run may plan to hold ([`crate::run::memory_budget`]).
 fn rows_fit_in_memory(
     jobs_per_run: usize,
     runs: u64,
@@ -411,16 +411,16 @@ fn rows_fit_in_memory(
     runs_key: &str,
 ) -> Result<(), LabError> {
     // Every row is kept until the study is written: refuse, before any run, more rows
-    // than half the machine's memory holds (some 240 bytes a row, 2 x 3 rows a run).
+    // than the budget holds (some 240 bytes a row, 2 x 3 rows a run).
     let per_run = jobs_per_run as u64 * (std::mem::size_of::<StudyRow>() as u64 + 48);
-    let limit = crate::run::memory_limit();
+    let (limit, bound) = crate::run::memory_budget();
     if runs.saturating_mul(per_run) > limit {
         return Err(invalid(
             origin,
             runs_key,
             format!(
                 "{runs} runs would hold about {} of results in memory, more than the {} \
-                 allowed (half of this machine's memory): at most {} runs here",
+                 allowed, half of {bound}: at most {} runs here",
                 crate::run::format_bytes(runs.saturating_mul(per_run)),
                 crate::run::format_bytes(limit),
                 limit / per_run

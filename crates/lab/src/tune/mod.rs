@@ -701,8 +701,11 @@ impl Tune {
         let mut rng = stream(self.seed, ti as u64, 0, Purpose::Tune);
         let start: Vec<f64> = t.params.iter().map(|p| p.to_unit(p.start)).collect();
         let mut history: Vec<Evaluation> = vec![];
+        // The first call is the start point's: taken from the scenario as written, not
+        // through the unit cube (whether or not it was evaluated or replayed).
+        let mut first = true;
         let trials = cmaes::minimize(&start, &self.settings, &mut rng, &mut |xs| {
-            let values = candidates(t, xs, history.is_empty());
+            let values = candidates(t, xs, std::mem::take(&mut first));
             let at = history.len();
             if at + values.len() <= replay.len() {
                 let old = &replay[at..at + values.len()];

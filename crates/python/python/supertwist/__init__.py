@@ -15,7 +15,10 @@ Controllers you can step, named and configured as in scenario files::
     u = c.step(r, theta, theta_dot, phi)
 
 Every bad scenario or argument raises :class:`ScenarioError` (a ``ValueError``) whose message is
-the command line's one line: the file, the key path and what is allowed.
+the command line's one line: the file, the key path and what is allowed. A sample a controller
+or estimator cannot use (an input that is NaN or infinite, or an update that diverges) raises
+:class:`RefusedSample` (a ``ValueError``) and changes nothing: the state is as before the call,
+as in the C API and the FMUs.
 """
 
 from __future__ import annotations
@@ -29,12 +32,13 @@ from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _native
-from ._native import ScenarioError
+from ._native import RefusedSample, ScenarioError
 
 __version__ = _native.__version__
 
 __all__ = [
     "ScenarioError",
+    "RefusedSample",
     "Run",
     "Result",
     "StudyResult",
@@ -405,7 +409,11 @@ class Controller:
         self._native = _native.Controller(_controller_scenario(self._kind, ts, plant, table))
 
     def step(self, r: float, theta: float, theta_dot: float, phi: float, r_dot: float = 0.0, r_ddot: float = 0.0) -> float:
-        """One sample: the torque ``u`` (N·m)."""
+        """One sample: the torque ``u`` (N·m).
+
+        Raises :class:`RefusedSample` for an input that is not finite or an update that would
+        make the torque or the state non-finite (it diverges); the state is then unchanged,
+        so the next good sample continues as if the refused one had never come."""
         return self._native.step(r, theta, theta_dot, phi, r_dot, r_ddot)
 
     def peek(self, r: float, theta: float, theta_dot: float, phi: float, r_dot: float = 0.0, r_ddot: float = 0.0) -> float:
@@ -503,7 +511,8 @@ class _Estimator:
         self._native = _native.Estimator(self._kind, parameter, ts)
 
     def update(self, y: float) -> float:
-        """The rate estimate (rad/s) after the angle sample ``y`` (rad)."""
+        """The rate estimate (rad/s) after the angle sample ``y`` (rad); :class:`RefusedSample`
+        for a ``y`` that is not finite, the state unchanged."""
         return self._native.update(y)
 
     def reset(self) -> None:

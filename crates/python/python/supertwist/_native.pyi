@@ -7,6 +7,10 @@ __version__: str
 class ScenarioError(ValueError):
     """A scenario or an argument that cannot run: the command line's one line."""
 
+class RefusedSample(ValueError):
+    """A sample a controller or estimator refused (a non-finite input, or an update that
+    diverges); the state is unchanged."""
+
 def dict_to_toml(json: str) -> str: ...
 def run(
     scenario: str,
