@@ -293,3 +293,65 @@ fn the_reference_client_of_the_protocol_page_drives_the_plant_server() {
     assert!((t - 1.0).abs() < 1e-12, "{printed}");
     assert!(theta > 0.1 && theta < 0.6, "{printed}");
 }
+
+/// SIGINT (Ctrl-C) or SIGTERM stops a server cleanly, idle or after a session: exit status
+/// 0 and the line of counts docs/protocol.md promises, nothing on stderr.
+#[cfg(unix)]
+#[test]
+fn a_stop_signal_ends_the_server_cleanly_with_its_counts() {
+    let dir = scratch("stop");
+    let d = dir.path();
+    for (signal, session) in [
+        ("-INT", false),
+        ("-TERM", false),
+        ("-INT", true),
+        ("-TERM", true),
+    ] {
+        let mut server = serve(&["nominal", "--set", "duration=0.2"], d);
+        if session {
+            let r = supertwist(
+                &[
+                    "control",
+                    "nominal",
+                    "--set",
+                    "duration=0.2",
+                    "--plant",
+                    &server.1,
+                    "--out",
+                    "c",
+                ],
+                d,
+            );
+            assert!(r.status.success(), "{}", stderr(&r));
+            std::fs::remove_dir_all(d.join("c")).unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        let pid = server.0.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args([signal, &pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let status = server.0.wait().unwrap();
+        let mut rest = String::new();
+        std::io::Read::read_to_string(server.0.stdout.as_mut().unwrap(), &mut rest).unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(server.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert!(
+            status.success(),
+            "{signal} session={session}: {status:?} {err}"
+        );
+        assert!(err.is_empty(), "{signal}: {err}");
+        let sessions = if session {
+            "served 1 session(s)"
+        } else {
+            "served 0 session(s)"
+        };
+        assert!(
+            rest.contains(sessions),
+            "{signal} session={session}: {rest:?}"
+        );
+    }
+}

@@ -3,8 +3,9 @@
 //! and refuse any. States can be saved and restored, not serialized.
 
 use super::{
-    Component, Logger, Status, exit_initialization, free_state, get_reals, guard, instantiate,
-    path_of_uri, reset, restore, save, set_reals, slice, slice_mut, start_at, text,
+    Component, Logger, Phase, Status, enter_initialization, exit_initialization, free_state,
+    get_reals, guard, instantiate, path_of_uri, reset, restore, save, set_reals, slice, slice_mut,
+    start_at, terminate, text,
 };
 use std::ffi::{c_char, c_int, c_uint, c_void};
 use std::path::Path;
@@ -46,7 +47,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
     unsafe {
-        guard(c, "fmi2SetDebugLogging", |c| {
+        guard(c, "fmi2SetDebugLogging", Phase::ANY, |c| {
             c.set_logging(logging_on != 0);
             Ok(Status::Ok)
         })
@@ -113,7 +114,11 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stop_time: f64,
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2SetupExperiment", |_| start_at(start_time)) }
+    unsafe {
+        guard(c, "fmi2SetupExperiment", &[Phase::Instantiated], |_| {
+            start_at(start_time)
+        })
+    }
 }
 
 /// # Safety
@@ -122,7 +127,14 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2EnterInitializationMode", |_| Ok(Status::Ok)) }
+    unsafe {
+        guard(
+            c,
+            "fmi2EnterInitializationMode",
+            &[Phase::Instantiated],
+            enter_initialization,
+        )
+    }
 }
 
 /// # Safety
@@ -131,7 +143,14 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2ExitInitializationMode", exit_initialization) }
+    unsafe {
+        guard(
+            c,
+            "fmi2ExitInitializationMode",
+            &[Phase::Initialization],
+            exit_initialization,
+        )
+    }
 }
 
 /// # Safety
@@ -140,7 +159,7 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2Terminate", |_| Ok(Status::Ok)) }
+    unsafe { guard(c, "fmi2Terminate", Phase::STEPPING, terminate) }
 }
 
 /// # Safety
@@ -149,7 +168,7 @@ pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2Reset", reset) }
+    unsafe { guard(c, "fmi2Reset", Phase::ANY, reset) }
 }
 
 /// # Safety
@@ -164,7 +183,7 @@ pub unsafe extern "C" fn fmi2GetReal(
 ) -> Status {
     // SAFETY: the importer's promises on `c` and the arrays.
     unsafe {
-        guard(c, "fmi2GetReal", |c| {
+        guard(c, "fmi2GetReal", Phase::READABLE, |c| {
             get_reals(c, slice(vr, nvr)?, slice_mut(value, nvr)?)
         })
     }
@@ -182,7 +201,7 @@ pub unsafe extern "C" fn fmi2SetReal(
 ) -> Status {
     // SAFETY: the importer's promises on `c` and the arrays.
     unsafe {
-        guard(c, "fmi2SetReal", |c| {
+        guard(c, "fmi2SetReal", Phase::SETTABLE, |c| {
             set_reals(c, slice(vr, nvr)?, slice(value, nvr)?)
         })
     }
@@ -205,7 +224,7 @@ macro_rules! none_of_type {
         ) -> Status {
             // SAFETY: the importer's promise on `c`.
             unsafe {
-                guard(c, stringify!($name), |_| {
+                guard(c, stringify!($name), Phase::ANY, |_| {
                     if nvr == 0 {
                         Ok(Status::Ok)
                     } else {
@@ -232,7 +251,7 @@ none_of_type!(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi2GetFMUstate", |c| save(c, state)) }
+    unsafe { guard(c, "fmi2GetFMUstate", Phase::ANY, |c| save(c, state)) }
 }
 
 /// # Safety
@@ -241,7 +260,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi2SetFMUstate", |c| restore(c, state)) }
+    unsafe { guard(c, "fmi2SetFMUstate", Phase::ANY, |c| restore(c, state)) }
 }
 
 /// # Safety
@@ -250,7 +269,7 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi2FreeFMUstate", |_| free_state(state)) }
+    unsafe { guard(c, "fmi2FreeFMUstate", Phase::ANY, |_| free_state(state)) }
 }
 
 refused! {
@@ -285,7 +304,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
     unsafe {
-        guard(c, "fmi2DoStep", |c| {
+        guard(c, "fmi2DoStep", Phase::STEPPING, |c| {
             c.instance
                 .do_step(current_communication_point, communication_step_size)?;
             Ok(Status::Ok)
@@ -307,7 +326,7 @@ pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, _kind: c_int, value: *mut
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2GetStatus", body) }
+    unsafe { guard(c, "fmi2GetStatus", Phase::ANY, body) }
 }
 
 /// The time the last step reached (`fmi2LastSuccessfulTime`).
@@ -329,7 +348,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: *mut c_void, kind: c_int, value: *
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2GetRealStatus", body) }
+    unsafe { guard(c, "fmi2GetRealStatus", Phase::ANY, body) }
 }
 
 /// # Safety
@@ -343,7 +362,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
     unsafe {
-        guard(c, "fmi2GetIntegerStatus", |_| {
+        guard(c, "fmi2GetIntegerStatus", Phase::ANY, |_| {
             Err("no integer status".into())
         })
     }
@@ -372,7 +391,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi2GetBooleanStatus", body) }
+    unsafe { guard(c, "fmi2GetBooleanStatus", Phase::ANY, body) }
 }
 
 /// # Safety
@@ -386,7 +405,7 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
     unsafe {
-        guard(c, "fmi2GetStringStatus", |_| {
+        guard(c, "fmi2GetStringStatus", Phase::ANY, |_| {
             Err("no pending step: no string status".into())
         })
     }

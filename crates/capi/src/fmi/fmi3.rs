@@ -5,8 +5,9 @@
 //! reason.
 
 use super::{
-    Component, Logger, Status, exit_initialization, free_state, get_reals, guard, instantiate,
-    reset, restore, save, set_reals, slice, slice_mut, start_at, text,
+    Component, Logger, Phase, Status, enter_initialization, exit_initialization, free_state,
+    get_reals, guard, instantiate, reset, restore, save, set_reals, slice, slice_mut, start_at,
+    terminate, text,
 };
 use std::ffi::{c_char, c_int, c_void};
 use std::path::Path;
@@ -32,7 +33,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
     unsafe {
-        guard(c, "fmi3SetDebugLogging", |c| {
+        guard(c, "fmi3SetDebugLogging", Phase::ANY, |c| {
             c.set_logging(logging_on);
             Ok(Status::Ok)
         })
@@ -159,7 +160,17 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stop_time: f64,
 ) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3EnterInitializationMode", |_| start_at(start_time)) }
+    unsafe {
+        guard(
+            c,
+            "fmi3EnterInitializationMode",
+            &[Phase::Instantiated],
+            |c| {
+                start_at(start_time)?;
+                enter_initialization(c)
+            },
+        )
+    }
 }
 
 /// # Safety
@@ -168,7 +179,14 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3ExitInitializationMode", exit_initialization) }
+    unsafe {
+        guard(
+            c,
+            "fmi3ExitInitializationMode",
+            &[Phase::Initialization],
+            exit_initialization,
+        )
+    }
 }
 
 /// # Safety
@@ -177,7 +195,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3Terminate", |_| Ok(Status::Ok)) }
+    unsafe { guard(c, "fmi3Terminate", Phase::STEPPING, terminate) }
 }
 
 /// # Safety
@@ -186,7 +204,7 @@ pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> Status {
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3Reset", reset) }
+    unsafe { guard(c, "fmi3Reset", Phase::ANY, reset) }
 }
 
 /// # Safety
@@ -203,7 +221,7 @@ pub unsafe extern "C" fn fmi3GetFloat64(
 ) -> Status {
     // SAFETY: the importer's promises on `c` and the arrays.
     unsafe {
-        guard(c, "fmi3GetFloat64", |c| {
+        guard(c, "fmi3GetFloat64", Phase::READABLE, |c| {
             let vrs = slice(vrs, nvr)?;
             let values = slice_mut(values, n_values)?;
             // The independent variable `time` is value reference 0.
@@ -236,7 +254,7 @@ pub unsafe extern "C" fn fmi3SetFloat64(
 ) -> Status {
     // SAFETY: the importer's promises on `c` and the arrays.
     unsafe {
-        guard(c, "fmi3SetFloat64", |c| {
+        guard(c, "fmi3SetFloat64", Phase::SETTABLE, |c| {
             set_reals(c, slice(vrs, nvr)?, slice(values, n_values)?)
         })
     }
@@ -260,7 +278,7 @@ macro_rules! none_of_type {
             $(let _ = $arg;)*
             // SAFETY: the importer's promise on `c`.
             unsafe {
-                guard(c, stringify!($name), |_| {
+                guard(c, stringify!($name), Phase::ANY, |_| {
                     if nvr == 0 {
                         Ok(Status::Ok)
                     } else {
@@ -347,7 +365,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3GetNumberOfVariableDependencies", body) }
+    unsafe { guard(c, "fmi3GetNumberOfVariableDependencies", Phase::ANY, body) }
 }
 
 /// # Safety
@@ -387,7 +405,7 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3GetVariableDependencies", body) }
+    unsafe { guard(c, "fmi3GetVariableDependencies", Phase::ANY, body) }
 }
 
 /// # Safety
@@ -396,7 +414,7 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3GetFMUState(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi3GetFMUState", |c| save(c, state)) }
+    unsafe { guard(c, "fmi3GetFMUState", Phase::ANY, |c| save(c, state)) }
 }
 
 /// # Safety
@@ -405,7 +423,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(c: *mut c_void, state: *mut *mut c_void
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi3SetFMUState", |c| restore(c, state)) }
+    unsafe { guard(c, "fmi3SetFMUState", Phase::ANY, |c| restore(c, state)) }
 }
 
 /// # Safety
@@ -414,7 +432,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3FreeFMUState(c: *mut c_void, state: *mut *mut c_void) -> Status {
     // SAFETY: the importer's promises.
-    unsafe { guard(c, "fmi3FreeFMUState", |_| free_state(state)) }
+    unsafe { guard(c, "fmi3FreeFMUState", Phase::ANY, |_| free_state(state)) }
 }
 
 refused! {
@@ -504,5 +522,5 @@ pub unsafe extern "C" fn fmi3DoStep(
         Ok(Status::Ok)
     };
     // SAFETY: the importer's promise on `c`.
-    unsafe { guard(c, "fmi3DoStep", body) }
+    unsafe { guard(c, "fmi3DoStep", Phase::STEPPING, body) }
 }

@@ -19,7 +19,7 @@ macro_rules! refused {
         pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
             $(let _ = $arg;)*
             // SAFETY: the importer's promise on `c`.
-            unsafe { guard(c, stringify!($name), |_| Err($why.into())) }
+            unsafe { guard(c, stringify!($name), Phase::ANY, |_| Err($why.into())) }
         }
     )*};
 }
@@ -48,6 +48,48 @@ pub enum Status {
     Fatal = 4,
 }
 
+/// Where an instance stands in its standard's state machine for co-simulation (FMI 2.0
+/// §4.2.4, FMI 3.0 §4.2.1, without the event, configuration and intermediate-update modes
+/// these FMUs do not have). Every entry point says in which phases it may be called; a call
+/// out of order answers the error status with a logged message and changes nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Phase {
+    /// After instantiation or a reset: parameters and start values may be set.
+    Instantiated,
+    /// Between entering and exiting initialization.
+    Initialization,
+    /// After initialization: steps, inputs, tunable parameters, outputs.
+    Step,
+    /// After terminate: outputs may be read; a reset starts again.
+    Terminated,
+}
+
+impl Phase {
+    /// Every phase.
+    pub(crate) const ANY: &[Phase] = &[
+        Phase::Instantiated,
+        Phase::Initialization,
+        Phase::Step,
+        Phase::Terminated,
+    ];
+    /// Where values may be set.
+    pub(crate) const SETTABLE: &[Phase] =
+        &[Phase::Instantiated, Phase::Initialization, Phase::Step];
+    /// Where values may be read.
+    pub(crate) const READABLE: &[Phase] = &[Phase::Initialization, Phase::Step, Phase::Terminated];
+    /// Where the model steps.
+    pub(crate) const STEPPING: &[Phase] = &[Phase::Step];
+
+    fn name(self) -> &'static str {
+        match self {
+            Phase::Instantiated => "the instantiated state (before initialization)",
+            Phase::Initialization => "initialization mode",
+            Phase::Step => "step mode (after initialization)",
+            Phase::Terminated => "the terminated state",
+        }
+    }
+}
+
 /// How an instance reports: FMI 2's variadic logger or FMI 3's callback.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Logger {
@@ -59,6 +101,7 @@ pub(crate) enum Logger {
 #[derive(Debug)]
 pub(crate) struct Component {
     pub(crate) instance: Instance,
+    pub(crate) phase: Phase,
     name: CString,
     logger: Logger,
     logging_on: bool,
@@ -68,6 +111,7 @@ impl Component {
     pub(crate) fn new(instance: Instance, name: &str, logger: Logger, logging_on: bool) -> Self {
         Component {
             instance,
+            phase: Phase::Instantiated,
             name: CString::new(name.replace('\0', " ")).expect("NULs replaced"),
             logger,
             logging_on,
@@ -187,16 +231,31 @@ pub(crate) fn instantiate(
     }
 }
 
+/// Initialization begins.
+pub(crate) fn enter_initialization(c: &mut Component) -> Result<Status, String> {
+    c.phase = Phase::Initialization;
+    Ok(Status::Ok)
+}
+
 /// Initialization ends: the model is built from its parameters.
 pub(crate) fn exit_initialization(c: &mut Component) -> Result<Status, String> {
     c.instance.exit_initialization()?;
+    c.phase = Phase::Step;
     c.log(Status::Ok, "logEvents", "initialized");
+    Ok(Status::Ok)
+}
+
+/// The simulation ends: outputs stay readable, nothing steps until a reset.
+pub(crate) fn terminate(c: &mut Component) -> Result<Status, String> {
+    c.phase = Phase::Terminated;
+    c.log(Status::Ok, "logEvents", "terminated");
     Ok(Status::Ok)
 }
 
 /// Back to the start values.
 pub(crate) fn reset(c: &mut Component) -> Result<Status, String> {
     c.instance.reset()?;
+    c.phase = Phase::Instantiated;
     c.log(Status::Ok, "logEvents", "reset");
     Ok(Status::Ok)
 }
@@ -211,8 +270,9 @@ pub(crate) fn start_at(start_time: f64) -> Result<Status, String> {
     Ok(Status::Ok)
 }
 
-/// Runs `body` on the instance behind `c`: `Error` for a null instance, the body's error
-/// logged as `Error`, a panic logged and returned as `Fatal`.
+/// Runs `body` on the instance behind `c` if it is in one of the phases `allowed`: `Error`
+/// for a null instance or a call out of order (logged, saying which phases it belongs to),
+/// the body's error logged as `Error`, a panic logged and returned as `Fatal`.
 ///
 /// # Safety
 ///
@@ -221,6 +281,7 @@ pub(crate) fn start_at(start_time: f64) -> Result<Status, String> {
 pub(crate) unsafe fn guard(
     c: *mut c_void,
     what: &str,
+    allowed: &[Phase],
     body: impl FnOnce(&mut Component) -> Result<Status, String>,
 ) -> Status {
     if c.is_null() {
@@ -231,6 +292,19 @@ pub(crate) unsafe fn guard(
     let comp = unsafe { &mut *c.cast::<Component>() };
     let logger = comp.logger;
     let name = comp.name.clone();
+    if !allowed.contains(&comp.phase) {
+        let phases: Vec<&str> = allowed.iter().map(|p| p.name()).collect();
+        comp.log(
+            Status::Error,
+            "logStatusError",
+            &format!(
+                "{what}: not allowed in {}, only in {}; nothing changed",
+                comp.phase.name(),
+                phases.join(" or ")
+            ),
+        );
+        return Status::Error;
+    }
     match catch_unwind(AssertUnwindSafe(|| body(comp))) {
         Ok(Ok(status)) => status,
         Ok(Err(message)) => {
@@ -320,7 +394,14 @@ pub(crate) fn set_reals(c: &mut Component, vrs: &[u32], values: &[f64]) -> Resul
     Ok(Status::Ok)
 }
 
-/// A saved state: a copy of the instance.
+/// A saved state: a copy of the instance, and its phase.
+#[derive(Debug)]
+struct Saved {
+    instance: Instance,
+    phase: Phase,
+}
+
+/// Saves the instance into `*state` (a new state if null, else the one there).
 pub(crate) fn save(c: &Component, state: *mut *mut c_void) -> Result<Status, String> {
     if state.is_null() {
         return Err("a null place for the state".into());
@@ -328,13 +409,16 @@ pub(crate) fn save(c: &Component, state: *mut *mut c_void) -> Result<Status, Str
     // SAFETY: `state` is not null and, as both standards say, points to a state pointer:
     // null, or one this library made and has not freed.
     let old = unsafe { *state };
+    let saved = Saved {
+        instance: c.instance.clone(),
+        phase: c.phase,
+    };
     if old.is_null() {
-        let copy = Box::new(c.instance.clone());
         // SAFETY: as above, `state` is writable.
-        unsafe { *state = Box::into_raw(copy).cast() };
+        unsafe { *state = Box::into_raw(Box::new(saved)).cast() };
     } else {
-        // SAFETY: `old` is a state this library made (a boxed `Instance`), live.
-        unsafe { *old.cast::<Instance>() = c.instance.clone() };
+        // SAFETY: `old` is a state this library made (a boxed `Saved`), live.
+        unsafe { *old.cast::<Saved>() = saved };
     }
     c.log(Status::Ok, "logEvents", "state saved");
     Ok(Status::Ok)
@@ -346,11 +430,12 @@ pub(crate) fn restore(c: &mut Component, state: *mut c_void) -> Result<Status, S
         return Err("a null state".into());
     }
     // SAFETY: `state` is a state this library made and has not freed.
-    let saved = unsafe { &*state.cast::<Instance>() };
-    if saved.spec() != c.instance.spec() {
+    let saved = unsafe { &*state.cast::<Saved>() };
+    if saved.instance.spec() != c.instance.spec() {
         return Err("the state is another FMU's".into());
     }
-    c.instance = saved.clone();
+    c.instance = saved.instance.clone();
+    c.phase = saved.phase;
     c.log(Status::Ok, "logEvents", "state restored");
     Ok(Status::Ok)
 }
@@ -364,7 +449,7 @@ pub(crate) fn free_state(state: *mut *mut c_void) -> Result<Status, String> {
     let s = unsafe { *state };
     if !s.is_null() {
         // SAFETY: `s` came from `Box::into_raw` in `save` and is freed once (nulled below).
-        drop(unsafe { Box::from_raw(s.cast::<Instance>()) });
+        drop(unsafe { Box::from_raw(s.cast::<Saved>()) });
         // SAFETY: as above, writable.
         unsafe { *state = std::ptr::null_mut() };
     }

@@ -208,6 +208,82 @@ def test_bad_values_answer_the_error_status_with_a_logged_message(nominal, versi
     c.free()
 
 
+def _status(call):
+    """The FMI status a call answers (0 for OK), fmpy's exception caught."""
+    try:
+        call()
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_calls_out_of_the_standards_order_are_refused_and_change_nothing(nominal, version, capfd):
+    fmus, _, _, _ = nominal
+    md_path = fmus / version / "joint1_sta_controller.fmu"
+    md = read_model_description(str(md_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(md_path))
+    cls = FMU3Slave if version == "fmi3" else FMU2Slave
+    fmu = cls(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="order")
+    get = (lambda names: fmu.getFloat64([vr[n] for n in names])) if version == "fmi3" else \
+        (lambda names: fmu.getReal([vr[n] for n in names]))
+    put = (lambda names, xs: fmu.setFloat64([vr[n] for n in names], xs)) if version == "fmi3" else \
+        (lambda names, xs: fmu.setReal([vr[n] for n in names], xs))
+    step = lambda t: fmu.doStep(currentCommunicationPoint=t, communicationStepSize=TS)
+    enter = (lambda: fmu.enterInitializationMode(startTime=0.0)) if version == "fmi3" else \
+        (lambda: (fmu.setupExperiment(startTime=0.0), fmu.enterInitializationMode()))
+    fmu.instantiate()
+    # Before initialization: no step, no exit, no output.
+    assert _status(lambda: step(0.0)) == 3
+    assert _status(fmu.exitInitializationMode) == 3
+    assert _status(lambda: get(["u"])) == 3
+    assert _status(fmu.terminate) == 3
+    enter()
+    assert _status(lambda: step(0.0)) == 3
+    assert _status(enter) == 3
+    fmu.exitInitializationMode()
+    assert _status(fmu.exitInitializationMode) == 3
+    put(["r", "theta"], [0.3, 0.0])
+    step(0.0)
+    (u,) = get(["u"])
+    fmu.terminate()
+    # After terminate: outputs readable, nothing steps or changes.
+    assert get(["u"]) == [u]
+    assert _status(lambda: put(["theta"], [0.1])) == 3
+    assert _status(lambda: step(TS)) == 3
+    assert _status(fmu.terminate) == 3
+    out = capfd.readouterr().out
+    assert "not allowed in the instantiated state" in out, out
+    assert "not allowed in the terminated state" in out, out
+    # A reset starts again, from the instantiated state.
+    fmu.reset()
+    assert _status(lambda: step(0.0)) == 3
+    enter()
+    fmu.exitInitializationMode()
+    put(["r", "theta"], [0.3, 0.0])
+    step(0.0)
+    assert get(["u"]) == [u]
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_torque_that_overflows_is_an_error_never_a_value(nominal, version, capfd):
+    fmus, _, _, _ = nominal
+    c = Slave(fmus / version / "joint1_sta_controller.fmu", "big")
+    c.set(["lambda2"], [1e300])
+    c.init()
+    c.set(["r", "theta"], [0.3, 0.0])
+    with pytest.raises(FMICallException) as e:
+        c.get(["u"])
+    assert e.value.status == 3
+    assert "diverges" in capfd.readouterr().out
+    c.free()
+
+
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 def test_a_saved_state_restored_replays_the_same_steps(nominal, version):
     fmus, _, _, _ = nominal

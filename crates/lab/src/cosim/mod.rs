@@ -686,6 +686,14 @@ impl Instance {
         Ok(match &mut self.running {
             Running::Controller(c) => {
                 let Next { out, state, u, .. } = c.next();
+                if !(u.is_finite() && out.u.is_finite() && state.is_bounded(DIVERGENCE_LIMIT)) {
+                    // What `doStep` would refuse is never handed out as a value.
+                    return Err(format!(
+                        "{}: the controller's update for these inputs diverges (torque {:e}, or a \
+                         state beyond {DIVERGENCE_LIMIT:e} or not finite): no value to read",
+                        self.description.variables[i].name, out.u
+                    ));
+                }
                 let v = state.integral();
                 [*u, out.u, out.e, out.e_dot, out.zeta, out.f_hat, v][n]
             }

@@ -322,25 +322,20 @@ pub fn bind(addr: SocketAddr) -> Result<UdpSocket, LabError> {
     })
 }
 
-/// Serves `plant` on `socket` until `stop()` says so (checked every 100 ms).
+/// Serves `plant` on `socket` until `stop()` says so (checked every 100 ms, and whenever a
+/// signal interrupts the wait: a stop signal ends the loop cleanly, whatever it interrupted).
 pub fn serve(
     plant: &mut Served,
     socket: &UdpSocket,
     stop: &dyn Fn() -> bool,
 ) -> std::io::Result<()> {
+    use std::io::ErrorKind::{Interrupted, TimedOut, WouldBlock};
     socket.set_read_timeout(Some(Duration::from_millis(100)))?;
     let mut buf = [0u8; 1500];
     while !stop() {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                continue;
-            }
+            Err(e) if matches!(e.kind(), WouldBlock | TimedOut | Interrupted) => continue,
             Err(e) => return Err(e),
         };
         if !from.ip().is_loopback() {
@@ -348,7 +343,12 @@ pub fn serve(
             continue;
         }
         for (to, answer) in plant.handle(&buf[..n], from) {
-            socket.send_to(&answer.encode(), to)?;
+            let bytes = answer.encode();
+            while let Err(e) = socket.send_to(&bytes, to) {
+                if e.kind() != Interrupted {
+                    return Err(e);
+                }
+            }
         }
     }
     Ok(())
