@@ -293,7 +293,17 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("supertwist: {e}");
+            // One line, whatever a name, a path or a value in it holds: control characters
+            // (a newline in a file name, an escape sequence) are shown escaped, never acted on.
+            let mut message = String::new();
+            for c in e.to_string().chars() {
+                if c.is_control() {
+                    message.extend(c.escape_default());
+                } else {
+                    message.push(c);
+                }
+            }
+            eprintln!("supertwist: {message}");
             match e.downcast_ref::<LabError>() {
                 Some(l) if l.is_usage() => ExitCode::from(2),
                 _ => ExitCode::from(1),

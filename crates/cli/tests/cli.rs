@@ -439,9 +439,21 @@ fn bad_sources_and_overrides_are_one_line_exit_two() {
             .unwrap()
             .success()
     );
+    // A torque CSV with a byte that is not UTF-8 on its third line.
+    std::fs::create_dir_all(dir.join("data")).unwrap();
+    std::fs::write(dir.join("data/joint1-torque.csv"), b"t,u\n0,0\n1,\xff\n").unwrap();
+    std::fs::copy(
+        repo.join("scenarios/open-loop-csv.toml"),
+        dir.join("csv.toml"),
+    )
+    .unwrap();
     let deep = format!("{}=1", vec!["a"; 30_000].join("."));
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["check", "latin.toml"], "UTF-8"),
+        (
+            vec!["check", "csv.toml"],
+            "is not UTF-8 text: byte 0xff at line 3, column 3",
+        ),
         (vec!["check", "."], "not a regular file"),
         #[cfg(unix)]
         (vec!["check", "fifo.toml"], "not a regular file"),
@@ -459,6 +471,27 @@ fn bad_sources_and_overrides_are_one_line_exit_two() {
         (
             vec!["study", "paper-robustness", "--runs", "1000000000000"],
             "memory",
+        ),
+        // One --set is one assignment: a line break in it is refused, never half applied.
+        (
+            vec!["check", "nominal", "--set", "duration=0.5\nts=7"],
+            "duration=0.5\\nts=7: holds a line break",
+        ),
+        // A file name with a line break is shown escaped, on one line.
+        (vec!["check", "two\nlines.toml"], "two\\nlines.toml"),
+        // Huge numbers are written as 1e300, not spelled out in 300 digits.
+        (
+            vec!["check", "nominal", "--set", "duration=1e300"],
+            "(duration 1e300 s",
+        ),
+        (
+            vec![
+                "check",
+                "nominal",
+                "--set",
+                "joints[0].plant.stiffness=-1e300",
+            ],
+            "got -1e300",
         ),
     ];
     for (args, word) in cases {
@@ -670,6 +703,24 @@ fn one_result_never_silently_replaces_another() {
         assert!(stderr(&o).contains("never replaces"), "{}", stderr(&o));
     }
     assert!(cwd.join("out/nominal-metrics/metrics.json").is_file());
+    // A result the user edited is theirs: the same command again is refused, with or
+    // without --force, and the edit stays.
+    let metrics = cwd.join("out/nominal-metrics/metrics.json");
+    let mut edited = std::fs::read_to_string(&metrics).unwrap();
+    edited.push_str("my note\n");
+    std::fs::write(&metrics, &edited).unwrap();
+    for extra in [None, Some("--force")] {
+        let mut args = vec!["paper", "--scenario", "nominal", "--metrics-only"];
+        args.extend(extra);
+        let o = supertwist(&args, &cwd);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("'metrics.json', which was changed"),
+            "{}",
+            stderr(&o)
+        );
+        assert_eq!(std::fs::read_to_string(&metrics).unwrap(), edited);
+    }
 }
 
 #[test]

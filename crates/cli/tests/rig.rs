@@ -200,6 +200,10 @@ fn a_server_killed_mid_run_leaves_a_labelled_partial_result_and_exit_status_2() 
     assert_eq!(out.status.code(), Some(2), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
     assert!(e.contains("no answer from the plant"), "{e}");
+    assert!(
+        e.starts_with("supertwist: --plant: ") && !e.contains(": : "),
+        "{e}"
+    );
     let c = json(d.join("partial/control.json"));
     assert_eq!(c["complete"], false);
     let samples = c["samples"].as_u64().unwrap();
@@ -244,6 +248,22 @@ fn a_taken_port_and_a_peer_of_another_version_are_said_so() {
         stderr(&r)
     );
     assert!(!d.join("x").exists());
+    // A peer that never answers: the first exchange names the option, with no empty key path.
+    let silent = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = silent.local_addr().unwrap().to_string();
+    let r = supertwist(
+        &[
+            "control", "nominal", "--plant", &addr, "--tries", "2", "--out", "s",
+        ],
+        d,
+    );
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(
+        stderr(&r).starts_with("supertwist: --plant: no answer"),
+        "{}",
+        stderr(&r)
+    );
+    drop(silent);
     // A peer that answers every datagram with an answer of protocol version 9.
     let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = peer.local_addr().unwrap().to_string();

@@ -3,8 +3,9 @@ use std::path::PathBuf;
 /// What can go wrong in the lab, each naming where.
 #[derive(Debug, thiserror::Error)]
 pub enum LabError {
-    /// A value in a scenario that cannot run, with its key path and what is allowed.
-    #[error("{origin}: {path}: {message}")]
+    /// A value in a scenario that cannot run, with its key path and what is allowed (a
+    /// command-line option names itself as the origin, with no key path to print).
+    #[error("{origin}: {}{message}", key_path(path))]
     Invalid {
         /// The file (or built-in scenario) it came from.
         origin: String,
@@ -45,6 +46,15 @@ pub enum LabError {
         /// Why.
         message: String,
     },
+}
+
+/// `path: `, or nothing for an empty key path.
+fn key_path(path: &str) -> String {
+    if path.is_empty() {
+        String::new()
+    } else {
+        format!("{path}: ")
+    }
 }
 
 impl LabError {

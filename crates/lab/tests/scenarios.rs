@@ -121,6 +121,7 @@ fn outputs_follow_the_interface() {
             assert!(run[key].is_number(), "{key} missing in {run}");
         }
         assert_eq!(run["diverged"], false);
+        assert!(run.get("not_finite").is_none(), "every metric is a number");
         let controller = run["controller"].as_str().unwrap();
         assert_eq!(
             run.get("diagnostics").is_some(),
@@ -396,4 +397,27 @@ fn a_reference_faster_than_the_samples_keeps_no_more_than_its_samples() {
         estimate as usize >= held,
         "estimate {estimate} < {held} held"
     );
+}
+
+/// A finished run whose sums overflowed says so: the metrics that are not numbers are null
+/// and listed under `not_finite`, and the run is not called diverged.
+#[test]
+fn a_finished_run_with_overflowing_metrics_says_which() {
+    let mut spec = builtin("nominal").unwrap();
+    spec.duration = 0.05;
+    let jobs = build(&spec, "nominal", 0, &[]).unwrap();
+    let mut results = run_all(&jobs[..1], false, 1);
+    let m = results[0].metrics.as_mut().unwrap();
+    m.control_effort = f64::INFINITY;
+    m.ise = f64::NAN;
+    let names = vec!["r.csv".to_string()];
+    let json = output::metrics_json(&spec, &results, &names);
+    let run = &json["runs"][0];
+    assert_eq!(run["diverged"], false);
+    assert!(run["control_effort"].is_null() && run["ise"].is_null());
+    assert_eq!(
+        run["not_finite"],
+        serde_json::json!(["ise", "control_effort"])
+    );
+    assert!(run["mse"].is_number());
 }

@@ -274,6 +274,34 @@ fn bad_study_settings_are_refused_with_their_key() {
             .to_string()
             .contains("[study]")
     );
+    // What a study puts into the joints is refused under the study's key, not the joint's.
+    let refused = |text: &str| {
+        let s = parse_scenario(text, "f.toml").unwrap();
+        Study::new(&s, "f.toml", None, None, false)
+            .unwrap_err()
+            .to_string()
+    };
+    let file = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios/paper-robustness.toml"),
+    )
+    .unwrap();
+    let with = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        apply_overrides(&file, "f.toml", &sets).unwrap()
+    };
+    let e = refused(&with(&["study.disturbance.cutoff_hz=900"]));
+    assert!(
+        e.starts_with("f.toml: study.disturbance.cutoff_hz: "),
+        "{e}"
+    );
+    let e = refused(&with(&["study.disturbance.std=[0.5, -1]"]));
+    assert!(e.starts_with("f.toml: study.disturbance.std[1]: "), "{e}");
+    let e = refused(&with(&["study.random_weights=inf"]));
+    assert!(e.starts_with("f.toml: study.random_weights: "), "{e}");
+    // One value for every joint, as docs/studies.md says.
+    let s = parse_scenario(&with(&["study.disturbance.std=0.5"]), "f.toml").unwrap();
+    assert_eq!(s.study.unwrap().disturbance.unwrap().std, vec![0.5]);
 }
 
 #[test]

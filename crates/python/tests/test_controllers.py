@@ -107,3 +107,19 @@ def test_gains_that_overflow_the_torque_are_refused_not_returned():
     with pytest.raises(supertwist.RefusedSample, match="diverges"):
         c.step(0.3, 0.0, 0.0, 0.0)
     assert c.v == 0.0
+
+
+def test_keyword_mistakes_are_named_as_the_caller_wrote_them():
+    with pytest.raises(supertwist.ScenarioError) as info:
+        supertwist.Sta(lambda1=50.0, lambda2=300.0, stifness=3.0)
+    message = str(info.value)
+    assert message.startswith("Sta: stifness: not a keyword (did you mean `stiffness`?)"), message
+    assert "line" not in message and "joints[0]" not in message, message
+    for kw, key in [({"lambda1": math.nan, "lambda2": 300.0}, "lambda1"),
+                    ({"lambda1": 50.0, "lambda2": 300.0, "stiffness": math.inf}, "stiffness")]:
+        with pytest.raises(supertwist.ScenarioError) as info:
+            supertwist.Sta(**kw)
+        assert str(info.value).startswith(f"Sta: {key}: must be a finite number, got"), str(info.value)
+    with pytest.raises(supertwist.ScenarioError, match=r"<dict>: ts: must be a finite number, got nan"):
+        supertwist.run({"name": "x", "ts": math.nan})
+    assert "np" not in dir(supertwist) and "os" not in dir(supertwist) and "Sta" in dir(supertwist)

@@ -44,6 +44,19 @@ pub fn metrics_table(results: &[RunResult]) -> String {
         }
         out.push('\n');
     }
+    for r in results {
+        let not_finite = supertwist_lab::results::run::not_finite_metrics(r);
+        if !not_finite.is_empty() {
+            let _ = writeln!(
+                out,
+                "joint {} {}: {} not finite (null in metrics.json): the run stayed below the \
+                 divergence limit, but these sums overflowed or their window was never reached",
+                r.joint,
+                r.label,
+                not_finite.join(", ")
+            );
+        }
+    }
     out
 }
 

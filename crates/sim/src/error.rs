@@ -1,5 +1,22 @@
 use supertwist_core::ConfigError;
 
+/// A number as messages show it: as Rust writes it (the shortest form that reads back to the
+/// same value) where that is short, in scientific notation where it would spell out tens or
+/// hundreds of digits (`1e300`, not a 1 followed by 300 zeros).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Number(pub f64);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 /// A setting the simulator cannot run with, naming the parameter and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
@@ -39,7 +56,7 @@ pub(crate) fn positive(parameter: &'static str, x: f64) -> Result<f64, SimError>
     } else {
         Err(SimError::invalid(
             parameter,
-            format!("must be a finite number > 0, got {x}"),
+            format!("must be a finite number > 0, got {}", Number(x)),
         ))
     }
 }
@@ -50,7 +67,7 @@ pub(crate) fn finite(parameter: &'static str, x: f64) -> Result<f64, SimError> {
     } else {
         Err(SimError::invalid(
             parameter,
-            format!("must be a finite number, got {x}"),
+            format!("must be a finite number, got {}", Number(x)),
         ))
     }
 }
@@ -61,7 +78,7 @@ pub(crate) fn non_negative(parameter: &'static str, x: f64) -> Result<f64, SimEr
     } else {
         Err(SimError::invalid(
             parameter,
-            format!("must be a finite number >= 0, got {x}"),
+            format!("must be a finite number >= 0, got {}", Number(x)),
         ))
     }
 }

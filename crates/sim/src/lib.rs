@@ -24,7 +24,7 @@ pub use batch::{
 pub use coupled::{Coupled, rk4};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
 pub use dynamics::{Dynamics, EachStage, JointOutputs, Stages, StateSpace};
-pub use error::SimError;
+pub use error::{Number, SimError};
 pub use integrator::{Integrator, IntegratorKind, MAX_SUBSTEPS};
 pub use law::{Law, LawState};
 pub use live::{Live, LiveCoupled, LiveCoupledPlant, LivePlant, Stop};

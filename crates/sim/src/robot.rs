@@ -180,7 +180,7 @@ impl TwoLink {
                 "coupling",
                 format!(
                     "a number from 0 (decoupled) to 1 (the robot), got {}",
-                    p.coupling
+                    crate::Number(p.coupling)
                 ),
             ));
         }
@@ -191,8 +191,8 @@ impl TwoLink {
                     "at most {:.6} kg m² with these link inertias and coupling {}: beyond, the \
                      inertia matrix M(q) is not positive definite for every q2 (got {})",
                     p.max_a3(),
-                    p.coupling,
-                    p.a3
+                    crate::Number(p.coupling),
+                    crate::Number(p.a3)
                 ),
             ));
         }

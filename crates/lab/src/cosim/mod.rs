@@ -604,7 +604,10 @@ impl Instance {
         let (i, var) = self.variable(vr)?;
         let (name, causality, variability) = (var.name.clone(), var.causality, var.variability);
         if !value.is_finite() {
-            return Err(format!("{name}: must be a finite number, got {value}"));
+            return Err(format!(
+                "{name}: must be a finite number, got {}",
+                supertwist_sim::Number(value)
+            ));
         }
         match (causality, variability) {
             (Causality::Output, _) => return Err(format!("{name}: an output cannot be set")),

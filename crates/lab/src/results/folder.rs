@@ -195,6 +195,19 @@ impl Stamp {
             .collect()
     }
 
+    /// The files listed that are still there but no longer what was written: edited by
+    /// someone else (a file removed is not an edit: replacing the folder loses nothing).
+    pub fn edited(&self, dir: &Path) -> Vec<String> {
+        self.files
+            .iter()
+            .filter(|e| match entry(&dir.join(&e.path), &e.path) {
+                Ok(now) => now != **e,
+                Err(_) => fs::symlink_metadata(dir.join(&e.path)).is_ok(),
+            })
+            .map(|e| e.path.clone())
+            .collect()
+    }
+
     /// The first file or folder in `dir` the stamp does not account for.
     fn stranger(&self, dir: &Path) -> Result<Option<String>, LabError> {
         let listed: std::collections::BTreeSet<&str> =
@@ -594,6 +607,15 @@ fn admit(p: &Path, resolved: &Path, origin: &Origin, force: bool) -> Result<(), 
             ),
         ));
     }
+    if let Some(f) = stamp.edited(resolved).first() {
+        return Err(refused(
+            p,
+            format!(
+                "holds '{f}', which was changed since supertwist wrote it; an edited result is \
+                 never replaced, with or without --force: move it away or choose another --out"
+            ),
+        ));
+    }
     if !force && (stamp.origin.source != origin.source || stamp.origin.sets != origin.sets) {
         return Err(refused(
             p,
@@ -927,6 +949,31 @@ mod tests {
         assert!(stamp.changed(&out).is_empty());
         fs::write(out.join("metrics.json"), "y").unwrap();
         assert_eq!(stamp.changed(&out), vec!["metrics.json".to_string()]);
+        assert_eq!(stamp.edited(&out), vec!["metrics.json".to_string()]);
+    }
+
+    /// A result whose files were edited after it was written is the user's now: a rerun of
+    /// the same command is refused, with or without force, and the edit is kept. A result
+    /// with a file removed is not edited, and is replaced.
+    #[test]
+    fn an_edited_result_is_never_replaced() {
+        let dir = scratch("edited");
+        let out = dir.path().join("o");
+        let write = |force| {
+            Destination::claim(&out, origin(), force).and_then(|d| d.write(|t| fill(t, "x")))
+        };
+        write(false).unwrap();
+        let mut text = fs::read_to_string(out.join("metrics.json")).unwrap();
+        text.push_str("my note\n");
+        fs::write(out.join("metrics.json"), &text).unwrap();
+        for force in [false, true] {
+            let err = write(force).unwrap_err().to_string();
+            assert!(err.contains("'metrics.json', which was changed"), "{err}");
+            assert_eq!(fs::read_to_string(out.join("metrics.json")).unwrap(), text);
+        }
+        fs::remove_file(out.join("metrics.json")).unwrap();
+        write(false).unwrap();
+        assert_eq!(fs::read_to_string(out.join("metrics.json")).unwrap(), "x");
     }
 
     #[test]

@@ -48,6 +48,20 @@ pub fn csv_names(results: &[RunResult]) -> Vec<String> {
     names
 }
 
+/// The metrics of a finished run that are not finite numbers (none for a diverged run, whose
+/// metrics are all null for that reason).
+pub fn not_finite_metrics(r: &RunResult) -> Vec<&'static str> {
+    match (&r.metrics, r.outcome.diverged) {
+        (Some(m), None) => m
+            .entries()
+            .into_iter()
+            .filter(|(_, v)| !v.is_finite())
+            .map(|(k, _)| k)
+            .collect(),
+        _ => vec![],
+    }
+}
+
 fn number(x: f64) -> Value {
     serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
 }
@@ -72,6 +86,13 @@ pub fn metrics_json(scenario: &Scenario, results: &[RunResult], csv: &[String]) 
                 m.insert(key.into(), v);
             }
             m.insert("diverged".into(), json!(r.outcome.diverged.is_some()));
+            // A run that finished with metrics that are not numbers says which: its sums
+            // overflowed (the state stayed below the divergence limit, the squares did not),
+            // or a window was never reached. Each is null above.
+            let not_finite = not_finite_metrics(r);
+            if !not_finite.is_empty() {
+                m.insert("not_finite".into(), json!(not_finite));
+            }
             m.insert(
                 "diverged_time".into(),
                 r.outcome.diverged.map_or(Value::Null, number),

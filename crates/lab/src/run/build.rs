@@ -11,6 +11,7 @@ use std::path::Path;
 use supertwist_core::{
     AdaptiveLaws, ConfigError, ModelController, Network, NominalModel, RbfController, Switching,
 };
+use supertwist_sim::Number;
 use supertwist_sim::{
     Checked, Disturbance, FlexibleJointParams, Integrator, Law, Plant, PlantVariant, Reference,
     SecondOrderParams, Sensor, Setup, Signal, Tone, Variation, VelocityModel,
@@ -741,8 +742,18 @@ fn read_samples(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
             path.display()
         ));
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let before = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default();
+        let line = before.matches('\n').count() + 1;
+        let column = before.chars().rev().take_while(|&c| c != '\n').count() + 1;
+        format!(
+            "'{}' is not UTF-8 text: byte {:#04x} at line {line}, column {column}",
+            path.display(),
+            bytes[e.valid_up_to()]
+        )
+    })?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .trim(csv::Trim::All)
@@ -1161,7 +1172,11 @@ fn sampling(ctx: &Ctx, scenario: &Scenario) -> Result<(f64, usize), LabError> {
     if !(1.0..=MAX_SAMPLES as f64).contains(&samples) {
         return Err(ctx.invalid(
             "duration",
-            format!("duration / ts must round to 1 .. {MAX_SAMPLES} samples, got {samples:e} (duration {duration} s, ts {ts} s)"),
+            format!(
+                "duration / ts must round to 1 .. {MAX_SAMPLES} samples, got {samples:e} (duration {} s, ts {} s)",
+                Number(duration),
+                Number(ts)
+            ),
         ));
     }
     Ok((ts, samples as usize))

@@ -2,7 +2,7 @@
 
 use crate::error::LabError;
 use supertwist_core::ConfigError;
-use supertwist_sim::SimError;
+use supertwist_sim::{Number, SimError};
 
 /// Where errors are reported: the file (or built-in scenario) being built.
 pub(crate) struct Ctx<'a> {
@@ -51,7 +51,7 @@ impl Ctx<'_> {
         if x.is_finite() && ok {
             Ok(x)
         } else {
-            Err(self.invalid(path, format!("must be {allowed}, got {x}")))
+            Err(self.invalid(path, format!("must be {allowed}, got {}", Number(x))))
         }
     }
 

@@ -88,9 +88,16 @@ pub fn apply_overrides(text: &str, origin: &str, sets: &[String]) -> Result<Stri
     for set in sets {
         let bad = |message: String| LabError::Invalid {
             origin: "--set".into(),
-            path: set.clone(),
+            path: set.escape_debug().to_string(),
             message,
         };
+        if set.contains(char::is_control) {
+            return Err(bad(
+                "holds a line break or another control character: one --set assigns one \
+                 key.path=value (give each its own --set)"
+                    .into(),
+            ));
+        }
         let (path, raw) = set
             .split_once('=')
             .ok_or_else(|| bad("expected key.path=value".into()))?;

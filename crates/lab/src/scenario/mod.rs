@@ -148,10 +148,27 @@ pub struct StudySpec {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyDisturbance {
-    /// Standard deviation (N·m), one per joint or one for all.
+    /// Standard deviation (N·m), one per joint or one for all (`std = 0.5` or `[0.5, 0.2]`).
+    #[serde(deserialize_with = "one_or_many")]
     pub std: Vec<f64>,
     /// Corner (Hz).
     pub cutoff_hz: f64,
+}
+
+/// A number, or a list of numbers, as a list.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(f64),
+        Many(Vec<f64>),
+    }
+    match OneOrMany::deserialize(d).map_err(|_| {
+        serde::de::Error::custom("expected a number, or a list of numbers (one per joint)")
+    })? {
+        OneOrMany::One(x) => Ok(vec![x]),
+        OneOrMany::Many(xs) => Ok(xs),
+    }
 }
 
 /// `[integrator]`.

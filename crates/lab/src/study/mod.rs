@@ -16,6 +16,7 @@ use crate::seeds::{Purpose, stream};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use supertwist_sim::LANES;
+use supertwist_sim::Number;
 use supertwist_sim::Variation;
 
 /// The five varied parameters, in Table 1's order.
@@ -101,6 +102,7 @@ impl Study {
             .clone()
             .ok_or_else(|| invalid(origin, "study", "the scenario has no [study] section"))?;
         let ranges = half_ranges(&spec, origin)?;
+        check_draws(&spec, origin, scenario.ts)?;
         // Errors name what the user wrote: the flag, or the file's key.
         let runs_key = if runs.is_some() {
             "--runs"
@@ -317,6 +319,53 @@ fn half_ranges(spec: &StudySpec, origin: &str) -> Result<[f64; 5], LabError> {
         ));
     }
     Ok(ranges)
+}
+
+/// Refuses, under the study's own key paths, random weights and a random disturbance that
+/// the joints they are put into would refuse under theirs.
+fn check_draws(spec: &StudySpec, origin: &str, ts: f64) -> Result<(), LabError> {
+    if let Some(scale) = spec.random_weights
+        && !scale.is_finite()
+    {
+        return Err(invalid(
+            origin,
+            "study.random_weights",
+            format!("must be a finite number, got {}", Number(scale)),
+        ));
+    }
+    let Some(d) = &spec.disturbance else {
+        return Ok(());
+    };
+    for (i, &std) in d.std.iter().enumerate() {
+        if !(std.is_finite() && std >= 0.0) {
+            let path = match d.std.len() {
+                1 => "study.disturbance.std".to_string(),
+                _ => format!("study.disturbance.std[{i}]"),
+            };
+            return Err(invalid(
+                origin,
+                &path,
+                format!("must be a finite number >= 0 (N m), got {}", Number(std)),
+            ));
+        }
+    }
+    // A bad `ts` is the scenario's own error, said by its checks.
+    let nyquist = if ts.is_finite() && ts > 0.0 {
+        0.5 / ts
+    } else {
+        f64::INFINITY
+    };
+    if !(d.cutoff_hz.is_finite() && d.cutoff_hz > 0.0 && d.cutoff_hz < nyquist) {
+        return Err(invalid(
+            origin,
+            "study.disturbance.cutoff_hz",
+            format!(
+                "must be a number above 0 and below the Nyquist frequency {nyquist} Hz, got {}",
+                Number(d.cutoff_hz)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The joints taking part (their numbers, and each with the study's controllers, random

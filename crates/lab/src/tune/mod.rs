@@ -18,6 +18,7 @@ use crate::study::Study;
 use crate::text::format_value;
 use cmaes::Settings;
 use serde::{Deserialize, Serialize};
+use supertwist_sim::Number;
 
 use std::sync::OnceLock;
 use supertwist_sim::Disturbance;
@@ -854,14 +855,17 @@ fn check_settings(spec: &TuneSpec, origin: &str) -> Result<(), LabError> {
         return Err(invalid(
             origin,
             "tune.diverged_penalty",
-            format!("must be a finite number > 0, got {}", spec.diverged_penalty),
+            format!(
+                "must be a finite number > 0, got {}",
+                Number(spec.diverged_penalty)
+            ),
         ));
     }
     if !(spec.initial_step.is_finite() && spec.initial_step > 0.0 && spec.initial_step <= 1.0) {
         return Err(invalid(
             origin,
             "tune.initial_step",
-            format!("must be in (0, 1], got {}", spec.initial_step),
+            format!("must be in (0, 1], got {}", Number(spec.initial_step)),
         ));
     }
     if let Some(p) = spec.population
@@ -944,7 +948,7 @@ fn param(
         return Err(invalid(
             origin,
             &format!("{at}.min"),
-            format!("a log scale needs min > 0, got {lo}"),
+            format!("a log scale needs min > 0, got {}", Number(lo)),
         ));
     }
     let rbf = c.rbf.as_ref();

@@ -23,8 +23,11 @@ as in the C API and the FMUs.
 
 from __future__ import annotations
 
+import difflib
 import json
+import math
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
@@ -60,9 +63,29 @@ __all__ = [
 ScenarioLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
 
+def __dir__() -> List[str]:
+    # What the package offers, not the modules it imports.
+    return sorted(__all__ + ["__version__"])
+
+
+def _check_values(value: Any, path: str, origin: str = "<dict>") -> None:
+    """Refuses, naming the key path, what TOML cannot hold: ``None`` and non-finite floats."""
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _check_values(v, f"{path}.{k}" if path else str(k), origin)
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        for i, v in enumerate(value):
+            _check_values(v, f"{path}[{i}]", origin)
+    elif value is None:
+        raise ScenarioError(f"{origin}: {path}: TOML has no None: leave the key out")
+    elif isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        raise ScenarioError(f"{origin}: {path}: must be a finite number, got {value}")
+
+
 def _scenario(scenario: ScenarioLike) -> Tuple[str, bool]:
     """``(text or name or path, is_toml_text)`` for the native module."""
     if isinstance(scenario, Mapping):
+        _check_values(scenario, "")
         return _native.dict_to_toml(json.dumps(scenario)), True
     if isinstance(scenario, (str, os.PathLike)):
         return os.fspath(scenario), False
@@ -373,6 +396,22 @@ def _controller_scenario(kind: str, ts: float, plant: Mapping[str, Any], table: 
 _PLANT_KEYS = ("motor_inertia", "motor_damping", "link_inertia", "link_damping", "stiffness")
 
 
+def _keyword_error(cls: str, message: str) -> str:
+    """A scenario error of a controller built from keywords, in the keywords' terms: the key
+    as the caller wrote it (not the one-joint scenario's path), no line of TOML the caller
+    never saw, and the nearest keyword for a misspelt one."""
+    message = re.sub(r" at line \d+, column \d+$", "", message)
+    message = re.sub(r"^<dict>: joints\[0\]\.(controllers\[0\]\.|plant\.)?", f"{cls}: ", message)
+    unknown = re.search(r"unknown field `([^`]*)`, expected one of (.*)$", message)
+    if unknown and "did you mean" not in message:
+        given, listed = unknown.group(1), re.findall(r"`([^`]*)`", unknown.group(2))
+        keywords = [k for k in listed if k != "kind"] + list(_PLANT_KEYS) + ["ts", "plant"]
+        near = difflib.get_close_matches(given, keywords, n=1)
+        message = f"{cls}: {given}: not a keyword" + (f" (did you mean `{near[0]}`?)" if near else "") + \
+            "; the keywords: " + ", ".join(keywords)
+    return message
+
+
 class Controller:
     """A controller stepped one sample at a time, built and checked as a scenario file's.
 
@@ -397,6 +436,9 @@ class Controller:
         stiffness: float = 9.0,
         **table: Any,
     ):
+        for key, value in {"ts": ts, "plant": plant, **table}.items():
+            if value is not None:
+                _check_values(value, key, type(self).__name__)
         if plant is None:
             plant = {
                 "kind": "flexible-joint",
@@ -406,7 +448,11 @@ class Controller:
                 "link_damping": link_damping,
                 "stiffness": stiffness,
             }
-        self._native = _native.Controller(_controller_scenario(self._kind, ts, plant, table))
+            _check_values(plant, "", type(self).__name__)
+        try:
+            self._native = _native.Controller(_controller_scenario(self._kind, ts, plant, table))
+        except ScenarioError as e:
+            raise ScenarioError(_keyword_error(type(self).__name__, str(e))) from None
 
     def step(self, r: float, theta: float, theta_dot: float, phi: float, r_dot: float = 0.0, r_ddot: float = 0.0) -> float:
         """One sample: the torque ``u`` (N·m).
