@@ -654,8 +654,16 @@ fn serve_plant(
     rig::serve(&mut served, &socket, &|| STOP.load(Ordering::SeqCst))?;
     let s = &served.stats;
     println!(
-        "served {} session(s), {} steps; dropped {} stale, {} corrupt, {} of another version, {} foreign; {} answered again, {} busy",
-        s.sessions, s.steps, s.stale, s.corrupt, s.other_version, s.foreign, s.duplicates, s.busy
+        "served {} session(s), {} steps; dropped {} stale, {} corrupt, {} foreign; refused {} of another version, {} malformed or for no such joint; {} answered again, {} busy",
+        s.sessions,
+        s.steps,
+        s.stale,
+        s.corrupt,
+        s.foreign,
+        s.other_version,
+        s.refused,
+        s.duplicates,
+        s.busy
     );
     Ok(())
 }

@@ -258,3 +258,61 @@ fn a_restarted_server_says_it_no_longer_knows_the_run() {
     assert!(why.contains("no longer knows this run"), "{why}");
     assert!(got.result.outcome.samples < 100_000);
 }
+
+/// What a plant cannot take is answered with a status saying why, never dropped in silence
+/// and never applied: a joint it does not have, another protocol version (answered in its
+/// own, so the peer can name both), a time that is not the sample's, a reserved field set,
+/// a torque that is not finite.
+#[test]
+fn requests_a_plant_cannot_take_are_answered_with_why() {
+    use rig::protocol::{Answer, AnswerStatus, REQUEST_LEN, Request, RequestKind, VERSION};
+    let src = scenario("nominal", &["duration=1"]);
+    let (addr, stop, handle) = server(&src);
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    socket.connect(addr).unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .unwrap();
+    let ask = |bytes: &[u8]| {
+        socket.send(bytes).unwrap();
+        let mut buf = [0u8; 1500];
+        let n = socket.recv(&mut buf).unwrap();
+        Answer::decode(&buf[..n]).unwrap()
+    };
+    let q = |kind, joint, seq: u64, t, torque| Request {
+        kind,
+        joint,
+        session: 77,
+        seq,
+        t,
+        torque,
+    };
+    let hello = ask(&q(RequestKind::Hello, 1, 0, 0.0, 0.0).encode());
+    assert_eq!((hello.status, hello.seq), (AnswerStatus::Ok, 0));
+    let a = ask(&q(RequestKind::Hello, 3, 0, 0.0, 0.0).encode());
+    assert_eq!(
+        (a.status, a.joint, a.session),
+        (AnswerStatus::NoJoint, 3, 77)
+    );
+    let a = ask(&q(RequestKind::Step, 1, 0, 0.5, 0.0).encode());
+    assert_eq!((a.status, a.joint), (AnswerStatus::Malformed, 1));
+    let a = ask(&q(RequestKind::Step, 1, 0, 0.0, f64::NAN).encode());
+    assert_eq!(a.status, AnswerStatus::Malformed);
+    let mut reserved = q(RequestKind::Step, 1, 0, 0.0, 0.1).encode();
+    reserved[10] = 9;
+    let crc = crc32fast::hash(&reserved[..REQUEST_LEN - 4]);
+    reserved[REQUEST_LEN - 4..].copy_from_slice(&crc.to_le_bytes());
+    assert_eq!(ask(&reserved).status, AnswerStatus::Malformed);
+    let mut v2 = q(RequestKind::Step, 1, 0, 0.0, 0.1).encode();
+    v2[4..6].copy_from_slice(&(VERSION + 1).to_le_bytes());
+    let a = ask(&v2);
+    assert_eq!(a.status, AnswerStatus::OtherVersion);
+    // None of them moved the plant: the step of sample 0 is taken now, answered with 1.
+    let a = ask(&q(RequestKind::Step, 1, 0, 0.0, 0.1).encode());
+    assert_eq!((a.status, a.seq), (AnswerStatus::Ok, 1));
+    stop.store(true, Ordering::Relaxed);
+    let served = handle.join().unwrap();
+    assert_eq!(served.stats.refused, 4);
+    assert_eq!(served.stats.other_version, 1);
+    assert_eq!(served.stats.steps, 1);
+}

@@ -85,8 +85,11 @@ pub struct ServerStats {
     pub stale: u64,
     /// Datagrams whose checksum failed: dropped.
     pub corrupt: u64,
-    /// Datagrams of another protocol version: dropped.
+    /// Requests of another protocol version: answered `OtherVersion`, never applied.
     pub other_version: u64,
+    /// Requests for a joint the plant does not have, or with a field out of its range:
+    /// answered `NoJoint` or `Malformed`, never applied.
+    pub refused: u64,
     /// Datagrams of no supertwist protocol: dropped.
     pub foreign: u64,
     /// Requests of another session than the joint's, or of none it knows: answered busy
@@ -193,8 +196,13 @@ impl Served {
                 return vec![];
             }
             Err(Refused::Version(_)) => {
+                // Answered in this version, so that the peer can name both.
                 self.stats.other_version += 1;
-                return vec![];
+                return vec![(from, refusal(AnswerStatus::OtherVersion, 0, 0))];
+            }
+            Err(Refused::Malformed { joint, session }) => {
+                self.stats.refused += 1;
+                return vec![(from, refusal(AnswerStatus::Malformed, joint, session))];
             }
             Err(Refused::Foreign) => {
                 self.stats.foreign += 1;
@@ -203,8 +211,21 @@ impl Served {
         };
         let j = q.joint as usize;
         if j == 0 || j > self.joints() {
-            self.stats.foreign += 1;
-            return vec![];
+            self.stats.refused += 1;
+            return vec![(from, refusal(AnswerStatus::NoJoint, q.joint, q.session))];
+        }
+        // A request names its sample and that sample's time: a hello sample 0 at t = 0, a
+        // step `seq` at `seq Ts` (within a millionth of a period, for a bridge that sums
+        // its periods), with a finite torque.
+        let due = q.seq as f64 * self.ts;
+        let timely = (q.t - due).abs() <= 1e-6 * self.ts;
+        let whole = match q.kind {
+            RequestKind::Hello => q.seq == 0 && q.t == 0.0,
+            RequestKind::Step => timely && q.torque.is_finite(),
+        };
+        if !whole {
+            self.stats.refused += 1;
+            return vec![(from, refusal(AnswerStatus::Malformed, q.joint, q.session))];
         }
         let j = j - 1;
         match q.kind {
@@ -268,7 +289,7 @@ impl Served {
             self.stats.duplicates += 1;
             return vec![(from, a)];
         }
-        if q.seq != k || !q.torque.is_finite() {
+        if q.seq != k {
             self.stats.stale += 1;
             return vec![];
         }
@@ -298,6 +319,21 @@ impl Served {
                     .collect()
             }
         }
+    }
+}
+
+/// An answer that refuses a request: its status, the request's joint and session, no
+/// measurement.
+fn refusal(status: AnswerStatus, joint: u16, session: u32) -> Answer {
+    Answer {
+        status,
+        joint,
+        session,
+        seq: 0,
+        t: 0.0,
+        measured: [0.0; 3],
+        state: [0.0; 4],
+        disturbance: 0.0,
     }
 }
 
@@ -511,6 +547,22 @@ impl Link {
                             self.plant
                         ));
                     }
+                    if a.status == AnswerStatus::NoJoint {
+                        return Err(format!(
+                            "the plant at {} has no joint {}: choose another --joint",
+                            self.plant, self.joint
+                        ));
+                    }
+                    if matches!(
+                        a.status,
+                        AnswerStatus::Malformed | AnswerStatus::OtherVersion
+                    ) {
+                        return Err(format!(
+                            "the plant at {} refused the request of sample {seq} as malformed \
+                             (a time, a reserved field or a torque out of range)",
+                            self.plant
+                        ));
+                    }
                     if a.seq == seq || a.status != AnswerStatus::Ok {
                         return Ok(Some(a));
                     }
@@ -525,7 +577,7 @@ impl Link {
                         protocol::VERSION
                     ));
                 }
-                Err(Refused::Foreign) => self.stats.foreign += 1,
+                Err(Refused::Foreign | Refused::Malformed { .. }) => self.stats.foreign += 1,
             }
         }
     }

@@ -55,6 +55,13 @@ pub enum AnswerStatus {
     Busy = 3,
     /// The plant knows no session on this joint (it was restarted): say hello again.
     Unknown = 4,
+    /// The plant has no joint of the request's number.
+    NoJoint = 5,
+    /// The request is of another protocol version (this answer's header says the plant's).
+    OtherVersion = 6,
+    /// A field of the request is out of its range: `t` is not the time of the sample `seq`
+    /// names, the reserved field is not 0, or the torque is not finite.
+    Malformed = 7,
 }
 
 /// An answer from the plant: what the sensor reads at sample `seq`, and (from a simulated
@@ -88,6 +95,14 @@ pub enum Refused {
     Version(u16),
     /// The checksum does not match.
     Corrupt,
+    /// A request of this protocol, whole, with a field out of its range: the joint and
+    /// session it came from, to answer [`AnswerStatus::Malformed`] to.
+    Malformed {
+        /// The request's joint.
+        joint: u16,
+        /// The request's session.
+        session: u32,
+    },
 }
 
 impl std::fmt::Display for Refused {
@@ -99,6 +114,7 @@ impl std::fmt::Display for Refused {
                 "protocol version {v}, this program speaks version {VERSION}"
             ),
             Refused::Corrupt => f.write_str("checksum mismatch"),
+            Refused::Malformed { .. } => f.write_str("a field out of its range"),
         }
     }
 }
@@ -195,15 +211,22 @@ impl Request {
             _ => return Err(Refused::Foreign),
         };
         let joint = r.u16();
-        let _reserved = r.u16();
-        Ok(Request {
+        let reserved = r.u16();
+        let q = Request {
             kind,
             joint,
             session: r.u32(),
             seq: r.u64(),
             t: r.f64(),
             torque: r.f64(),
-        })
+        };
+        if reserved != 0 {
+            return Err(Refused::Malformed {
+                joint,
+                session: q.session,
+            });
+        }
+        Ok(q)
     }
 }
 
@@ -244,6 +267,9 @@ impl Answer {
             2 => AnswerStatus::Finished,
             3 => AnswerStatus::Busy,
             4 => AnswerStatus::Unknown,
+            5 => AnswerStatus::NoJoint,
+            6 => AnswerStatus::OtherVersion,
+            7 => AnswerStatus::Malformed,
             _ => return Err(Refused::Foreign),
         };
         let session = r.u32();
@@ -301,6 +327,26 @@ mod tests {
         let mut v2 = bytes;
         v2[4] = 2;
         assert_eq!(Request::decode(&v2), Err(Refused::Version(2)));
+        // The reserved field set (checksum made good): malformed, naming whom to answer.
+        let mut reserved = bytes;
+        reserved[10] = 1;
+        let crc = crc32fast::hash(&reserved[..REQUEST_LEN - 4]);
+        reserved[REQUEST_LEN - 4..].copy_from_slice(&crc.to_le_bytes());
+        assert_eq!(
+            Request::decode(&reserved),
+            Err(Refused::Malformed {
+                joint: 2,
+                session: 0xdead_beef
+            })
+        );
+        for status in [
+            AnswerStatus::NoJoint,
+            AnswerStatus::OtherVersion,
+            AnswerStatus::Malformed,
+        ] {
+            let a = Answer { status, ..a };
+            assert_eq!(Answer::decode(&a.encode()), Ok(a));
+        }
         assert_eq!(
             Request::decode(b"GET / HTTP/1.1\r\n"),
             Err(Refused::Foreign)
