@@ -252,3 +252,31 @@ fn report_refuses_a_directory_that_is_not_an_output() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("supertwist.json"));
 }
+
+/// A sine reference is one segment, as the simulator counts it: its steady-state window is
+/// the second half of the run, and the zoom shows the last 0.25 s of it, not an empty span.
+/// The HTML page shows bold text as bold, never a Markdown `**`.
+#[test]
+fn a_sine_reference_zooms_into_its_steady_state_and_the_page_has_no_markdown() {
+    let scratch_dir = tempfile::tempdir().unwrap();
+    let out = scratch_dir.path().join("sine");
+    let o = supertwist(
+        &[
+            "run",
+            "nominal",
+            "--set",
+            "reference.kind=\"sine\"",
+            "--set",
+            "duration=2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &repo(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("(t = 1.75 to 2.00 s)"), "the zoom's caption");
+    assert!(!md.contains("t = 0.00 to 0.00"));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!html.contains("**"), "no Markdown bold on the page");
+}

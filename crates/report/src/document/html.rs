@@ -10,6 +10,33 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// The inline Markdown the documents use, as HTML: `code` spans, and **strong** spans
+/// outside them (an unpaired marker is kept as it is).
+fn inline(s: &str) -> String {
+    let mut o = String::new();
+    for (i, part) in escape(s).split('`').enumerate() {
+        if i % 2 == 1 {
+            let _ = write!(o, "<code>{part}</code>");
+            continue;
+        }
+        let pieces: Vec<&str> = part.split("**").collect();
+        let paired = pieces.len() % 2 == 1;
+        for (j, piece) in pieces.iter().enumerate() {
+            match (j % 2 == 1, paired) {
+                (true, true) => {
+                    let _ = write!(o, "<strong>{piece}</strong>");
+                }
+                (true, false) => {
+                    o.push_str("**");
+                    o.push_str(piece);
+                }
+                (false, _) => o.push_str(piece),
+            }
+        }
+    }
+    o
+}
+
 /// One self-contained HTML file: styles inline, every figure's SVG inline, no external
 /// references of any kind.
 pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
@@ -20,18 +47,6 @@ pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
          th{background:#f2f2f2}\nfigure{margin:1.5em 0}\nfigure svg{max-width:100%;height:auto}\nfigcaption{font-style:italic;font-size:0.9em}\n\
          code{background:#f4f4f4;padding:0 0.2em}\n</style>\n</head>\n<body>\n",
     );
-    let inline = |s: &str| {
-        // `code` spans only.
-        let mut o = String::new();
-        for (i, part) in escape(s).split('`').enumerate() {
-            if i % 2 == 1 {
-                let _ = write!(o, "<code>{part}</code>");
-            } else {
-                o.push_str(part);
-            }
-        }
-        o
-    };
     for b in blocks {
         match b {
             Block::Heading(l, t) => {
@@ -79,4 +94,20 @@ pub fn html(blocks: &[Block], svg: &dyn Fn(&str) -> Option<String>) -> String {
     }
     out.push_str("</body>\n</html>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::inline;
+
+    /// What the Markdown of a document means, the page shows: no `**` is printed.
+    #[test]
+    fn strong_and_code_spans_become_tags() {
+        assert_eq!(
+            inline("a **b** `c**d` <e>"),
+            "a <strong>b</strong> <code>c**d</code> &lt;e&gt;"
+        );
+        assert_eq!(inline("odd ** one"), "odd ** one");
+        assert_eq!(inline("**RBF-STA** tracks"), "<strong>RBF-STA</strong> tracks");
+    }
 }

@@ -52,19 +52,20 @@ fn slug(label: &str) -> String {
         .to_string()
 }
 
-/// Samples of the steady-state windows, from the reference column (a new segment wherever
-/// the reference jumps).
-fn windows_of(reference: &[f64]) -> Vec<std::ops::Range<usize>> {
-    let mut seg = 0u64;
-    let segments: Vec<u64> = reference
+/// The steady-state windows (the second half of every reference segment, docs/spec.md §5)
+/// of a run sampled at `t`, with the segments the simulator counts: between the jumps of a
+/// square wave, one segment for a step or a sine.
+fn windows_of(reference: &ReferenceSpec, t: &[f64]) -> Vec<std::ops::Range<usize>> {
+    let square = match (reference.kind, reference.frequency_hz) {
+        (ReferenceKind::Square, Some(frequency)) => Some(supertwist_sim::Reference::Square {
+            amplitude: 0.0,
+            frequency,
+        }),
+        _ => None,
+    };
+    let segments: Vec<u64> = t
         .iter()
-        .enumerate()
-        .map(|(k, &r)| {
-            if k > 0 && r != reference[k - 1] && (r - reference[k - 1]).abs() > 1e-12 {
-                seg += 1;
-            }
-            seg
-        })
+        .map(|&t| square.map_or(0, |r| r.segment(t)))
         .collect();
     steady_state_windows(&segments)
 }
@@ -93,7 +94,7 @@ fn findings(data: &OutputData) -> Vec<String> {
         // The link's largest excursion from the reference in the steady-state windows.
         let link = r.trajectory.as_ref().and_then(|tr| {
             let (rf, phi) = (tr.get("reference"), tr.get("phi"));
-            windows_of(rf)
+            windows_of(&data.scenario.reference, tr.get("t"))
                 .into_iter()
                 .flat_map(|w| w.map(|k| (rf[k] - phi[k]).abs() * deg))
                 .filter(|v| v.is_finite())
@@ -204,7 +205,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
         .filter(|(_, r)| r.trajectory.as_ref().is_some_and(|t| !t.is_empty()))
         .collect();
     for &(i, r) in &with_traj {
-        figs.extend(run_figures(paper, i, r));
+        figs.extend(run_figures(paper, &data.scenario.reference, i, r));
     }
     let mut joints: Vec<usize> = with_traj.iter().map(|(_, r)| r.joint).collect();
     joints.dedup();
@@ -227,7 +228,7 @@ pub fn figures(data: &OutputData) -> Vec<Figure> {
 
 /// The tracking and the torque of run `r` (the `i`-th of the folder), as the paper draws
 /// them per controller and joint.
-fn run_figures(paper: bool, i: usize, r: &RunData) -> Vec<Figure> {
+fn run_figures(paper: bool, reference: &ReferenceSpec, i: usize, r: &RunData) -> Vec<Figure> {
     let mut figs = Vec::new();
     let tr = r.trajectory.as_ref().expect("filtered");
     let t = tr.get("t");
@@ -274,7 +275,7 @@ fn run_figures(paper: bool, i: usize, r: &RunData) -> Vec<Figure> {
         ),
         tracking,
     ));
-    let windows = windows_of(tr.get("reference"));
+    let windows = windows_of(reference, tr.get("t"));
     let u = tr.get("u");
     let full = Panel {
         title: format!("{}, {}: control effort", r.label, r.joint_name),
@@ -323,7 +324,7 @@ fn joint_figures(data: &OutputData, j: usize, runs: &[(usize, &RunData)]) -> Vec
             .collect()
     };
     let first = runs[0].1.trajectory.as_ref().expect("filtered");
-    let windows = windows_of(first.get("reference"));
+    let windows = windows_of(&data.scenario.reference, first.get("t"));
     let columns_of = |col: &str| -> Vec<Vec<f64>> {
         runs.iter()
             .map(|(_, r)| {
