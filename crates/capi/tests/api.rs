@@ -30,6 +30,15 @@ fn bad_parameters_are_a_code_and_the_key_path() {
     let (status, c, message) = new(&EXAMPLE.replace("lambda2 = 110.0", "lambda2 = -1.0"));
     assert_eq!(status, StStatus::Invalid);
     assert!(c.is_null());
+    // The message docs/c-api.md shows is the one a C program gets.
+    let doc = include_str!("../../../docs/c-api.md");
+    let shown = doc
+        .split("with the one-line message in `error`")
+        .nth(1)
+        .and_then(|rest| rest.split("e.g. `").nth(1))
+        .and_then(|rest| rest.split('`').next())
+        .expect("docs/c-api.md shows an example message");
+    assert_eq!(message, shown);
     assert!(
         message.contains("joints[0].controllers[0].lambda2"),
         "{message}"

@@ -444,3 +444,56 @@ fn coupled_runs_share_lanes_with_the_numbers_of_each_alone() {
         }
     }
 }
+
+/// A metric skewed by a few runaway runs (ISE 0.14 in 92 runs, 24 to 7.6e5 in 8, as STA's
+/// on the robustness study once was) gets an interval that stays within the runs' values,
+/// the bootstrap's, said so; the runaway runs are named as such; a symmetric sample keeps
+/// Student's t.
+#[test]
+fn runaway_runs_are_named_and_intervals_respect_the_quantity() {
+    let mut ise: Vec<f64> = (0..92).map(|i| 0.14 + 1e-4 * i as f64).collect();
+    ise.extend([24.0, 50.0, 500.0, 1e3, 1e4, 1e5, 3e5, 7.6e5]);
+    let t = study::stats(&ise, true).unwrap();
+    assert!(
+        t.ci95.unwrap()[0] < 0.0,
+        "the t interval reaches below zero"
+    );
+    let s = study::stats_non_negative(&ise, true).unwrap();
+    let [lo, hi] = s.ci95.unwrap();
+    assert_eq!(s.interval, study::IntervalMethod::Bootstrap);
+    assert!(
+        lo >= s.min && lo < s.mean && s.mean < hi && hi <= s.max,
+        "[{lo}, {hi}]"
+    );
+    assert!(s.interval_text().ends_with("(bootstrap)"));
+    // The same values in another order: the same interval.
+    let mut shuffled = ise.clone();
+    shuffled.reverse();
+    assert_eq!(
+        study::stats_non_negative(&shuffled, true).unwrap().ci95,
+        s.ci95
+    );
+    // A sample without a runaway keeps the t interval.
+    let calm = study::stats_non_negative(&ise[..92], true).unwrap();
+    assert_eq!(calm.interval, study::IntervalMethod::StudentT);
+    let rows: Vec<StudyRow> = ise
+        .iter()
+        .enumerate()
+        .map(|(run, &v)| StudyRow {
+            run: run as u64,
+            seed: 1,
+            joint: 1,
+            controller: supertwist_lab::scenario::ControllerKind::Sta,
+            label: "STA".into(),
+            variation: [0.0; 5],
+            metrics: Some(supertwist_lab::Metrics {
+                ise: v,
+                ..Default::default()
+            }),
+            diverged_time: None,
+        })
+        .collect();
+    let refs: Vec<&StudyRow> = rows.iter().collect();
+    let far: Vec<u64> = study::far_out(&refs).iter().map(|f| f.0).collect();
+    assert_eq!(far, (92..100).collect::<Vec<u64>>());
+}

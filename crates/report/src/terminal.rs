@@ -99,7 +99,7 @@ pub fn study_lines(summary: &Summary) -> String {
             .iter()
             .find(|(k, _)| k == "mse")
             .and_then(|(_, s)| s.as_ref());
-        let _ = writeln!(
+        let _ = write!(
             out,
             "joint {} {:<18} runs {:>6}  diverged {:>4}  mse mean {}  median {}",
             g.joint,
@@ -109,6 +109,14 @@ pub fn study_lines(summary: &Summary) -> String {
             mse.map_or("—".into(), |s| format_value(s.mean)),
             mse.map_or("—".into(), |s| format_value(s.median)),
         );
+        if !g.far_out.is_empty() {
+            let _ = write!(
+                out,
+                "  ran away {} (finished, ISE beyond P75 + 3 IQR)",
+                g.far_out.len()
+            );
+        }
+        out.push('\n');
     }
     out
 }

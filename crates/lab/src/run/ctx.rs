@@ -37,7 +37,12 @@ impl Ctx<'_> {
             "center span" => "rbf.center_span".into(),
             p => p.to_string(),
         };
-        self.invalid(format!("{prefix}{key}"), e.to_string())
+        // The key path names the parameter: the message says what is allowed.
+        let message = e.to_string();
+        let message = message
+            .strip_prefix(e.parameter())
+            .map_or(message.as_str(), str::trim_start);
+        self.invalid(format!("{prefix}{key}"), message)
     }
 
     /// A number that must satisfy `ok`.

@@ -30,16 +30,49 @@ pub struct Stats {
     /// Maximum.
     pub max: f64,
     /// 95 % confidence interval of the mean, Student's t with n − 1 degrees of freedom
-    /// (`mean ± t s/√n`). `None` where there is no interval to give: one run, or the fixed
-    /// corners of a vertex study, which are not a random sample.
+    /// (`mean ± t s/√n`), or a percentile bootstrap's where the t interval would reach
+    /// below zero for a quantity that cannot ([`IntervalMethod`]). `None` where there is no
+    /// interval to give: one run, or the fixed corners of a vertex study, which are not a
+    /// random sample.
     pub ci95: Option<[f64; 2]>,
+    /// How `ci95` was made.
+    #[serde(default, skip_serializing_if = "IntervalMethod::is_student_t")]
+    pub interval: IntervalMethod,
+}
+
+/// How a 95 % interval of the mean was made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntervalMethod {
+    /// `mean ± t s/√n`: the sample mean is near normal.
+    #[default]
+    StudentT,
+    /// The 2.5th and 97.5th percentiles of the means of 4000 resamples (Efron's percentile
+    /// bootstrap), seeded by the values: for a non-negative quantity whose runs are so skewed
+    /// (a few runaway runs) that the t interval reaches below zero. Every resampled mean is a
+    /// mean of the quantity's own values, so the interval stays within them.
+    Bootstrap,
+}
+
+impl IntervalMethod {
+    fn is_student_t(&self) -> bool {
+        *self == IntervalMethod::StudentT
+    }
 }
 
 impl Stats {
     /// `[lo, hi]` of the 95 % interval, or why there is none.
     pub fn interval_text(&self) -> String {
         match self.ci95 {
-            Some([lo, hi]) => format!("[{}, {}]", format_value(lo), format_value(hi)),
+            Some([lo, hi]) => format!(
+                "[{}, {}]{}",
+                format_value(lo),
+                format_value(hi),
+                match self.interval {
+                    IntervalMethod::StudentT => "",
+                    IntervalMethod::Bootstrap => " (bootstrap)",
+                }
+            ),
             None if self.n < 2 => "— (one run)".into(),
             None => "— (corners)".into(),
         }
@@ -109,6 +142,34 @@ pub fn t_975(dof: usize) -> f64 {
 /// `None` for an empty sample; non-finite values are not counted. `interval`: whether the
 /// values are a random sample, whose mean an interval describes.
 pub fn stats(values: &[f64], interval: bool) -> Option<Stats> {
+    stats_of(values, interval, false)
+}
+
+/// [`stats`] of a quantity that cannot be negative (every metric is such): where the t
+/// interval would reach below zero, the percentile bootstrap's is given instead.
+pub fn stats_non_negative(values: &[f64], interval: bool) -> Option<Stats> {
+    stats_of(values, interval, true)
+}
+
+/// The percentile bootstrap's 95 % interval of the mean of `values` (finite, at least two),
+/// from 4000 resamples drawn by a generator seeded with the values themselves: the same
+/// values give the same interval, in any order of the runs.
+fn bootstrap_ci95(sorted: &[f64]) -> [f64; 2] {
+    use rand::{RngExt, SeedableRng};
+    const RESAMPLES: usize = 4000;
+    let seed = sorted.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, v| {
+        (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3)
+    });
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let n = sorted.len();
+    let mut means: Vec<f64> = (0..RESAMPLES)
+        .map(|_| (0..n).map(|_| sorted[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    [percentile(&means, 2.5), percentile(&means, 97.5)]
+}
+
+fn stats_of(values: &[f64], interval: bool, non_negative: bool) -> Option<Stats> {
     let mut s: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     if s.is_empty() {
         return None;
@@ -120,11 +181,16 @@ pub fn stats(values: &[f64], interval: bool) -> Option<Stats> {
     } else {
         0.0
     };
-    let ci95 = (interval && n > 1).then(|| {
+    let mut ci95 = (interval && n > 1).then(|| {
         let half = t_975(n - 1) * std / (n as f64).sqrt();
         [mean - half, mean + half]
     });
     s.sort_by(f64::total_cmp);
+    let mut method = IntervalMethod::StudentT;
+    if non_negative && s[0] >= 0.0 && ci95.is_some_and(|[lo, _]| lo < 0.0) {
+        ci95 = Some(bootstrap_ci95(&s));
+        method = IntervalMethod::Bootstrap;
+    }
     Some(Stats {
         n,
         mean,
@@ -137,6 +203,7 @@ pub fn stats(values: &[f64], interval: bool) -> Option<Stats> {
         p95: percentile(&s, 95.0),
         max: s[n - 1],
         ci95,
+        interval: method,
     })
 }
 
@@ -153,6 +220,11 @@ pub struct Group {
     pub runs: usize,
     /// Runs that diverged (not averaged in).
     pub diverged: Vec<u64>,
+    /// Runs that finished but ran away, `(run, ISE)`: their ISE beyond Tukey's far-out
+    /// fence, `P75 + 3 (P75 − P25)` of the group's finished runs ([`far_out`]). They stayed
+    /// below the divergence limit and are averaged in; they are what makes a mean large.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub far_out: Vec<(u64, f64)>,
     /// Per metric.
     pub metrics: Vec<(String, Option<Stats>)>,
     /// Vertex studies: the worst corner per metric, `(run index, value)`.
@@ -208,6 +280,23 @@ pub fn paired_difference(
     stats(&d, interval)
 }
 
+/// The runs among `rows` (one controller on one joint) whose ISE lies beyond Tukey's far-out
+/// fence `P75 + 3 (P75 − P25)` of the finished runs' ISEs: runs that did not diverge but
+/// left the reference far behind, as no run near the others did. None below four runs.
+pub fn far_out(rows: &[&StudyRow]) -> Vec<(u64, f64)> {
+    let ise = |r: &StudyRow| r.metrics.map(|m| m.ise).filter(|v| v.is_finite());
+    let mut v: Vec<f64> = rows.iter().filter_map(|r| ise(r)).collect();
+    if v.len() < 4 {
+        return vec![];
+    }
+    v.sort_by(f64::total_cmp);
+    let (q1, q3) = (percentile(&v, 25.0), percentile(&v, 75.0));
+    let fence = q3 + 3.0 * (q3 - q1);
+    rows.iter()
+        .filter_map(|r| Some((r.run, ise(r).filter(|&x| x > fence)?)))
+        .collect()
+}
+
 /// Summarizes rows.
 pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
     let mut keys: Vec<(usize, String, crate::scenario::ControllerKind)> = vec![];
@@ -229,6 +318,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                 .filter(|r| r.diverged_time.is_some())
                 .map(|r| r.run)
                 .collect();
+            let far_out = far_out(&mine);
             let metrics = Metrics::KEYS
                 .iter()
                 .map(|k| {
@@ -236,7 +326,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                         .iter()
                         .filter_map(|r| r.metrics.and_then(|m| m.get(k)))
                         .collect();
-                    (k.to_string(), stats(&v, !meta.vertices))
+                    (k.to_string(), stats_non_negative(&v, !meta.vertices))
                 })
                 .collect();
             let worst_corner = if meta.vertices {
@@ -263,6 +353,7 @@ pub fn summarize(meta: StudyMeta, rows: &[StudyRow]) -> Summary {
                 controller: *controller,
                 runs: mine.len(),
                 diverged,
+                far_out,
                 metrics,
                 worst_corner,
             }

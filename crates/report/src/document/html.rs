@@ -108,6 +108,9 @@ mod tests {
             "a <strong>b</strong> <code>c**d</code> &lt;e&gt;"
         );
         assert_eq!(inline("odd ** one"), "odd ** one");
-        assert_eq!(inline("**RBF-STA** tracks"), "<strong>RBF-STA</strong> tracks");
+        assert_eq!(
+            inline("**RBF-STA** tracks"),
+            "<strong>RBF-STA</strong> tracks"
+        );
     }
 }

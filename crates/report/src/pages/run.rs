@@ -1447,19 +1447,29 @@ fn sweep_blocks(sweep: &Sweep, figs: &[Figure]) -> Vec<Block> {
 }
 
 fn diag_sentence(data: &OutputData) -> String {
-    let worst = data
+    let with: Vec<_> = data
         .runs
         .iter()
         .filter_map(|r| r.diagnostics.map(|d| (r, d)))
+        .collect();
+    let silent = with
+        .iter()
         .max_by(|a, b| a.1.dead_fraction.total_cmp(&b.1.dead_fraction));
-    match worst {
-        Some((r, d)) if d.dead_fraction > 0.05 => format!(
+    let widest = with
+        .iter()
+        .max_by(|a, b| a.1.max_abs_center.total_cmp(&b.1.max_abs_center));
+    match (silent, widest) {
+        (Some((r, d)), Some((w, wd))) if d.dead_fraction > 0.05 => format!(
             "With the paper's learning rates at this sample time the center law carries centers far outside the inputs' range \
-             (largest |c| {} for {} on joint {}), and that network was silent for {:.0} % of the run: its f_hat then \
-             contributes nothing, and the switching term alone holds the joint.",
-            format_value(d.max_abs_center),
+             (the largest |c| of any network, {}, is {}'s on joint {}), and the most silent network, {}'s on joint {} (its \
+             largest |c| {}), was silent for {:.0} % of the run: its f_hat then contributes nothing, and the switching term \
+             alone holds the joint.",
+            format_value(wd.max_abs_center),
+            w.label,
+            w.joint,
             r.label,
             r.joint,
+            format_value(d.max_abs_center),
             100.0 * d.dead_fraction
         ),
         _ => String::new(),

@@ -59,7 +59,10 @@ pub fn document(summary: &Summary) -> Vec<Block> {
                 "The corners are fixed, not a random sample: no confidence interval describes them, and the table gives the \
                  worst corner instead."
             } else {
-                "Intervals are 95 % for the mean, Student's t with n − 1 degrees of freedom (mean ± t s/√n); one run has none."
+                "Intervals are 95 % for the mean, Student's t with n − 1 degrees of freedom (mean ± t s/√n); one run has none. \
+                 Where a few runaway runs skew a metric so that the t interval would reach below zero, which no metric \
+                 can, the interval is the percentile bootstrap's (4000 resamples, marked \"bootstrap\"), which stays within \
+                 the runs' own values."
             }
         )),
     ];
@@ -85,6 +88,42 @@ pub fn document(summary: &Summary) -> Vec<Block> {
     if !diverged.is_empty() {
         b.push(Block::Heading(2, "Diverged runs".into()));
         b.push(Block::List(diverged));
+    }
+    let far: Vec<&supertwist_lab::study::Group> = summary
+        .groups
+        .iter()
+        .filter(|g| !g.far_out.is_empty())
+        .collect();
+    if !far.is_empty() {
+        b.push(Block::Heading(2, "Runs that ran away".into()));
+        b.push(Block::Para(
+            "These runs finished (their state stayed below the divergence limit of 10⁶) but left the reference far \
+             behind: their ISE lies beyond Tukey's far-out fence, P75 + 3 (P75 − P25) of their group. They are counted \
+             in the statistics above, where they make the mean and the standard deviation large; the median is what \
+             the other runs did."
+                .into(),
+        ));
+        b.push(Block::List(
+            far.iter()
+                .map(|g| {
+                    let runs = g.runs - g.diverged.len();
+                    let ise = g.far_out.iter().map(|f| f.1);
+                    let lo = ise.clone().fold(f64::INFINITY, f64::min);
+                    let hi = ise.fold(f64::NEG_INFINITY, f64::max);
+                    let which: Vec<u64> = g.far_out.iter().map(|f| f.0).collect();
+                    format!(
+                        "joint {} {}: {} of {} finished runs, ISE from {} to {}: runs {:?}",
+                        g.joint,
+                        g.label,
+                        g.far_out.len(),
+                        runs,
+                        format_value(lo),
+                        format_value(hi),
+                        which
+                    )
+                })
+                .collect(),
+        ));
     }
     b
 }
