@@ -915,6 +915,16 @@ fn verify_writes_its_report_and_passes() {
     );
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("pass") && !table.contains("FAIL"), "{table}");
+    // Nothing is cut, and what report.md qualifies the terminal qualifies too.
+    assert!(!table.contains('…'), "{table}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("verify.json")).unwrap()).unwrap();
+    for c in json["verify"].as_array().unwrap() {
+        for key in ["name", "measured", "expected", "detail"] {
+            let text = c[key].as_str().unwrap();
+            assert!(table.contains(text), "the terminal shows {key} '{text}'");
+        }
+    }
     for f in [
         "verify.json",
         "report.md",

@@ -60,32 +60,26 @@ pub fn metrics_table(results: &[RunResult]) -> String {
     out
 }
 
-/// The verification as a table: one line per check.
+/// The verification, one check at a time and nothing cut: its group, verdict and name, then
+/// what was measured against what theory predicts, then what it shows (the qualifications
+/// report.md gives, such as a bound held only on the known part of V(0)).
 pub fn verify_table(checks: &[Check]) -> String {
-    let mut out = format!(
-        "{:<3} {:<58} {:<40} {:<34} {}\n",
-        "#", "check", "measured", "expected", "result"
-    );
+    let mut out = String::new();
     for c in checks {
         let status = match c.status {
             Status::Pass => "pass",
             Status::Fail => "FAIL",
             Status::Info => "info",
         };
-        let cut = |s: &str, n: usize| {
-            if s.chars().count() > n {
-                format!("{}…", s.chars().take(n - 1).collect::<String>())
-            } else {
-                s.to_string()
-            }
-        };
-        out.push_str(&format!(
-            "{:<3} {:<58} {:<40} {:<34} {status}\n",
-            c.group,
-            cut(&c.name, 58),
-            cut(&c.measured, 40),
-            cut(&c.expected, 34)
-        ));
+        let _ = writeln!(out, "{:<2} {status:<4}  {}", c.group, c.name);
+        let _ = writeln!(
+            out,
+            "         measured {}; expected {}",
+            c.measured, c.expected
+        );
+        if !c.detail.is_empty() {
+            let _ = writeln!(out, "         {}", c.detail);
+        }
     }
     out
 }
