@@ -316,3 +316,41 @@ fn requests_a_plant_cannot_take_are_answered_with_why() {
     assert_eq!(served.stats.other_version, 1);
     assert_eq!(served.stats.steps, 1);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// Malformed datagrams (valid requests with bytes changed, cut or appended, and noise)
+    /// never panic the plant, never step it, and whatever it answers is a datagram of its
+    /// own version that decodes.
+    #[test]
+    fn malformed_datagrams_never_step_the_plant(
+        edits in proptest::collection::vec((0usize..48, proptest::num::u8::ANY, 0u8..3), 1..6),
+        noise in proptest::collection::vec(proptest::num::u8::ANY, 0..120),
+    ) {
+        use rig::protocol::{Answer, Request, RequestKind};
+        let src = scenario("nominal", &["duration=1"]);
+        let mut served = Served::new(&src.spec, &src.origin).unwrap();
+        let from: SocketAddr = "127.0.0.1:9".parse().unwrap();
+        let hello = Request { kind: RequestKind::Hello, joint: 1, session: 5, seq: 0, t: 0.0, torque: 0.0 };
+        served.handle(&hello.encode(), from);
+        let step = Request { kind: RequestKind::Step, joint: 1, session: 5, seq: 0, t: 0.0, torque: 0.1 };
+        let mut bytes = step.encode().to_vec();
+        for (at, byte, how) in edits {
+            match how {
+                0 if at < bytes.len() => bytes[at] = byte,
+                1 => bytes.truncate(at.min(bytes.len())),
+                _ => bytes.push(byte),
+            }
+        }
+        for datagram in [&bytes[..], &noise[..]] {
+            if datagram == step.encode() {
+                continue;
+            }
+            for (_, answer) in served.handle(datagram, from) {
+                proptest::prop_assert!(Answer::decode(&answer.encode()).is_ok());
+            }
+        }
+        proptest::prop_assert_eq!(served.stats.steps, 0);
+    }
+}

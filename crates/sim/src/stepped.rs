@@ -218,4 +218,43 @@ mod tests {
         assert_eq!(c.state(), &before);
         assert_eq!(c.samples(), 0);
     }
+
+    fn value() -> impl proptest::strategy::Strategy<Value = f64> {
+        use proptest::prelude::*;
+        prop_oneof![
+            4 => -1.0f64..1.0,
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(f64::NEG_INFINITY),
+            1 => Just(1e300),
+            1 => Just(-1e300),
+        ]
+    }
+
+    proptest::proptest! {
+        /// Whatever samples come, in whatever order: an accepted one returns a finite
+        /// torque and leaves a bounded state, a refused one leaves the state exactly as it
+        /// was, and the count of samples counts the accepted ones.
+        #[test]
+        fn no_sequence_of_samples_poisons_the_state(
+            samples in proptest::collection::vec(proptest::array::uniform6(value()), 1..60),
+            lambda2 in proptest::prop_oneof![proptest::strategy::Just(300.0), proptest::strategy::Just(1e300)],
+        ) {
+            let mut c = sta(lambda2);
+            let mut accepted = 0;
+            for [r, r_dot, r_ddot, theta, theta_dot, phi] in samples {
+                let s = Sample { r, r_dot, r_ddot, y: Measured { theta, theta_dot, phi } };
+                let before = c.state().clone();
+                match c.step(&s) {
+                    Ok(out) => {
+                        accepted += 1;
+                        proptest::prop_assert!(out.u.is_finite());
+                        proptest::prop_assert!(c.state().is_bounded(DIVERGENCE_LIMIT));
+                    }
+                    Err(_) => proptest::prop_assert_eq!(c.state(), &before),
+                }
+            }
+            proptest::prop_assert_eq!(c.samples(), accepted);
+        }
+    }
 }
