@@ -1302,3 +1302,34 @@ fn runs_fit_the_processs_own_memory_limit() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(fast.join("metrics.json").is_file());
 }
+
+/// `--set key.path=` takes a key out: the square wave's frequency goes with it, so the
+/// reference can become a step; a key that is not there is refused by name.
+#[test]
+fn an_empty_set_takes_a_key_out() {
+    let dir = scratch("unset");
+    let o = supertwist(&["check", "nominal", "--set", "reference.kind=step"], &dir);
+    assert_eq!(o.status.code(), Some(2), "frequency_hz is not a step's key");
+    let o = supertwist(
+        &[
+            "check",
+            "nominal",
+            "--set",
+            "reference.kind=step",
+            "--set",
+            "reference.frequency_hz=",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = supertwist(
+        &["check", "nominal", "--set", "reference.frequncy_hz="],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("reference.frequncy_hz=: has no such key to remove"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -190,3 +190,11 @@ def test_ctrl_c_at_any_moment_of_a_tune_raises_and_never_hangs(delay):
     assert "KeyboardInterrupt" in err, err
     assert "panicked" not in err, err
     assert time.monotonic() - t0 < 30
+
+
+def test_none_in_set_takes_a_key_out_as_an_empty_set_does():
+    step = supertwist.run("nominal", {"reference.kind": "step", "reference.frequency_hz": None, "duration": 0.5},
+                          trajectories=False, progress=False)
+    assert 'kind = "step"' in step.scenario and "frequency_hz" not in step.scenario.split("[reference]")[1].split("[")[0]
+    with pytest.raises(supertwist.ScenarioError, match="has no such key to remove"):
+        supertwist.run("nominal", {"reference.frequncy_hz": None}, progress=False)

@@ -102,8 +102,13 @@ pub fn apply_overrides(text: &str, origin: &str, sets: &[String]) -> Result<Stri
             .split_once('=')
             .ok_or_else(|| bad("expected key.path=value".into()))?;
         let raw = raw.trim();
-        let value = parse_value(raw);
         let steps = parse_path(path.trim()).map_err(bad)?;
+        if raw.is_empty() {
+            // `key.path=` with nothing after it takes the key out.
+            remove_key(&mut doc, &steps).map_err(bad)?;
+            continue;
+        }
+        let value = parse_value(raw);
         set_value(&mut doc, &steps, value).map_err(bad)?;
     }
     let mut out = toml::to_string(&doc).expect("a TOML table always serializes");
@@ -242,6 +247,34 @@ fn parse_value(raw: &str) -> toml::Value {
     }
 }
 
+/// Takes the key at `steps` out of `doc` (a table's key; an array's entries are kept, since
+/// removing one would renumber the others). A key that is not there is an error: a misspelt
+/// path never passes for a removal.
+fn remove_key(doc: &mut toml::Table, steps: &[Step]) -> Result<(), String> {
+    let (last, parents) = steps.split_last().ok_or("empty key path")?;
+    let Step::Key(key) = last else {
+        return Err("an array's entry cannot be removed, only a table's key".into());
+    };
+    let missing = || "has no such key to remove".to_string();
+    let mut here = doc;
+    let mut steps = parents.iter().peekable();
+    while let Some(step) = steps.next() {
+        let Step::Key(k) = step else {
+            return Err(missing());
+        };
+        let mut value = here.get_mut(k).ok_or_else(missing)?;
+        while let Some(Step::Index(n)) = steps.peek() {
+            value = value
+                .as_array_mut()
+                .and_then(|a| a.get_mut(*n))
+                .ok_or_else(missing)?;
+            steps.next();
+        }
+        here = value.as_table_mut().ok_or_else(missing)?;
+    }
+    here.remove(key).map(drop).ok_or_else(missing)
+}
+
 fn set_value(doc: &mut toml::Table, steps: &[Step], value: toml::Value) -> Result<(), String> {
     let mut root = toml::Value::Table(std::mem::take(doc));
     let result = set_in(&mut root, steps, value);
@@ -294,6 +327,34 @@ fn set_in(here: &mut toml::Value, steps: &[Step], value: toml::Value) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `key.path=` with nothing after it takes a key out, also inside arrays of tables; a
+    /// key that is not there is refused, naming the path.
+    #[test]
+    fn an_empty_value_removes_the_key() {
+        let text =
+            "a = 1\n[r]\nkind = \"square\"\nfrequency_hz = 0.1\n[[j]]\n[[j.c]]\nk = 1\nm = 2\n";
+        let out = apply_overrides(
+            text,
+            "f",
+            &[
+                "r.frequency_hz=".into(),
+                "r.kind=step".into(),
+                "j[0].c[0].m=".into(),
+            ],
+        )
+        .unwrap();
+        let doc: toml::Table = out.parse().unwrap();
+        assert!(doc["r"].get("frequency_hz").is_none());
+        assert_eq!(doc["r"]["kind"].as_str(), Some("step"));
+        assert!(doc["j"][0]["c"][0].get("m").is_none() && doc["j"][0]["c"][0].get("k").is_some());
+        for bad in ["r.frequncy_hz=", "j[3].c[0].m=", "a.b="] {
+            let e = apply_overrides(text, "f", &[bad.into()])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("has no such key to remove"), "{bad}: {e}");
+        }
+    }
 
     #[test]
     fn integers_up_to_u64_max_pass_through() {

@@ -100,6 +100,10 @@ def _sets(set: Optional[Mapping[str, Any]]) -> List[str]:
         return []
     out = []
     for key, value in set.items():
+        if value is None:
+            # `key=` with nothing after it: the key is taken out, as on the command line.
+            out.append(f"{key}=")
+            continue
         if isinstance(value, bool):
             text = "true" if value else "false"
         elif isinstance(value, str):
