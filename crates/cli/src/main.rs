@@ -133,7 +133,9 @@ enum Command {
     Fmu {
         /// The scenario (TOML), or a built-in name such as `nominal`.
         file: PathBuf,
-        /// Which FMUs: `controller`, `plant`, `closed-loop` (comma-separated; default all).
+        /// Which FMUs: `controller`, `plant`, `closed-loop` (comma-separated; default these
+        /// three), or `delayed-controller`: a controller without direct feedthrough, for
+        /// masters that exchange values only after each step (docs/fmu.md).
         #[arg(long = "kind", value_delimiter = ',', value_parser = fmu_kind)]
         kinds: Vec<cosim::FmuKind>,
         /// Which standards: `2`, `3` (comma-separated; default both).
@@ -500,11 +502,13 @@ fn verify(out: &Path, jobs: usize, quick: bool) -> anyhow::Result<()> {
 
 /// `--kind` of `fmu`.
 fn fmu_kind(s: &str) -> Result<cosim::FmuKind, String> {
-    cosim::FmuKind::ALL
+    cosim::FmuKind::EVERY
         .into_iter()
         .find(|k| k.name() == s)
         .ok_or_else(|| {
-            format!("'{s}' is not an FMU kind (allowed: controller, plant, closed-loop)")
+            format!(
+                "'{s}' is not an FMU kind (allowed: controller, delayed-controller, plant, closed-loop)"
+            )
         })
 }
 

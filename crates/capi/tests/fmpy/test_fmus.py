@@ -312,6 +312,69 @@ def test_a_saved_state_restored_replays_the_same_steps(nominal, version):
 
 
 @pytest.fixture(scope="module")
+def delayed(tmp_path_factory):
+    """nominal's controllers without direct feedthrough and its plants, and the run with one
+    sample of actuator delay on each joint."""
+    fmus = tmp_path_factory.mktemp("fmus") / "delayed-fmu"
+    subprocess.run(
+        [BIN, "fmu", "nominal", "--kind", "delayed-controller,plant", "--out", str(fmus),
+         "--library", LIBRARY],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    run = tmp_path_factory.mktemp("run") / "nominal-delay1"
+    sets = ["--set", "joints[0].delay_samples=1", "--set", "joints[1].delay_samples=1"]
+    subprocess.run([BIN, "run", "nominal", "--out", str(run), *sets], check=True,
+                   stdout=subprocess.DEVNULL)
+    listed = json.loads((fmus / "fmus.json").read_text())
+    metrics = json.loads((run / "metrics.json").read_text())["runs"]
+    return fmus, run, listed, metrics
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_delayed_controller_under_an_after_step_master_is_the_run_with_one_sample_of_delay(delayed, version):
+    # The master of libcosim and of fmu-manipulation-toolbox's containers: every FMU steps,
+    # then values are exchanged, so an input set at t_k is read by the step from t_k.
+    fmus, run, listed, metrics = delayed
+    controllers = [f for f in listed if f["kind"] == "delayed-controller" and f["file"].startswith(version)]
+    assert len(controllers) == 6
+    for f in controllers:
+        md = read_model_description(str(fmus / f["file"]))
+        outputs = [u for u in md.outputs]
+        assert outputs and all(not u.dependencies for u in outputs), "no direct feedthrough"
+        want = next(m for m in metrics if m["joint"] == f["joint"] and m["label"] == f["controller"])
+        ref = np.genfromtxt(run / want["csv"], delimiter=",", names=True)["reference"]
+        c = Slave(fmus / f["file"], "controller")
+        p = Slave(fmus / version / f"joint{f['joint']}_plant.fmu", "plant")
+        c.init()
+        p.init()
+
+        def exchange(i):
+            y = p.get(["theta_measured", "theta_dot_measured", "phi_measured"])
+            c.set(["r", "r_dot", "r_ddot", "theta", "theta_dot", "phi"], [ref[i], 0.0, 0.0, *y])
+            (u,) = c.get(["u"])
+            p.set(["u"], [u])
+            return u
+
+        n = len(ref)
+        log = np.zeros((n, 5))
+        u = exchange(0)
+        for i in range(n):
+            x = p.get(["theta", "theta_dot", "phi"])
+            log[i] = [ref[i], x[0], x[1], x[2], u]
+            if i + 1 < n:
+                c.step(i * TS)
+                p.step(i * TS)
+                u = exchange(i + 1)
+        k = c.start["k"]
+        c.free()
+        p.free()
+        got = metrics_of(*log.T, float(k))
+        for key, value in got.items():
+            assert value == pytest.approx(want[key], rel=1e-9, abs=1e-300), (f["file"], key)
+
+
+@pytest.fixture(scope="module")
 def coupled(tmp_path_factory):
     """The coupled robot's FMUs (two joints, one plant) and its run, 3 s of it."""
     sets = ["--set", "duration=3"]

@@ -36,8 +36,14 @@ use supertwist_sim::{
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FmuKind {
-    /// One controller: measurements and reference in, torque out.
+    /// One controller: measurements and reference in, torque out, the outputs at `t_k` those
+    /// of the update from the inputs at `t_k` (direct feedthrough).
     Controller,
+    /// One controller without direct feedthrough, for masters that exchange values only
+    /// after each step: `doStep` from `t_k` takes the update of the inputs set at `t_k`, and
+    /// the outputs read after it (at `t_k+1`) are that update's. Connected to its plant by
+    /// such a master it is the run with one more sample of actuator delay.
+    DelayedController,
     /// The joint's true plant with its integrator, disturbance and sensor: torque in,
     /// angles, rates and what the sensor reads out.
     Plant,
@@ -47,13 +53,26 @@ pub enum FmuKind {
 }
 
 impl FmuKind {
-    /// Every kind.
+    /// The kinds `supertwist fmu` writes unless `--kind` says otherwise.
     pub const ALL: [FmuKind; 3] = [FmuKind::Controller, FmuKind::Plant, FmuKind::ClosedLoop];
+    /// Every kind.
+    pub const EVERY: [FmuKind; 4] = [
+        FmuKind::Controller,
+        FmuKind::DelayedController,
+        FmuKind::Plant,
+        FmuKind::ClosedLoop,
+    ];
+
+    /// A controller, with or without direct feedthrough.
+    pub fn is_controller(self) -> bool {
+        matches!(self, FmuKind::Controller | FmuKind::DelayedController)
+    }
 
     /// The kind's name (`closed-loop`).
     pub fn name(self) -> &'static str {
         match self {
             FmuKind::Controller => "controller",
+            FmuKind::DelayedController => "delayed-controller",
             FmuKind::Plant => "plant",
             FmuKind::ClosedLoop => "closed-loop",
         }
@@ -455,6 +474,10 @@ struct Controller {
     /// kept from sample to sample (and swapped with the committed ones at each step), so
     /// that an update allocates nothing.
     next: Next,
+    /// Without direct feedthrough: the outputs of the last committed update (`u`,
+    /// `u_computed`, `e`, `e_dot`, `zeta`, `f_hat`, `v`), what the master reads until the
+    /// next step; all 0 before the first.
+    published: Option<[f64; 7]>,
 }
 
 #[derive(Clone, Debug)]
@@ -687,6 +710,9 @@ impl Instance {
             .filter(|v| v.causality == Causality::Output)
             .count();
         Ok(match &mut self.running {
+            Running::Controller(c) if c.published.is_some() => {
+                c.published.expect("just matched")[n]
+            }
             Running::Controller(c) => {
                 let Next { out, state, u, .. } = c.next();
                 if !(u.is_finite() && out.u.is_finite() && state.is_bounded(DIVERGENCE_LIMIT)) {
@@ -811,6 +837,18 @@ impl Instance {
                     return Err(stopped(Stop::Diverged(time_of(c.k + 1, ts))));
                 }
                 let c = &mut **c;
+                if c.published.is_some() {
+                    let Next { out, state, u, .. } = &c.next;
+                    c.published = Some([
+                        *u,
+                        out.u,
+                        out.e,
+                        out.e_dot,
+                        out.zeta,
+                        out.f_hat,
+                        state.integral(),
+                    ]);
+                }
                 std::mem::swap(&mut c.state, &mut c.next.state);
                 std::mem::swap(&mut c.actuator, &mut c.next.actuator);
                 c.k += 1;
@@ -869,11 +907,13 @@ fn start(spec: &FmuSpec, job: &Job, inputs: &[f64]) -> Result<Running, String> {
                 inputs: inputs.to_vec(),
             },
             FmuKind::ClosedLoop => Running::SharedLoop(Box::new(LiveCoupled::start(shared))),
-            FmuKind::Controller => unreachable!("a controller is of one joint"),
+            FmuKind::Controller | FmuKind::DelayedController => {
+                unreachable!("a controller is of one joint")
+            }
         });
     }
     Ok(match spec.kind {
-        FmuKind::Controller => {
+        FmuKind::Controller | FmuKind::DelayedController => {
             let state = job.law().initial_state();
             let actuator = Actuator::new(job.setup().torque_limit, job.setup().delay_samples);
             Running::Controller(Box::new(Controller {
@@ -884,6 +924,7 @@ fn start(spec: &FmuSpec, job: &Job, inputs: &[f64]) -> Result<Running, String> {
                 ts: job.setup().ts,
                 k: 0,
                 inputs: inputs.try_into().expect("a controller has six inputs"),
+                published: (spec.kind == FmuKind::DelayedController).then_some([0.0; 7]),
             }))
         }
         FmuKind::Plant => Running::Plant {
@@ -931,14 +972,14 @@ pub fn refusal(spec: &FmuSpec) -> Option<String> {
                     .into(),
             );
         }
-        (false, _, 0) | (true, FmuKind::Controller, 0) => {
+        (false, _, 0) | (true, FmuKind::Controller | FmuKind::DelayedController, 0) => {
             return Some("joint 0 (every joint) is only for a scenario with a [plant]".into());
         }
         _ => {}
     }
     let joint = s.joints.get(spec.joint.max(1) - 1)?;
     let c = joint.controllers.get(spec.controller.checked_sub(1)?)?;
-    if spec.kind == FmuKind::Controller && c.kind == ControllerKind::OpenLoop {
+    if spec.kind.is_controller() && c.kind == ControllerKind::OpenLoop {
         return Some(
             "an open-loop controller reads no measurement: it has no controller FMU (its closed-loop FMU plays it)"
                 .into(),
@@ -982,7 +1023,7 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>, Job), Stri
         keys.push(key);
     };
     let loop_params = spec.kind == FmuKind::ClosedLoop;
-    if matches!(spec.kind, FmuKind::Controller | FmuKind::ClosedLoop) {
+    if spec.kind.is_controller() || spec.kind == FmuKind::ClosedLoop {
         for info in &CONTROLLER_KEYS {
             let Some((_, _, kinds)) = crate::tune::KEYS.iter().find(|k| k.0 == info.key) else {
                 continue;
@@ -1041,7 +1082,7 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>, Job), Stri
         }
     }
     let what = match spec.kind {
-        FmuKind::Controller => {
+        FmuKind::Controller | FmuKind::DelayedController => {
             for (name, unit, description) in CONTROLLER_INPUTS {
                 push(
                     name,
@@ -1064,7 +1105,13 @@ fn describe(spec: &FmuSpec) -> Result<(Description, Vec<Option<Key>>, Job), Stri
                     None,
                 );
             }
-            format!("the {} controller", job.label)
+            match spec.kind {
+                FmuKind::DelayedController => format!(
+                    "the {} controller without direct feedthrough (its outputs after a step are the update of the inputs before it)",
+                    job.label
+                ),
+                _ => format!("the {} controller", job.label),
+            }
         }
         FmuKind::Plant => {
             for (name, unit, description) in PLANT_INPUTS {
@@ -1340,7 +1387,7 @@ pub fn specs_of(scenario: &Scenario, kinds: &[FmuKind]) -> (Vec<FmuSpec>, Vec<Sk
         let controllers = scenario.joints.first().map_or(0, |j| j.controllers.len());
         for kind in kinds {
             match kind {
-                FmuKind::Controller => {
+                FmuKind::Controller | FmuKind::DelayedController => {
                     for (j, joint) in scenario.joints.iter().enumerate() {
                         for c in 1..=joint.controllers.len() {
                             consider(spec(*kind, j + 1, c));

@@ -113,6 +113,62 @@ fn controller_and_plant_connected_give_the_rows_of_the_run() {
     }
 }
 
+/// Under a master that exchanges values only after each step, a controller without direct
+/// feedthrough connected to its plant is the run with one more sample of actuator delay, bit
+/// for bit: the plant applies over `[t_k+1, t_k+2)` what the controller computed at `t_k`.
+#[test]
+fn a_delayed_controller_after_each_step_is_the_run_with_one_more_sample_of_delay() {
+    let s = scenario("encoder-levant", &SHORT);
+    let mut later = s.clone();
+    later.joints[0].delay_samples += 1;
+    let want = rows_of(&later, 1, 1);
+    let mut c = Instance::new(spec(FmuKind::DelayedController, 1, 1, &s)).unwrap();
+    let mut p = Instance::new(spec(FmuKind::Plant, 1, 1, &s)).unwrap();
+    c.exit_initialization().unwrap();
+    p.exit_initialization().unwrap();
+    let jobs = crate::build(&s, "test", 0, &[]).unwrap();
+    let reference = jobs[0].setup().reference;
+    let wire = [
+        ("theta_measured", "theta"),
+        ("theta_dot_measured", "theta_dot"),
+        ("phi_measured", "phi"),
+    ];
+    // The master's exchange: every input from the outputs as they are after the last step.
+    let exchange = |c: &mut Instance, p: &mut Instance, t: f64| {
+        let at = reference.sample(t);
+        c.set(vr(c, "r"), at.r.0).unwrap();
+        c.set(vr(c, "r_dot"), at.r.1).unwrap();
+        c.set(vr(c, "r_ddot"), at.r.2).unwrap();
+        for (from, to) in wire {
+            let y = p.get(vr(p, from)).unwrap();
+            c.set(vr(c, to), y).unwrap();
+        }
+        let u = c.get(vr(c, "u")).unwrap();
+        p.set(vr(p, "u"), u).unwrap();
+        u
+    };
+    let mut u = exchange(&mut c, &mut p, 0.0);
+    for (k, row) in want.iter().enumerate() {
+        assert_eq!(u.to_bits(), row.u.to_bits(), "sample {k}");
+        assert_eq!(
+            p.get(vr(&p, "theta")).unwrap().to_bits(),
+            row.theta.to_bits(),
+            "sample {k}"
+        );
+        if k + 1 < want.len() {
+            c.do_step(row.t, 1e-3).unwrap();
+            p.do_step(row.t, 1e-3).unwrap();
+            u = exchange(&mut c, &mut p, want[k + 1].t);
+        }
+    }
+    // Its outputs depend on no input, and it says so.
+    let xml = model_description(c.description(), &c.spec().token(), "m", Fmi::V3);
+    let outputs: Vec<&str> = xml.lines().filter(|l| l.contains("<Output ")).collect();
+    assert_eq!(outputs.len(), 7);
+    let none = "dependencies=\"\"";
+    assert!(outputs.iter().all(|l| l.contains(none)), "{xml}");
+}
+
 #[test]
 fn bad_values_are_refused_by_name_and_change_nothing() {
     let s = scenario("nominal", &SHORT);
