@@ -521,21 +521,49 @@ fn fhat_figure(data: &OutputData, j: usize, name: &str, rbf: &[(usize, &RunData)
 }
 
 /// The weights, widths and centers of run `r`'s network as they adapt, if it logged them.
+/// The colour of neuron `k` of `n`: the palette's where it has enough, else evenly along
+/// viridis (perceptually uniform, legible to colour-blind readers), so no two neurons share
+/// one.
+fn neuron_color(k: usize, n: usize) -> plotters::style::RGBColor {
+    if n <= PALETTE.len() {
+        return PALETTE[k];
+    }
+    const VIRIDIS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let x = k as f64 / (n - 1) as f64 * (VIRIDIS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    plotters::style::RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
 fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
     let net = r.network.as_ref()?;
     let n = (net.names().len() - 1) / 4;
     let t = net.get("t");
-    let group = |prefix: &str| -> Vec<Series> {
+    // One colour per neuron, told apart also beyond the palette's seven, and named in the
+    // first panel's legend.
+    let group = |prefix: &str, legend: bool| -> Vec<Series> {
         (1..=n)
             .map(|k| Series {
                 width: 1,
                 ..Series::line(
-                    "",
+                    if legend {
+                        format!("j = {k}")
+                    } else {
+                        String::new()
+                    },
                     t.iter()
                         .zip(net.get(&format!("{prefix}{k}")))
                         .map(|(&a, &b)| (a, b))
                         .collect(),
-                    PALETTE[(k - 1) % PALETTE.len()],
+                    neuron_color(k - 1, n),
                 )
             })
             .collect()
@@ -549,7 +577,7 @@ fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
         name: format!("network_joint{j}_{}", slug(&r.label)),
         caption: format!(
             "{}, {name}: the {n} neurons' weights, widths and centers as the laws (4.13)-(4.15) adapt them \
-             (one colour per neuron).",
+             (one colour per neuron, named in the first panel).",
             r.label
         ),
         panels: vec![
@@ -557,14 +585,14 @@ fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
                 title: format!("weights W_j, j = 1..{n}"),
                 x_label: "time t (s)".into(),
                 y_label: "W_j (rad/s^2)".into(),
-                series: group("w"),
+                series: group("w", true),
                 ..Panel::default()
             },
             Panel {
                 title: format!("widths b_j, j = 1..{n}"),
                 x_label: "time t (s)".into(),
                 y_label: "b_j".into(),
-                series: group("b"),
+                series: group("b", false),
                 log_y: widths_positive,
                 ..Panel::default()
             },
@@ -572,14 +600,14 @@ fn network_figure(j: usize, name: &str, r: &RunData) -> Option<Figure> {
                 title: format!("centers on e, c_1j, j = 1..{n}"),
                 x_label: "time t (s)".into(),
                 y_label: "c_1j (rad)".into(),
-                series: group("c1_"),
+                series: group("c1_", false),
                 ..Panel::default()
             },
             Panel {
                 title: format!("centers on e_dot, c_2j, j = 1..{n}"),
                 x_label: "time t (s)".into(),
                 y_label: "c_2j (rad/s)".into(),
-                series: group("c2_"),
+                series: group("c2_", false),
                 ..Panel::default()
             },
         ],
@@ -988,7 +1016,7 @@ fn reference_text(r: &ReferenceSpec) -> String {
 /// The report's content.
 pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
     let paper = is_paper_shaped(&data.scenario);
-    let mut b = overview(data, paper);
+    let mut b = overview(data);
     if paper {
         b.extend(paper_tables(data, figs));
     }
@@ -1024,7 +1052,29 @@ pub fn document(data: &OutputData, figs: &[Figure]) -> Vec<Block> {
          square-wave jump. Every further choice is listed in docs/choices.md of the supertwist sources."
             .into(),
     ]));
+    // Every parameter last: a reference to look things up in, not what a reader needs first.
+    b.extend(scenario_blocks(&data.scenario, paper));
     b
+}
+
+/// The scenario's every parameter, with where each comes from for the paper's scenarios.
+fn scenario_blocks(s: &Scenario, paper: bool) -> Vec<Block> {
+    vec![
+        Block::Heading(2, "Scenario".into()),
+        Block::Para(if paper {
+            "Every parameter that produced these runs. The last column says where each comes from: the paper, \
+             our specification's reading (docs/spec.md) of it, or our own assumption where the paper is silent."
+                .into()
+        } else {
+            "Every parameter that produced these runs.".into()
+        }),
+        Block::Table(
+            ["scope", "key", "value", if paper { "source" } else { "" }]
+                .map(String::from)
+                .to_vec(),
+            scenario_rows(s, paper),
+        ),
+    ]
 }
 
 /// The label `--precision both` gives a controller's `f32` twin.
@@ -1096,8 +1146,8 @@ fn precision_blocks(data: &OutputData) -> Vec<Block> {
     ]
 }
 
-/// The title, what to know first, the scenario and the metrics of every run.
-fn overview(data: &OutputData, paper: bool) -> Vec<Block> {
+/// The title, what to know first and the metrics of every run (the scenario comes last).
+fn overview(data: &OutputData) -> Vec<Block> {
     let s = &data.scenario;
     vec![
         Block::Heading(1, format!("supertwist report: {}", s.name)),
@@ -1109,18 +1159,6 @@ fn overview(data: &OutputData, paper: bool) -> Vec<Block> {
         )),
         Block::Heading(2, "What to know first".into()),
         Block::List(findings(data)),
-        Block::Heading(2, "Scenario".into()),
-        Block::Para(if paper {
-            "Every parameter that produced these runs. The last column says where each comes from: the paper, \
-             our specification's reading (docs/spec.md) of it, or our own assumption where the paper is silent."
-                .into()
-        } else {
-            "Every parameter that produced these runs.".into()
-        }),
-        Block::Table(
-            ["scope", "key", "value", if paper { "source" } else { "" }].map(String::from).to_vec(),
-            scenario_rows(s, paper),
-        ),
         Block::Heading(2, "Results".into()),
         Block::Para("Tracking, from the true (not measured) error `e = r - theta` (docs/spec.md §5): ISE `Σe²Ts` (rad²·s), MSE `ISE/duration` \
                      (rad²), IAE (rad·s), ITAE (rad·s²), link ISE `Σ(r-phi)²Ts`, the steady-state error (mean and max |e| over the \
@@ -1473,5 +1511,43 @@ fn diag_sentence(data: &OutputData) -> String {
             100.0 * d.dead_fraction
         ),
         _ => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Nine neurons (the paper's network) get nine colours, none the same; a network the
+    /// palette covers keeps the palette's.
+    #[test]
+    fn every_neuron_has_a_colour_of_its_own() {
+        for n in [2, 7, 9, 25] {
+            let colours: Vec<_> = (0..n).map(|k| neuron_color(k, n)).collect();
+            for (i, a) in colours.iter().enumerate() {
+                for b in &colours[i + 1..] {
+                    assert_ne!(a, b, "{n} neurons");
+                }
+            }
+        }
+        assert_eq!(neuron_color(3, 7), PALETTE[3]);
+    }
+
+    /// A sine is one segment: its one window is the second half of the run.
+    #[test]
+    fn a_sines_window_is_the_second_half_of_the_run() {
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.01).collect();
+        let sine = ReferenceSpec {
+            kind: ReferenceKind::Sine,
+            amplitude_deg: 10.0,
+            frequency_hz: Some(2.0),
+        };
+        assert_eq!(windows_of(&sine, &t), vec![50..100]);
+        let square = ReferenceSpec {
+            kind: ReferenceKind::Square,
+            amplitude_deg: 10.0,
+            frequency_hz: Some(1.0),
+        };
+        assert_eq!(windows_of(&square, &t), vec![25..50, 75..100]);
     }
 }
