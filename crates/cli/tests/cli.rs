@@ -1333,3 +1333,72 @@ fn an_empty_set_takes_a_key_out() {
         stderr(&o)
     );
 }
+
+/// A stop signal at any moment of a study or a tune, then `--resume`, gives the bytes of the
+/// uninterrupted command: `runs.csv` of a study, `history.csv` of a tune. The moments run
+/// from the first instant (before any run or evaluation ends) to well into the work.
+#[cfg(unix)]
+#[test]
+fn a_stop_at_any_moment_then_resume_gives_the_uninterrupted_bytes() {
+    let repo = repo();
+    let dir = scratch("stop-resume");
+    let bin = env!("CARGO_BIN_EXE_supertwist");
+    let study = ["study", "paper-robustness", "--runs", "300", "--jobs", "1"];
+    let tune = [
+        "tune",
+        "paper-fair",
+        "--budget",
+        "30",
+        "--set",
+        "duration=2",
+    ];
+    for (args, file) in [(&study[..], "runs.csv"), (&tune[..], "history.csv")] {
+        let whole = dir.join(format!("{}-whole", args[0]));
+        let o = supertwist(&[args, &["--out", whole.to_str().unwrap()]].concat(), &repo);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let want = std::fs::read(whole.join(file)).unwrap();
+        for (i, (signal, ms)) in [("-TERM", 0), ("-INT", 30), ("-TERM", 300), ("-INT", 900)]
+            .into_iter()
+            .enumerate()
+        {
+            let out = dir.join(format!("{}-{i}", args[0]));
+            let child = Command::new(bin)
+                .args(args)
+                .args(["--out", out.to_str().unwrap()])
+                .current_dir(&repo)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+            let _ = Command::new("kill")
+                .args([signal, &child.id().to_string()])
+                .status();
+            let o = child.wait_with_output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                !err.contains("panicked"),
+                "{args:?} {signal} at {ms} ms: {err}"
+            );
+            // Stopped cleanly (or finished first), or killed before it claimed the folder.
+            let resume = if out.join("supertwist.json").is_file() {
+                vec!["--resume"]
+            } else {
+                vec![]
+            };
+            let o = supertwist(
+                &[args, &resume, &["--out", out.to_str().unwrap()]].concat(),
+                &repo,
+            );
+            assert!(
+                o.status.success(),
+                "{args:?} {signal} at {ms} ms: {}",
+                stderr(&o)
+            );
+            assert!(
+                std::fs::read(out.join(file)).unwrap() == want,
+                "{args:?} {signal} at {ms} ms: {file} differs from the uninterrupted one"
+            );
+        }
+    }
+}
