@@ -1,5 +1,6 @@
 use crate::error::{ConfigError, positive, single};
-use crate::math::{exp, signed_sqrt, sqrt};
+use crate::math::signed_sqrt;
+use crate::scalar::{exp, sqrt};
 use crate::{Float, Lanes, Real};
 
 /// A velocity estimator fed one (quantized) angle per sample, computing in `T` (`f64`, or

@@ -243,17 +243,22 @@ macro_rules! scalar_real {
     };
 }
 
-scalar_real!(f64, crate::math::fma, crate::math::sqrt, crate::math::round);
+scalar_real!(
+    f64,
+    crate::scalar::fma,
+    crate::scalar::sqrt,
+    crate::scalar::round
+);
 
 impl kernels::Kernels for f64 {
-    const EXP_FLOOR: f64 = crate::math::EXP_FLOOR;
+    const EXP_FLOOR: f64 = crate::scalar::EXP_FLOOR;
     const EXP_SHIFT: f64 = 6_755_399_441_055_744.0;
     // fdlibm's constants.
     const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
     const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     #[inline(always)]
     fn exp_reduced(r: Self) -> Self {
-        crate::math::taylor_exp_13(r)
+        taylor_exp_13(r)
     }
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
@@ -332,9 +337,9 @@ impl Float for f32 {}
 
 scalar_real!(
     f32,
-    crate::math::fmaf,
-    crate::math::sqrtf,
-    crate::math::roundf
+    crate::scalar::fmaf,
+    crate::scalar::sqrtf,
+    crate::scalar::roundf
 );
 
 impl kernels::Kernels for f32 {
@@ -348,7 +353,7 @@ impl kernels::Kernels for f32 {
     const LN2_LO: f64 = f32::from_bits(0x35bf_be8e) as f64;
     #[inline(always)]
     fn exp_reduced(r: Self) -> Self {
-        crate::math::taylor_exp_7(r)
+        taylor_exp_7(r)
     }
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
@@ -464,7 +469,7 @@ impl<const N: usize> Real for Lanes<N> {
     fn mul_add(self, a: Self, b: Self) -> Self {
         let mut out = self.0;
         for i in 0..N {
-            out[i] = crate::math::fma(out[i], a.0[i], b.0[i]);
+            out[i] = crate::scalar::fma(out[i], a.0[i], b.0[i]);
         }
         Lanes(out)
     }
@@ -525,7 +530,7 @@ impl<const N: usize> kernels::Kernels for Lanes<N> {
     const LN2_LO: f64 = <f64 as kernels::Kernels>::LN2_LO;
     #[inline(always)]
     fn exp_reduced(r: Self) -> Self {
-        crate::math::taylor_exp_13(r)
+        taylor_exp_13(r)
     }
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
@@ -537,6 +542,56 @@ impl<const N: usize> kernels::Kernels for Lanes<N> {
     }
 
     chunk_of_one!();
+}
+
+/// `1/n!` for `n = 0 … 13`: the Taylor coefficients of `e^r`.
+const INVERSE_FACTORIALS: [f64; 14] = [
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+
+/// `1 + r + r²/2! + … + r^13/13!` (remainder below 1e-17 for `|r| <= ln2/2`) by Estrin's
+/// scheme in fused multiply-adds: four dependent steps instead of Horner's 13, so the
+/// neurons' exponentials overlap in the pipeline.
+#[inline(always)]
+fn taylor_exp_13<T: Real>(r: T) -> T {
+    const C: [f64; 14] = INVERSE_FACTORIALS;
+    let c = T::splat;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
+    let s0 = q(2).mul_add(r2, q(0));
+    let s1 = q(6).mul_add(r2, q(4));
+    let s2 = q(10).mul_add(r2, q(8));
+    let s3 = q(12);
+    s3.mul_add(r4, s2).mul_add(r8, s1.mul_add(r4, s0))
+}
+
+/// `1 + r + … + r^7/7!` (remainder below 1e-8 for `|r| <= ln2/2`, under `f32`'s half ulp
+/// 6e-8), by Estrin's scheme: three dependent steps.
+#[inline(always)]
+fn taylor_exp_7<T: Real>(r: T) -> T {
+    const C: &[f64] = INVERSE_FACTORIALS.split_at(8).0;
+    let c = T::splat;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
+    let s0 = q(2).mul_add(r2, q(0));
+    let s1 = q(6).mul_add(r2, q(4));
+    s1.mul_add(r4, s0)
 }
 
 #[cfg(all(test, feature = "std"))]
@@ -580,7 +635,7 @@ mod tests {
         same_value(x.max(y), &|a, b| a.max(b));
         same_value(x.min(y), &|a, b| a.min(b));
         same(x.round(), &|a, _| a.round());
-        same(x.sign(), &|a, _| crate::sign(a));
+        same(x.sign(), &|a, _| crate::scalar::sign(a));
         same(x.lt_flag(y), &|a, b| if a < b { 1.0 } else { 0.0 });
         same(x.within_flag(1e6), &|a, _| {
             if a.abs() <= 1e6 { 1.0 } else { 0.0 }

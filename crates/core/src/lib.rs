@@ -13,6 +13,7 @@ mod model;
 mod model_based;
 mod rbf;
 mod rbf_controller;
+mod scalar;
 mod switching;
 
 pub use controller::{Controller, Input, Measured, Output, Sample, Step};

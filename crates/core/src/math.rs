@@ -2,100 +2,14 @@
 //! on and from the pure-Rust `libm` crate on a bare board.
 
 use crate::Real;
-
-/// `sign(x)` with `sign(0) = 0` (docs/spec.md §3), unlike `f64::signum`.
-#[inline(always)]
-pub fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
-
-#[cfg(feature = "std")]
-#[inline(always)]
-pub(crate) fn sqrt(x: f64) -> f64 {
-    x.sqrt()
-}
-
-/// `a b + c` rounded once (IEEE 754 fusedMultiplyAdd): one instruction where the code is
-/// compiled for a processor that has it (x86-64 inside the dispatched loops and
-/// [`crate::RbfController`]'s update, aarch64), a correctly rounded library `fma` elsewhere;
-/// the same bits either way.
-#[cfg(feature = "std")]
-#[inline(always)]
-pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
-    a.mul_add(b, c)
-}
-
-/// `a b + c` rounded once, by the `libm` crate's correctly rounded software `fma`.
-#[cfg(not(feature = "std"))]
-#[inline(always)]
-pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
-    libm::fma(a, b, c)
-}
-
-#[cfg(not(feature = "std"))]
-#[inline(always)]
-pub(crate) fn sqrt(x: f64) -> f64 {
-    libm::sqrt(x)
-}
-
-/// `$round`, round half away from zero for `$t`, as [`f64::round`], but from `$trunc` and a
-/// compare, which vectorize (x86 has no instruction for this rounding mode); `x - trunc(x)` is
-/// exact. `$trunc` is the platform's with `std`, `libm`'s without.
-macro_rules! rounding {
-    ($round:ident, $trunc:ident, $t:ty) => {
-        #[cfg(feature = "std")]
-        #[inline(always)]
-        fn $trunc(x: $t) -> $t {
-            x.trunc()
-        }
-
-        #[cfg(not(feature = "std"))]
-        #[inline(always)]
-        fn $trunc(x: $t) -> $t {
-            libm::$trunc(x)
-        }
-
-        /// Branch-free: `t + (0 or 1 with x's sign)`, where adding a zero of `x`'s sign leaves
-        /// `t` (of that sign too) as it is, bit for bit.
-        #[inline(always)]
-        pub(crate) fn $round(x: $t) -> $t {
-            let t = $trunc(x);
-            let up: $t = if (x - t).abs() >= 0.5 { 1.0 } else { 0.0 };
-            t + up.copysign(x)
-        }
-    };
-}
-
-rounding!(round, trunc, f64);
-
-#[cfg(feature = "std")]
-#[inline(always)]
-pub(crate) fn exp(x: f64) -> f64 {
-    x.exp()
-}
-
-#[cfg(not(feature = "std"))]
-#[inline(always)]
-pub(crate) fn exp(x: f64) -> f64 {
-    libm::exp(x)
-}
+pub use crate::scalar::{EXP_FLOOR, sign};
+use crate::scalar::{cos, sin};
 
 /// `sqrt(|x|) sign(x)`, the super-twisting's continuous term.
 #[inline(always)]
 pub(crate) fn signed_sqrt<T: Real>(x: T) -> T {
     x.abs().sqrt() * x.sign()
 }
-
-/// Below this argument [`exp_neg`] returns 0. `e^-600 ≈ 3e-261`: an activation that small
-/// changes no result, and letting it through would let products of it underflow to
-/// subnormals, which cost two orders of magnitude more per operation.
-pub const EXP_FLOOR: f64 = -600.0;
 
 /// `e^x` for the Gaussian's argument `x <= 0`, to within 2 ulp, and exactly 0 below
 /// [`EXP_FLOOR`]. Branch-free so that the neuron loop vectorizes: `x = n ln 2 + r` with
@@ -123,26 +37,6 @@ pub fn exp_neg_of<T: Real>(x: T) -> T {
     // The floor's 0/1 flag on `2^n`, which is ready long before `p`: one multiplication less
     // on the chain from the argument to the result, and the same product.
     p * T::pow2_of_shifted(t).zero_below(x, T::EXP_FLOOR)
-}
-
-#[cfg(feature = "std")]
-fn sin(x: f64) -> f64 {
-    x.sin()
-}
-
-#[cfg(feature = "std")]
-fn cos(x: f64) -> f64 {
-    x.cos()
-}
-
-#[cfg(not(feature = "std"))]
-fn sin(x: f64) -> f64 {
-    libm::sin(x)
-}
-
-#[cfg(not(feature = "std"))]
-fn cos(x: f64) -> f64 {
-    libm::cos(x)
 }
 
 /// Beyond this `|x|` [`sin_cos_of`] hands the lane to the platform's `sin` and `cos`: the
@@ -333,156 +227,10 @@ fn sin_cos_reduced<T: Real>(x: T) -> (T, T) {
     (sin, cos)
 }
 
-/// `1/n!` for `n = 0 … 13`: the Taylor coefficients of `e^r`.
-const INVERSE_FACTORIALS: [f64; 14] = [
-    1.0,
-    1.0,
-    0.5,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5_040.0,
-    1.0 / 40_320.0,
-    1.0 / 362_880.0,
-    1.0 / 3_628_800.0,
-    1.0 / 39_916_800.0,
-    1.0 / 479_001_600.0,
-    1.0 / 6_227_020_800.0,
-];
-
-/// `1 + r + r²/2! + … + r^13/13!` (remainder below 1e-17 for `|r| <= ln2/2`) by Estrin's
-/// scheme in fused multiply-adds: four dependent steps instead of Horner's 13, so the
-/// neurons' exponentials overlap in the pipeline.
-#[inline(always)]
-pub(crate) fn taylor_exp_13<T: Real>(r: T) -> T {
-    const C: [f64; 14] = INVERSE_FACTORIALS;
-    let c = T::splat;
-    let r2 = r * r;
-    let r4 = r2 * r2;
-    let r8 = r4 * r4;
-    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
-    let s0 = q(2).mul_add(r2, q(0));
-    let s1 = q(6).mul_add(r2, q(4));
-    let s2 = q(10).mul_add(r2, q(8));
-    let s3 = q(12);
-    s3.mul_add(r4, s2).mul_add(r8, s1.mul_add(r4, s0))
-}
-
-/// `1 + r + … + r^7/7!` (remainder below 1e-8 for `|r| <= ln2/2`, under `f32`'s half ulp
-/// 6e-8), by Estrin's scheme: three dependent steps.
-#[inline(always)]
-pub(crate) fn taylor_exp_7<T: Real>(r: T) -> T {
-    const C: &[f64] = INVERSE_FACTORIALS.split_at(8).0;
-    let c = T::splat;
-    let r2 = r * r;
-    let r4 = r2 * r2;
-    let q = |i: usize| c(C[i + 1]).mul_add(r, c(C[i]));
-    let s0 = q(2).mul_add(r2, q(0));
-    let s1 = q(6).mul_add(r2, q(4));
-    s1.mul_add(r4, s0)
-}
-
-/// `a b + c` in `f32`, rounded once: the platform's `fmaf` with `std`.
-#[cfg(feature = "std")]
-#[inline(always)]
-pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
-    a.mul_add(b, c)
-}
-
-/// `a b + c` in `f32`, rounded once: the FPU's `vfma.f32` on a Cortex-M with one.
-#[cfg(all(not(feature = "std"), arm_fpu))]
-#[inline(always)]
-pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
-    arm_fpu::fma(a, b, c)
-}
-
-/// `a b + c` in `f32`, rounded once, by the `libm` crate's software `fmaf`.
-#[cfg(all(not(feature = "std"), not(arm_fpu)))]
-#[inline(always)]
-pub(crate) fn fmaf(a: f32, b: f32, c: f32) -> f32 {
-    libm::fmaf(a, b, c)
-}
-
-#[cfg(feature = "std")]
-#[inline(always)]
-pub(crate) fn sqrtf(x: f32) -> f32 {
-    x.sqrt()
-}
-
-#[cfg(all(not(feature = "std"), arm_fpu))]
-#[inline(always)]
-pub(crate) fn sqrtf(x: f32) -> f32 {
-    arm_fpu::sqrt(x)
-}
-
-#[cfg(all(not(feature = "std"), not(arm_fpu)))]
-#[inline(always)]
-pub(crate) fn sqrtf(x: f32) -> f32 {
-    libm::sqrtf(x)
-}
-
-rounding!(roundf, truncf, f32);
-
-/// The single-precision FPU of a Cortex-M4F, M7 or M33 (targets `thumbv7em-none-eabihf`,
-/// `thumbv8m.main-none-eabihf`). Stable Rust reaches its fused multiply-add and square root
-/// only through `std`, which a board does not have, so they are one instruction each here.
-/// The operands pass through core registers: Rust's assembler operands for the FPU's
-/// registers want the double-precision unit these parts lack. The build script sets
-/// `arm_fpu` for those targets.
-#[cfg(all(not(feature = "std"), arm_fpu))]
-#[allow(unsafe_code)]
-mod arm_fpu {
-    /// `vfma.f32`: `a b + c` rounded once.
-    #[inline(always)]
-    pub(super) fn fma(a: f32, b: f32, c: f32) -> f32 {
-        let r: u32;
-        // SAFETY: four moves and one arithmetic instruction on registers the block names as
-        // clobbered; no memory, no stack, no control flow. It sets the FPU's cumulative
-        // exception flags as any float operation does.
-        unsafe {
-            core::arch::asm!(
-                "vmov s13, {c}",
-                "vmov s14, {a}",
-                "vmov s15, {b}",
-                "vfma.f32 s13, s14, s15",
-                "vmov {r}, s13",
-                a = in(reg) a.to_bits(),
-                b = in(reg) b.to_bits(),
-                c = in(reg) c.to_bits(),
-                r = lateout(reg) r,
-                out("s13") _,
-                out("s14") _,
-                out("s15") _,
-                options(pure, nomem, nostack),
-            );
-        }
-        f32::from_bits(r)
-    }
-
-    /// `vsqrt.f32`, correctly rounded.
-    #[inline(always)]
-    pub(super) fn sqrt(x: f32) -> f32 {
-        let r: u32;
-        // SAFETY: as for `fma`.
-        unsafe {
-            core::arch::asm!(
-                "vmov s15, {x}",
-                "vsqrt.f32 s15, s15",
-                "vmov {r}, s15",
-                x = in(reg) x.to_bits(),
-                r = lateout(reg) r,
-                out("s15") _,
-                options(pure, nomem, nostack),
-            );
-        }
-        f32::from_bits(r)
-    }
-}
-
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
+    use crate::scalar::*;
 
     #[test]
     fn round_is_the_standard_one() {

@@ -200,7 +200,7 @@ impl<S: Neurons<Value = f64>> Network<S> {
 
     /// Euclidean norm of the weights, `|W|`.
     pub fn weight_norm(&self) -> f64 {
-        crate::math::sqrt(self.weights.as_ref().iter().map(|w| w * w).sum())
+        crate::scalar::sqrt(self.weights.as_ref().iter().map(|w| w * w).sum())
     }
 }
 
