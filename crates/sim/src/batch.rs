@@ -12,18 +12,13 @@ use crate::error::SimError;
 use crate::integrator::{Affine, IntegratorKind};
 use crate::law::{Law, LawState};
 use crate::reference::Reference;
-use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
-use crate::sample::{self, Advance, Disturbances, Joint, Sampled, Watch};
+use crate::run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup};
+use crate::sample::{self, Advance, Disturbances, Joint, LANES, LaneValues, Sampled, Watch};
 use crate::sensor::{Sensor, SensorState, VelocityModel, quantize};
+use crate::simulate::simulate;
 use supertwist_core::{
     FilteredDifference, FilteredDifferenceState, Input, Lanes, ModelController, RbfLaw, Real, Step,
 };
-
-/// Runs per batch: four `f64` lanes fill one AVX2 register; on SSE2 a lane pair fills one.
-pub const LANES: usize = 4;
-
-/// One value per lane of a batch.
-pub type LaneValues = Lanes<LANES>;
 
 type L = LaneValues;
 

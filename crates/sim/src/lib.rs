@@ -15,11 +15,12 @@ mod run;
 mod sample;
 mod sensor;
 mod signal;
+mod simulate;
 mod stepped;
 
 pub use batch::{
-    LANES, LaneObserver, LaneRecord, LaneValues, share_lanes, simulate_batch,
-    simulate_checked_batch, simulate_checked_lanes, simulate_lanes,
+    LaneObserver, LaneRecord, share_lanes, simulate_batch, simulate_checked_batch,
+    simulate_checked_lanes, simulate_lanes,
 };
 pub use coupled::{Coupled, rk4};
 pub use disturbance::{Disturbance, DisturbanceSignal, Tone};
@@ -31,9 +32,11 @@ pub use live::{Live, LiveCoupled, LiveCoupledPlant, LivePlant, Stop};
 pub use plant::{FlexibleJointParams, Plant, PlantVariant, SecondOrderParams, Variation};
 pub use reference::{Reference, ReferenceSample};
 pub use robot::{TwoLink, TwoLinkParams};
-pub use run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup, simulate};
+pub use run::{Checked, DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup};
 pub use sample::Actuator;
+pub use sample::{LANES, LaneValues};
 pub use sensor::{Sensor, SensorState, VelocityModel};
 pub use signal::Signal;
+pub use simulate::simulate;
 pub use stepped::{Refused, Stepped};
 pub use supertwist_core as core;

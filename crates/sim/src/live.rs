@@ -12,9 +12,10 @@ use crate::dynamics::Dynamics;
 use crate::error::SimError;
 use crate::integrator::Stepper;
 use crate::law::LawState;
-use crate::run::{Alone, Checked, DIVERGENCE_LIMIT, Outcome, Record, Setup};
+use crate::run::{Checked, DIVERGENCE_LIMIT, Outcome, Record, Setup};
 use crate::sample::{self, Advance, Joint, JointLoop, JointState, Sampled, Watch};
 use crate::sensor::SensorState;
+use crate::simulate::Alone;
 use supertwist_core::Measured;
 
 /// Why a live loop cannot take another sample.

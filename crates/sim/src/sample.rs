@@ -16,6 +16,12 @@ use crate::run::{DIVERGENCE_LIMIT, Observer, Outcome, Record, Setup};
 use crate::sensor::SensorState;
 use supertwist_core::{Measured, Output, Real, Sample};
 
+/// Runs per batch: four `f64` lanes fill one AVX2 register; on SSE2 a lane pair fills one.
+pub const LANES: usize = 4;
+
+/// One value per lane of a batch.
+pub type LaneValues = supertwist_core::Lanes<LANES>;
+
 /// The numbers a loop runs on: `f64` for one run, lanes for runs side by side. A width says
 /// what its measurements and controller outputs are.
 pub(crate) trait Width: Real {
